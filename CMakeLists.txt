@@ -1,0 +1,113 @@
+cmake_minimum_required(VERSION 3.16)
+project(vikd VERSION 0.1.0 LANGUAGES CXX)
+
+# vikd: legged-robot state estimation with learned inertial displacement (see README.md).
+# The library is split into one static library per module (DESIGN §3) so that each module
+# builds and tests on its own; `vikd::vikd` is the umbrella target users link.
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(VIKD_BUILD_TESTS "Build the unit tests" ON)
+option(VIKD_BUILD_APPS "Build the command-line programs" ON)
+option(VIKD_BUILD_BENCH "Build the benchmarks" ON)
+set(VIKD_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
+    "Folder with the real reference sequences and robots (tests skip when absent)")
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(VikdHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(glog REQUIRED)
+find_package(gflags REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d video calib3d dnn)
+
+vikd_find_python_with_torch(VIKD_PYTHON)
+
+set(VIKD_WARNINGS -Wall -Wextra -Werror -Wno-deprecated-declarations)
+
+# Modules and what each depends on (DESIGN §3). A module without sources yet is skipped.
+set(VIKD_MODULES core legs io imu vision learning factors estimation filter evaluation simulation)
+set(VIKD_DEPS_core "")
+set(VIKD_DEPS_legs core)
+set(VIKD_DEPS_io core legs)
+set(VIKD_DEPS_imu core)
+set(VIKD_DEPS_vision core)
+set(VIKD_DEPS_learning core imu)
+set(VIKD_DEPS_factors core imu legs vision learning)
+set(VIKD_DEPS_estimation core legs io imu vision learning factors)
+set(VIKD_DEPS_filter core legs io imu vision learning factors estimation)
+set(VIKD_DEPS_evaluation core io)
+set(VIKD_DEPS_simulation core legs io imu vision)
+set(VIKD_MODULE_TARGETS "")
+foreach(module IN LISTS VIKD_MODULES)
+  if(module STREQUAL "factors")
+    file(GLOB module_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/factors/*.cc")
+  else()
+    file(GLOB module_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/*.cc")
+  endif()
+  if(NOT module_sources)
+    continue()
+  endif()
+  set(target vikd_${module})
+  add_library(${target} STATIC ${module_sources})
+  add_library(vikd::${module} ALIAS ${target})
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_options(${target} PRIVATE ${VIKD_WARNINGS})
+  set(module_deps "")
+  foreach(dep IN LISTS VIKD_DEPS_${module})
+    if(TARGET vikd_${dep})
+      list(APPEND module_deps vikd_${dep})
+    endif()
+  endforeach()
+  target_link_libraries(${target} PUBLIC ${module_deps}
+    Eigen3::Eigen Ceres::ceres glog::glog yaml-cpp ${urdfdom_LIBRARIES} ${OpenCV_LIBS})
+  target_include_directories(${target} SYSTEM PUBLIC ${urdfdom_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${module})
+  list(APPEND VIKD_MODULE_TARGETS ${target})
+endforeach()
+
+add_library(vikd INTERFACE)
+add_library(vikd::vikd ALIAS vikd)
+target_link_libraries(vikd INTERFACE ${VIKD_MODULE_TARGETS})
+set_target_properties(vikd PROPERTIES EXPORT_NAME vikd)
+
+if(VIKD_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(VIKD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+if(VIKD_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# ---- install and export (find_package(vikd)) ----
+install(TARGETS vikd ${VIKD_MODULE_TARGETS} EXPORT vikdTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/vikd DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vikd)
+install(EXPORT vikdTargets NAMESPACE vikd:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vikd)
+configure_package_config_file(cmake/vikdConfig.cmake.in
+  "${CMAKE_CURRENT_BINARY_DIR}/vikdConfig.cmake"
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vikd)
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/vikdConfigVersion.cmake"
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/vikdConfig.cmake"
+  "${CMAKE_CURRENT_BINARY_DIR}/vikdConfigVersion.cmake"
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vikd)

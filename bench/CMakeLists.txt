@@ -1,0 +1,9 @@
+find_package(benchmark REQUIRED)
+file(GLOB bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc")
+if(bench_sources)
+  add_executable(vikd_bench ${bench_sources})
+  target_compile_options(vikd_bench PRIVATE ${VIKD_WARNINGS})
+  target_link_libraries(vikd_bench PRIVATE vikd benchmark::benchmark benchmark::benchmark_main)
+  target_compile_definitions(vikd_bench PRIVATE VIKD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             VIKD_SHARED_DIR="${VIKD_SHARED_DIR}")
+endif()

@@ -1,0 +1,107 @@
+// Sequence: one logged run in vikd's directory format (DESIGN §4), fully validated.
+//
+// Reading is strict: a malformed file throws InputError with "file:line: field 'x': what was
+// expected". Policies for bad values are in docs/formats.md ("Bad input").
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "vikd/core/types.h"
+#include "vikd/io/calibration.h"
+
+namespace vikd {
+
+struct SequenceInfo {
+  std::string name;
+  std::string description;
+  double duration_s = 0.0;
+  std::vector<std::string> tags;
+  std::string calibration = "calibration.yaml";
+};
+
+struct JointTable {
+  std::vector<std::string> names;  // URDF joint names, column order of q_/dq_/tau_
+  bool has_velocity = false;
+  bool has_torque = false;
+  std::vector<JointState> samples;
+  int IndexOf(const std::string& joint) const;  // -1 if absent
+};
+
+struct ContactTable {
+  std::vector<std::string> feet;  // foot frames, column order
+  std::vector<ContactState> samples;
+};
+
+/// One stretch of terrain (simulator output terrain.csv: `#t_start_ns,t_end_ns,terrain`).
+struct TerrainInterval {
+  Timestamp t_start_ns = 0;
+  Timestamp t_end_ns = 0;
+  std::string terrain;  // rigid, slippery, soft, ramp, step, blackout, ...
+};
+
+/// One per-foot perturbation (simulator output events.csv:
+/// `#t_start_ns,t_end_ns,foot,type,magnitude`): slip [m/s peak speed] or sink [m].
+struct FootEvent {
+  Timestamp t_start_ns = 0;
+  Timestamp t_end_ns = 0;
+  std::string foot;
+  std::string type;  // "slip" or "sink"
+  double magnitude = 0.0;
+};
+
+struct ReadOptions {
+  /// Largest accepted gap between consecutive IMU samples [s]; larger gaps are an error.
+  double max_imu_gap_s = 0.5;
+  /// Validate joint and foot names against the URDF of the calibration (when it has a robot).
+  bool check_urdf_names = true;
+  /// Load cam<k>/data.csv image lists (images themselves are not decoded).
+  bool load_images = true;
+  bool IsValid(std::string* why) const;
+};
+
+struct Sequence {
+  std::string dir;  // absolute
+  SequenceInfo info;
+  Calibration calibration;
+  std::vector<ImuSample> imu;              // always present, strictly increasing
+  JointTable joints;                       // empty when joints.csv is absent
+  ContactTable contacts;                   // empty when contacts.csv is absent
+  std::vector<FeatureObservation> features;  // empty when features.csv is absent
+  std::vector<CameraFrame> images;         // all cameras, sorted by time
+  std::vector<GroundTruthState> groundtruth;  // empty when groundtruth.csv is absent
+  std::vector<TerrainInterval> terrain;    // optional (simulator)
+  std::vector<FootEvent> events;           // optional (simulator)
+
+  bool HasJoints() const { return !joints.samples.empty(); }
+  bool HasContacts() const { return !contacts.samples.empty(); }
+  bool HasFeatures() const { return !features.empty(); }
+  bool HasGroundTruth() const { return !groundtruth.empty(); }
+};
+
+/// Reads a sequence directory. Throws InputError.
+Sequence ReadSequence(const std::string& dir, const ReadOptions& options = {});
+/// Writes every non-empty part of a sequence (and sequence.yaml, calibration.yaml) to `dir`,
+/// creating it. Numbers are written with round-trip precision. Throws InputError on I/O failure.
+void WriteSequence(const Sequence& sequence, const std::string& dir);
+
+// Single-file readers and writers (used by the above, and by tools and tests).
+std::vector<ImuSample> ReadImuCsv(const std::string& path);
+std::vector<GroundTruthState> ReadGroundTruthCsv(const std::string& path);
+JointTable ReadJointsCsv(const std::string& path);
+ContactTable ReadContactsCsv(const std::string& path);
+std::vector<FeatureObservation> ReadFeaturesCsv(const std::string& path);
+std::vector<CameraFrame> ReadCameraCsv(const std::string& path, int camera_id);
+SequenceInfo ReadSequenceYaml(const std::string& path);
+void WriteImuCsv(const std::vector<ImuSample>& imu, const std::string& path);
+void WriteGroundTruthCsv(const std::vector<GroundTruthState>& gt, const std::string& path);
+void WriteJointsCsv(const JointTable& joints, const std::string& path);
+void WriteContactsCsv(const ContactTable& contacts, const std::string& path);
+void WriteFeaturesCsv(const std::vector<FeatureObservation>& features, const std::string& path);
+void WriteSequenceYaml(const SequenceInfo& info, const std::string& path);
+
+/// Reads an EuRoC ASL folder (the one holding mav0/, or mav0 itself): imu0, cam0/cam1 and
+/// state_groundtruth_estimate0 when present, with sensor.yaml noise and T_BS. Throws InputError.
+Sequence ReadEurocAsl(const std::string& dir);
+
+}  // namespace vikd

@@ -1,0 +1,23 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(vikd_test_support INTERFACE)
+target_include_directories(vikd_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_compile_definitions(vikd_test_support INTERFACE
+  VIKD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VIKD_SHARED_DIR="${VIKD_SHARED_DIR}"
+  VIKD_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  VIKD_PYTHON="${VIKD_PYTHON}")
+
+foreach(dir core io legs imu vision learning factors estimation filter evaluation simulation apps)
+  vikd_add_test_dir(${dir})
+endforeach()
+
+# An outside CMake project builds against an installed copy of vikd (find_package(vikd)).
+add_test(NAME cmake_consumer_find_package
+  COMMAND ${CMAKE_COMMAND}
+    -DVIKD_SOURCE_DIR=${PROJECT_SOURCE_DIR} -DVIKD_BINARY_DIR=${PROJECT_BINARY_DIR}
+    -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/cmake_consumer
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/cmake_consumer_work
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_consumer/run_consumer_test.cmake)
+set_tests_properties(cmake_consumer_find_package PROPERTIES LABELS packaging TIMEOUT 600)
