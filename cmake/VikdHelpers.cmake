@@ -34,6 +34,10 @@ function(vikd_add_test_dir dir)
   else()
     set(lib vikd)
   endif()
+  # Tests may also read sequences with the io module.
+  if(TARGET vikd_io AND NOT lib STREQUAL "vikd_io")
+    list(APPEND lib vikd_io)
+  endif()
   target_link_libraries(${target} PRIVATE ${lib} vikd_test_support GTest::gtest GTest::gmock
                         GTest::gtest_main)
   gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${dir})
