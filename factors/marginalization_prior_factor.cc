@@ -1,0 +1,74 @@
+#include "vikd/factors/marginalization_prior_factor.h"
+
+#include <glog/logging.h>
+
+#include "vikd/core/pose_manifold.h"
+
+namespace vikd {
+
+MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> blocks,
+                                                       Eigen::MatrixXd J0, Eigen::VectorXd r0)
+    : blocks_(std::move(blocks)), J0_(std::move(J0)), r0_(std::move(r0)) {
+  int offset = 0;
+  for (const PriorBlock& b : blocks_) {
+    CHECK_EQ(b.x0.size(), b.ambient_size);
+    CHECK(b.manifold != BlockManifold::kPose || (b.ambient_size == 7 && b.tangent_size == 6));
+    CHECK(b.manifold != BlockManifold::kEuclidean || b.ambient_size == b.tangent_size);
+    tangent_offsets_.push_back(offset);
+    offset += b.tangent_size;
+    mutable_parameter_block_sizes()->push_back(b.ambient_size);
+  }
+  CHECK_EQ(J0_.cols(), offset);
+  CHECK_EQ(J0_.rows(), r0_.size());
+  CHECK_GT(J0_.rows(), 0);
+  set_num_residuals(static_cast<int>(J0_.rows()));
+}
+
+bool MarginalizationPriorFactor::BlockMinus(const PriorBlock& block, const double* x, double* delta,
+                                            double* jacobian_row_major) {
+  if (block.manifold == BlockManifold::kPose) {
+    if (!PoseManifold().Minus(x, block.x0.data(), delta)) return false;
+    if (jacobian_row_major != nullptr &&
+        !PoseManifold::MinusJacobianAt(x, block.x0.data(), jacobian_row_major)) {
+      return false;
+    }
+    return true;
+  }
+  for (int i = 0; i < block.ambient_size; ++i) delta[i] = x[i] - block.x0[i];
+  if (jacobian_row_major != nullptr) {
+    Eigen::Map<Eigen::MatrixXd>(jacobian_row_major, block.tangent_size, block.ambient_size)
+        .setIdentity();
+  }
+  return true;
+}
+
+bool MarginalizationPriorFactor::Evaluate(double const* const* parameters, double* residuals,
+                                          double** jacobians) const {
+  const int n_tangent = static_cast<int>(J0_.cols());
+  Eigen::VectorXd delta(n_tangent);
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> dminus(
+      blocks_.size());
+  for (size_t k = 0; k < blocks_.size(); ++k) {
+    const PriorBlock& b = blocks_[k];
+    double* jac = nullptr;
+    if (jacobians != nullptr && jacobians[k] != nullptr) {
+      dminus[k].resize(b.tangent_size, b.ambient_size);
+      jac = dminus[k].data();
+    }
+    if (!BlockMinus(b, parameters[k], delta.data() + tangent_offsets_[k], jac)) return false;
+  }
+  Eigen::Map<Eigen::VectorXd> r(residuals, num_residuals());
+  r = r0_ + J0_ * delta;
+  if (!r.allFinite()) return false;
+  if (jacobians == nullptr) return true;
+  for (size_t k = 0; k < blocks_.size(); ++k) {
+    if (jacobians[k] == nullptr) continue;
+    const PriorBlock& b = blocks_[k];
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(
+        jacobians[k], num_residuals(), b.ambient_size);
+    J = J0_.middleCols(tangent_offsets_[k], b.tangent_size) * dminus[k];
+  }
+  return true;
+}
+
+}  // namespace vikd

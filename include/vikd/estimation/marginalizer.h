@@ -1,0 +1,57 @@
+// Marginalizer: Schur complement of the blocks leaving the window into a prior.
+//
+// All factors on the leaving blocks are linearized (tangent space, through each block's
+// PlusJacobian, robust losses applied with the first-order Triggs correction), giving
+// H = JᵀJ and b = Jᵀr over [leaving m | kept k]. Then
+//   H* = H_kk − H_km H_mm⁺ H_mk,   b* = b_k − H_km H_mm⁺ b_m,
+// with H_mm⁺ a rank-revealing pseudo-inverse. H* = V Λ Vᵀ keeps the eigenvalues above
+// `relative_eigenvalue_threshold` · λ_max (and above `absolute_eigenvalue_threshold`); the prior
+// is r = r0 + J0 Minus(x, x0) with J0 = Λ^½ Vᵀ, r_cur = Λ^-½ Vᵀ b*, and r0 = r_cur − J0
+// Minus(x_cur, x0) so that it reproduces the gradient at the current estimate while being anchored
+// at x0 (FEJ).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vikd/estimation/window_problem.h"
+#include "vikd/factors/marginalization_prior_factor.h"
+
+namespace vikd {
+
+struct MarginalizationOptions {
+  /// Eigenvalues of H* below this fraction of the largest are treated as unobservable and
+  /// dropped (rank reveal). 1e-12 keeps everything a 16-digit solve can resolve.
+  double relative_eigenvalue_threshold = 1e-12;
+  /// Absolute floor on kept eigenvalues (information units of the tangent coordinates).
+  double absolute_eigenvalue_threshold = 1e-14;
+  bool IsValid(std::string* why) const;
+};
+
+struct MarginalizationResult {
+  std::vector<double*> kept_blocks;                   // parameter blocks of the new prior, in order
+  std::unique_ptr<MarginalizationPriorFactor> prior;  // null when nothing is kept
+  int rank = 0;
+  int dimension = 0;
+  std::vector<FactorId> removed_factors;  // factors that were linearized into the prior
+};
+
+class Marginalizer {
+ public:
+  explicit Marginalizer(const MarginalizationOptions& options = {});
+
+  /// Builds the prior for removing `leaving` blocks. Does not modify the problem except for
+  /// freezing FEJ points of the kept blocks (their x0). Returns false on numerical failure.
+  bool Compute(WindowProblem& window, const std::vector<double*>& leaving,
+               MarginalizationResult* result) const;
+
+  /// Compute, then removes the leaving blocks (and their factors) and adds the prior.
+  bool MarginalizeAndReplace(WindowProblem& window, const std::vector<double*>& leaving,
+                             int* prior_rank = nullptr) const;
+
+ private:
+  MarginalizationOptions options_;
+};
+
+}  // namespace vikd

@@ -1,0 +1,112 @@
+// WindowProblem: one persistent ceres::Problem for a sliding window, updated incrementally.
+//
+// It owns the factor bookkeeping (which residual touches which block, and of what kind) that
+// marginalization needs, and it implements first-estimate Jacobians (FEJ): once a block is
+// connected to a marginalization prior it gets a frozen linearization point, and every factor on
+// that block evaluates its Jacobians there (residuals stay at the current estimate). This keeps
+// the prior's nullspace (global position and yaw) and that of the re-linearized factors aligned,
+// so the window does not gain spurious information in unobservable directions.
+#pragma once
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "vikd/factors/marginalization_prior_factor.h"
+
+namespace vikd {
+
+using FactorId = int64_t;
+
+/// Wraps a cost function so that chosen blocks evaluate their Jacobians at a frozen point.
+class FejCostFunction : public ceres::CostFunction {
+ public:
+  explicit FejCostFunction(std::unique_ptr<ceres::CostFunction> inner);
+  /// Freezes the Jacobian of parameter block `index` at `x_lin` (copied). Empty clears.
+  void SetLinearizationPoint(int index, const Eigen::VectorXd& x_lin);
+  bool HasLinearizationPoints() const { return num_frozen_ > 0; }
+  const ceres::CostFunction& inner() const { return *inner_; }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  std::unique_ptr<ceres::CostFunction> inner_;
+  std::vector<Eigen::VectorXd> x_lin_;  // empty: not frozen
+  int num_frozen_ = 0;
+};
+
+struct WindowFactor {
+  FactorId id = -1;
+  std::string type;  // "imu", "leg_odometry", "prior", "displacement", ...
+  ceres::ResidualBlockId residual_id = nullptr;
+  FejCostFunction* cost = nullptr;      // owned by the problem
+  ceres::LossFunction* loss = nullptr;  // owned by the problem, may be null
+  std::vector<double*> blocks;
+};
+
+struct WindowProblemOptions {
+  /// Freeze Jacobians of prior-connected blocks at their first estimate (see header comment).
+  bool first_estimate_jacobians = true;
+  bool IsValid(std::string* why) const;
+};
+
+class WindowProblem {
+ public:
+  explicit WindowProblem(const WindowProblemOptions& options = {});
+
+  /// Adds a parameter block (no-op if present). Pose blocks get the PoseManifold.
+  void AddBlock(double* block, int ambient_size, BlockManifold manifold);
+  /// Removes a block and every factor on it.
+  void RemoveBlock(double* block);
+  bool HasBlock(const double* block) const;
+  void SetBlockConstant(double* block, bool constant);
+
+  /// Adds a factor; takes ownership of cost and loss. Blocks must have been added.
+  FactorId AddFactor(std::unique_ptr<ceres::CostFunction> cost, ceres::LossFunction* loss,
+                     const std::vector<double*>& blocks, const std::string& type);
+  void RemoveFactor(FactorId id);
+
+  /// Ids of the factors on a block.
+  std::vector<FactorId> FactorsOf(const double* block) const;
+  const WindowFactor& factor(FactorId id) const;
+  int NumFactors() const { return static_cast<int>(factors_.size()); }
+  int NumFactorsOfType(const std::string& type) const;
+
+  int AmbientSize(const double* block) const;
+  int TangentSize(const double* block) const;
+  BlockManifold Manifold(const double* block) const;
+
+  /// FEJ: the frozen point of a block (nullptr if none). Setting applies it to all its factors
+  /// and to factors added later. No-op when first_estimate_jacobians is off.
+  const Eigen::VectorXd* LinearizationPoint(const double* block) const;
+  void FreezeLinearizationPoint(double* block);
+
+  ceres::Problem& problem() { return *problem_; }
+  const ceres::Problem& problem() const { return *problem_; }
+  const WindowProblemOptions& options() const { return options_; }
+
+ private:
+  struct BlockInfo {
+    int ambient_size = 0;
+    BlockManifold manifold = BlockManifold::kEuclidean;
+    std::vector<FactorId> factors;
+    Eigen::VectorXd x_lin;  // FEJ point, empty if none
+  };
+  void ApplyLinearizationPoint(WindowFactor& f);
+
+  WindowProblemOptions options_;
+  std::unique_ptr<ceres::Problem> problem_;
+  std::unique_ptr<ceres::Manifold> pose_manifold_;
+  std::unordered_map<const double*, BlockInfo> blocks_;
+  std::map<FactorId, WindowFactor> factors_;
+  FactorId next_id_ = 0;
+};
+
+}  // namespace vikd

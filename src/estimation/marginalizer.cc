@@ -1,0 +1,202 @@
+#include "vikd/estimation/marginalizer.h"
+
+#include <glog/logging.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <set>
+#include <unordered_map>
+
+#include "vikd/core/pose_manifold.h"
+
+namespace vikd {
+namespace {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Symmetric pseudo-inverse with a relative eigenvalue threshold.
+Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& A, double rel_threshold) {
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (A + A.transpose()));
+  const Eigen::VectorXd& l = es.eigenvalues();
+  const double lmax = std::max(l.maxCoeff(), 0.0);
+  Eigen::VectorXd inv = Eigen::VectorXd::Zero(l.size());
+  for (int i = 0; i < l.size(); ++i) {
+    if (l[i] > rel_threshold * lmax && l[i] > 0) inv[i] = 1.0 / l[i];
+  }
+  return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+}
+
+}  // namespace
+
+bool MarginalizationOptions::IsValid(std::string* why) const {
+  if (!(relative_eigenvalue_threshold > 0 && relative_eigenvalue_threshold < 1)) {
+    if (why) *why = "relative_eigenvalue_threshold must be in (0, 1)";
+    return false;
+  }
+  if (!(absolute_eigenvalue_threshold >= 0)) {
+    if (why) *why = "absolute_eigenvalue_threshold must be >= 0";
+    return false;
+  }
+  return true;
+}
+
+Marginalizer::Marginalizer(const MarginalizationOptions& options) : options_(options) {
+  std::string why;
+  CHECK(options_.IsValid(&why)) << why;
+}
+
+bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& leaving,
+                           MarginalizationResult* result) const {
+  CHECK(result != nullptr);
+  *result = MarginalizationResult();
+  const std::set<double*> leaving_set(leaving.begin(), leaving.end());
+
+  // Factors touching the leaving blocks, and the kept blocks they reach (first-seen order).
+  std::set<FactorId> factor_ids;
+  for (double* b : leaving) {
+    for (FactorId id : window.FactorsOf(b)) factor_ids.insert(id);
+  }
+  std::vector<double*> kept;
+  for (FactorId id : factor_ids) {
+    for (double* b : window.factor(id).blocks) {
+      if (!leaving_set.count(b) && std::find(kept.begin(), kept.end(), b) == kept.end()) {
+        kept.push_back(b);
+      }
+    }
+  }
+  // Tangent layout: leaving blocks first, then kept.
+  std::unordered_map<const double*, int> offset;
+  int n_m = 0;
+  for (double* b : leaving) {
+    offset[b] = n_m;
+    n_m += window.TangentSize(b);
+  }
+  int n_k = 0;
+  for (double* b : kept) {
+    offset[b] = n_m + n_k;
+    n_k += window.TangentSize(b);
+  }
+  result->removed_factors.assign(factor_ids.begin(), factor_ids.end());
+  result->kept_blocks = kept;
+  if (n_k == 0) return true;
+
+  const int n = n_m + n_k;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  PoseManifold pose_manifold;
+  for (FactorId id : factor_ids) {
+    const WindowFactor& f = window.factor(id);
+    const int nr = f.cost->num_residuals();
+    const size_t nb = f.blocks.size();
+    std::vector<RowMatrix> J_amb(nb);
+    std::vector<double*> jac_ptrs(nb);
+    std::vector<const double*> params(nb);
+    for (size_t k = 0; k < nb; ++k) {
+      J_amb[k].resize(nr, window.AmbientSize(f.blocks[k]));
+      jac_ptrs[k] = J_amb[k].data();
+      params[k] = f.blocks[k];
+    }
+    Eigen::VectorXd r(nr);
+    if (!f.cost->Evaluate(params.data(), r.data(), jac_ptrs.data())) return false;
+    // Tangent-space Jacobians (stored Jacobian × PlusJacobian at the current estimate).
+    std::vector<Eigen::MatrixXd> J_tan(nb);
+    for (size_t k = 0; k < nb; ++k) {
+      if (window.Manifold(f.blocks[k]) == BlockManifold::kPose) {
+        Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
+        pose_manifold.PlusJacobian(f.blocks[k], P.data());
+        J_tan[k] = J_amb[k] * P;
+      } else {
+        J_tan[k] = J_amb[k];
+      }
+    }
+    if (f.loss != nullptr) {
+      // First-order (Triggs) correction, as Ceres applies to robustified residuals.
+      double rho[3];
+      f.loss->Evaluate(r.squaredNorm(), rho);
+      const double s = std::sqrt(std::max(rho[1], 0.0));
+      r *= s;
+      for (auto& J : J_tan) J *= s;
+    }
+    if (!r.allFinite()) return false;
+    for (size_t a = 0; a < nb; ++a) {
+      const int oa = offset.at(f.blocks[a]);
+      const int na = static_cast<int>(J_tan[a].cols());
+      g.segment(oa, na) += J_tan[a].transpose() * r;
+      for (size_t b = 0; b < nb; ++b) {
+        const int ob = offset.at(f.blocks[b]);
+        H.block(oa, ob, na, J_tan[b].cols()) += J_tan[a].transpose() * J_tan[b];
+      }
+    }
+  }
+  if (!H.allFinite()) return false;
+
+  Eigen::MatrixXd H_star;
+  Eigen::VectorXd g_star;
+  if (n_m > 0) {
+    const Eigen::MatrixXd Hmm_inv =
+        PseudoInverse(H.topLeftCorner(n_m, n_m), options_.relative_eigenvalue_threshold);
+    const Eigen::MatrixXd Hkm = H.bottomLeftCorner(n_k, n_m);
+    H_star = H.bottomRightCorner(n_k, n_k) - Hkm * Hmm_inv * Hkm.transpose();
+    g_star = g.tail(n_k) - Hkm * Hmm_inv * g.head(n_m);
+  } else {
+    H_star = H.bottomRightCorner(n_k, n_k);
+    g_star = g.tail(n_k);
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H_star + H_star.transpose()));
+  const Eigen::VectorXd& lambda = es.eigenvalues();
+  const double lmax = std::max(lambda.maxCoeff(), 0.0);
+  std::vector<int> keep;
+  for (int i = 0; i < lambda.size(); ++i) {
+    if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
+        lambda[i] > options_.absolute_eigenvalue_threshold) {
+      keep.push_back(i);
+    }
+  }
+  result->dimension = n_k;
+  result->rank = static_cast<int>(keep.size());
+  if (keep.empty()) return true;
+  Eigen::MatrixXd J0(keep.size(), n_k);
+  Eigen::VectorXd r_cur(keep.size());
+  for (size_t i = 0; i < keep.size(); ++i) {
+    const double l = lambda[keep[i]];
+    const Eigen::VectorXd v = es.eigenvectors().col(keep[i]);
+    J0.row(i) = std::sqrt(l) * v.transpose();
+    r_cur[i] = v.dot(g_star) / std::sqrt(l);
+  }
+
+  // Anchor at the first estimates x0 (FEJ); freeze them now for blocks that have none yet.
+  std::vector<PriorBlock> blocks;
+  Eigen::VectorXd delta_cur(n_k);
+  for (double* b : kept) {
+    window.FreezeLinearizationPoint(b);
+    PriorBlock pb;
+    pb.ambient_size = window.AmbientSize(b);
+    pb.tangent_size = window.TangentSize(b);
+    pb.manifold = window.Manifold(b);
+    const Eigen::VectorXd* x_lin = window.LinearizationPoint(b);
+    pb.x0 = x_lin != nullptr ? *x_lin : Eigen::Map<const Eigen::VectorXd>(b, pb.ambient_size);
+    if (!MarginalizationPriorFactor::BlockMinus(pb, b, delta_cur.data() + offset.at(b) - n_m,
+                                                nullptr)) {
+      return false;
+    }
+    blocks.push_back(std::move(pb));
+  }
+  const Eigen::VectorXd r0 = r_cur - J0 * delta_cur;
+  result->prior =
+      std::make_unique<MarginalizationPriorFactor>(std::move(blocks), std::move(J0), r0);
+  return true;
+}
+
+bool Marginalizer::MarginalizeAndReplace(WindowProblem& window, const std::vector<double*>& leaving,
+                                         int* prior_rank) const {
+  MarginalizationResult result;
+  if (!Compute(window, leaving, &result)) return false;
+  for (double* b : leaving) window.RemoveBlock(b);
+  if (result.prior != nullptr) {
+    window.AddFactor(std::move(result.prior), nullptr, result.kept_blocks, "prior");
+  }
+  if (prior_rank != nullptr) *prior_rank = result.rank;
+  return true;
+}
+
+}  // namespace vikd

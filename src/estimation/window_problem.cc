@@ -1,0 +1,160 @@
+#include "vikd/estimation/window_problem.h"
+
+#include <glog/logging.h>
+
+#include <algorithm>
+
+#include "vikd/core/pose_manifold.h"
+
+namespace vikd {
+
+FejCostFunction::FejCostFunction(std::unique_ptr<ceres::CostFunction> inner)
+    : inner_(std::move(inner)) {
+  CHECK(inner_ != nullptr);
+  set_num_residuals(inner_->num_residuals());
+  *mutable_parameter_block_sizes() = inner_->parameter_block_sizes();
+  x_lin_.resize(parameter_block_sizes().size());
+}
+
+void FejCostFunction::SetLinearizationPoint(int index, const Eigen::VectorXd& x_lin) {
+  CHECK_GE(index, 0);
+  CHECK_LT(index, static_cast<int>(x_lin_.size()));
+  CHECK(x_lin.size() == 0 || x_lin.size() == parameter_block_sizes()[index]);
+  const bool was = x_lin_[index].size() > 0;
+  x_lin_[index] = x_lin;
+  num_frozen_ += (x_lin.size() > 0 ? 1 : 0) - (was ? 1 : 0);
+}
+
+bool FejCostFunction::Evaluate(double const* const* parameters, double* residuals,
+                               double** jacobians) const {
+  if (jacobians == nullptr || num_frozen_ == 0) {
+    return inner_->Evaluate(parameters, residuals, jacobians);
+  }
+  // Residual at the current estimate, Jacobians with the frozen blocks at their first estimate.
+  if (!inner_->Evaluate(parameters, residuals, nullptr)) return false;
+  const size_t n = x_lin_.size();
+  std::vector<const double*> lin(n);
+  for (size_t k = 0; k < n; ++k) lin[k] = x_lin_[k].size() > 0 ? x_lin_[k].data() : parameters[k];
+  std::vector<double> scratch(static_cast<size_t>(num_residuals()));
+  return inner_->Evaluate(lin.data(), scratch.data(), jacobians);
+}
+
+bool WindowProblemOptions::IsValid(std::string* /*why*/) const { return true; }
+
+WindowProblem::WindowProblem(const WindowProblemOptions& options)
+    : options_(options), pose_manifold_(std::make_unique<PoseManifold>()) {
+  ceres::Problem::Options po;
+  po.enable_fast_removal = true;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_ = std::make_unique<ceres::Problem>(po);
+}
+
+void WindowProblem::AddBlock(double* block, int ambient_size, BlockManifold manifold) {
+  if (blocks_.count(block)) return;
+  CHECK(manifold != BlockManifold::kPose || ambient_size == 7);
+  problem_->AddParameterBlock(block, ambient_size);
+  if (manifold == BlockManifold::kPose) problem_->SetManifold(block, pose_manifold_.get());
+  BlockInfo info;
+  info.ambient_size = ambient_size;
+  info.manifold = manifold;
+  blocks_.emplace(block, std::move(info));
+}
+
+void WindowProblem::RemoveBlock(double* block) {
+  auto it = blocks_.find(block);
+  CHECK(it != blocks_.end()) << "unknown block";
+  const std::vector<FactorId> ids = it->second.factors;
+  for (FactorId id : ids) RemoveFactor(id);
+  problem_->RemoveParameterBlock(block);
+  blocks_.erase(block);
+}
+
+bool WindowProblem::HasBlock(const double* block) const { return blocks_.count(block) > 0; }
+
+void WindowProblem::SetBlockConstant(double* block, bool constant) {
+  CHECK(HasBlock(block));
+  if (constant) {
+    problem_->SetParameterBlockConstant(block);
+  } else {
+    problem_->SetParameterBlockVariable(block);
+  }
+}
+
+FactorId WindowProblem::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
+                                  ceres::LossFunction* loss, const std::vector<double*>& blocks,
+                                  const std::string& type) {
+  CHECK_EQ(cost->parameter_block_sizes().size(), blocks.size());
+  for (size_t k = 0; k < blocks.size(); ++k) {
+    CHECK(HasBlock(blocks[k])) << "factor '" << type << "' on a block not in the window";
+    CHECK_EQ(cost->parameter_block_sizes()[k], blocks_.at(blocks[k]).ambient_size);
+  }
+  WindowFactor f;
+  f.id = next_id_++;
+  f.type = type;
+  auto wrapped = std::make_unique<FejCostFunction>(std::move(cost));
+  f.cost = wrapped.get();
+  f.loss = loss;
+  f.blocks = blocks;
+  f.residual_id = problem_->AddResidualBlock(wrapped.release(), loss, blocks);
+  for (double* b : blocks) blocks_.at(b).factors.push_back(f.id);
+  ApplyLinearizationPoint(f);
+  const FactorId id = f.id;
+  factors_.emplace(id, std::move(f));
+  return id;
+}
+
+void WindowProblem::RemoveFactor(FactorId id) {
+  auto it = factors_.find(id);
+  CHECK(it != factors_.end()) << "unknown factor " << id;
+  problem_->RemoveResidualBlock(it->second.residual_id);
+  for (double* b : it->second.blocks) {
+    auto& list = blocks_.at(b).factors;
+    list.erase(std::remove(list.begin(), list.end(), id), list.end());
+  }
+  factors_.erase(it);
+}
+
+std::vector<FactorId> WindowProblem::FactorsOf(const double* block) const {
+  return blocks_.at(block).factors;
+}
+
+const WindowFactor& WindowProblem::factor(FactorId id) const { return factors_.at(id); }
+
+int WindowProblem::NumFactorsOfType(const std::string& type) const {
+  int n = 0;
+  for (const auto& [id, f] : factors_) n += f.type == type ? 1 : 0;
+  return n;
+}
+
+int WindowProblem::AmbientSize(const double* block) const { return blocks_.at(block).ambient_size; }
+int WindowProblem::TangentSize(const double* block) const {
+  const BlockInfo& b = blocks_.at(block);
+  return b.manifold == BlockManifold::kPose ? 6 : b.ambient_size;
+}
+BlockManifold WindowProblem::Manifold(const double* block) const {
+  return blocks_.at(block).manifold;
+}
+
+const Eigen::VectorXd* WindowProblem::LinearizationPoint(const double* block) const {
+  const BlockInfo& b = blocks_.at(block);
+  return b.x_lin.size() > 0 ? &b.x_lin : nullptr;
+}
+
+void WindowProblem::FreezeLinearizationPoint(double* block) {
+  BlockInfo& b = blocks_.at(block);
+  if (!options_.first_estimate_jacobians || b.x_lin.size() > 0) return;
+  b.x_lin = Eigen::Map<const Eigen::VectorXd>(block, b.ambient_size);
+  for (FactorId id : b.factors) ApplyLinearizationPoint(factors_.at(id));
+}
+
+void WindowProblem::ApplyLinearizationPoint(WindowFactor& f) {
+  if (!options_.first_estimate_jacobians || f.type == "prior") return;
+  for (size_t k = 0; k < f.blocks.size(); ++k) {
+    const BlockInfo& b = blocks_.at(f.blocks[k]);
+    if (b.x_lin.size() > 0) f.cost->SetLinearizationPoint(static_cast<int>(k), b.x_lin);
+  }
+}
+
+}  // namespace vikd
