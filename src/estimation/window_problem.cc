@@ -128,6 +128,17 @@ int WindowProblem::NumFactorsOfType(const std::string& type) const {
   return n;
 }
 
+std::map<std::string, double> WindowProblem::CostByType() const {
+  std::map<std::string, double> out;
+  for (const auto& [id, f] : factors_) {
+    double cost = 0.0;
+    if (problem_->EvaluateResidualBlock(f.residual_id, true, &cost, nullptr, nullptr)) {
+      out[f.type] += cost;
+    }
+  }
+  return out;
+}
+
 int WindowProblem::AmbientSize(const double* block) const { return blocks_.at(block).ambient_size; }
 int WindowProblem::TangentSize(const double* block) const {
   const BlockInfo& b = blocks_.at(block);
@@ -150,7 +161,7 @@ void WindowProblem::FreezeLinearizationPoint(double* block) {
 }
 
 void WindowProblem::ApplyLinearizationPoint(WindowFactor& f) {
-  if (!options_.first_estimate_jacobians || f.type == "prior") return;
+  if (!options_.first_estimate_jacobians || f.type == "prior" || f.type == "init_prior") return;
   for (size_t k = 0; k < f.blocks.size(); ++k) {
     const BlockInfo& b = blocks_.at(f.blocks[k]);
     if (b.x_lin.size() > 0) f.cost->SetLinearizationPoint(static_cast<int>(k), b.x_lin);

@@ -78,6 +78,8 @@ class WindowProblem {
   const WindowFactor& factor(FactorId id) const;
   int NumFactors() const { return static_cast<int>(factors_.size()); }
   int NumFactorsOfType(const std::string& type) const;
+  /// Σ ½‖r‖² (after robust losses) per factor type at the current estimate, for diagnostics.
+  std::map<std::string, double> CostByType() const;
 
   int AmbientSize(const double* block) const;
   int TangentSize(const double* block) const;

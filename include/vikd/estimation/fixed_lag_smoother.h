@@ -1,0 +1,127 @@
+// FixedLagSmoother: the paper's factor-graph estimator (FG-IK, FG-IKD, FG-VIK(D)), DESIGN §5.
+//
+// Nodes at a fixed rate (or on an external trigger), IMU preintegration and bias random-walk
+// factors between consecutive nodes, preintegrated leg odometry with velocity bias, plus any
+// FactorPlugin (learned displacement, vision). One persistent Ceres problem (WindowProblem) is
+// updated incrementally; nodes older than t_latest − lag leave through a Schur-complement prior
+// with first-estimate Jacobians (Marginalizer). Between updates the latest node is propagated
+// with the IMU (high-rate output). Divergence (non-finite values, out-of-bound speed/biases, a
+// failed solve) is reported and the window re-initialized from the last good state.
+//
+// The class only orchestrates: bookkeeping (NodeWindow), problem (WindowProblem), solving
+// (ceres::Solve with SolverOptions) and marginalization (Marginalizer) are separate classes.
+#pragma once
+
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vikd/estimation/factor_plugin.h"
+#include "vikd/estimation/marginalizer.h"
+#include "vikd/estimation/node_window.h"
+#include "vikd/estimation/smoother_options.h"
+#include "vikd/estimation/window_problem.h"
+#include "vikd/imu/imu_params.h"
+#include "vikd/imu/preintegration.h"
+#include "vikd/imu/propagator.h"
+#include "vikd/legs/leg_odometry.h"
+
+namespace vikd {
+
+struct SmootherStats {
+  int64_t updates = 0;
+  int64_t nodes = 0;
+  int64_t marginalized_nodes = 0;
+  int64_t imu_factors = 0;
+  int64_t leg_factors = 0;
+  int64_t leg_intervals_without_legs = 0;  // intervals skipped: too little leg coverage
+  int64_t reinitializations = 0;
+  int64_t failed_solves = 0;
+  int64_t imu_repropagations = 0;
+  std::vector<double> update_ms;    // wall time of each update (solve + marginalization)
+  std::vector<std::string> events;  // human-readable warnings (divergence, resets)
+};
+
+class FixedLagSmoother : public SmootherContext {
+ public:
+  FixedLagSmoother(const SmootherOptions& options, const ImuNoiseParams& imu_params);
+  ~FixedLagSmoother() override;
+
+  void AddPlugin(std::unique_ptr<FactorPlugin> plugin);
+
+  /// Starts the window at `state` (IMU frame) with the first-node prior of options.init. Used by
+  /// kGroundTruth initialization and tests; kStationary initializes itself from the IMU.
+  void InitializeFromState(const NavState& state);
+  bool initialized() const { return initialized_; }
+
+  /// Measurements, in non-decreasing time order across all Add* calls.
+  void AddImu(const ImuSample& sample);
+  void AddLegVelocity(const LegVelocityMeasurement& measurement);
+  /// External node trigger (camera keyframe) at time t (≤ the latest IMU time + one sample).
+  void RequestNode(Timestamp t_ns);
+
+  /// Moves the nodes still in the window to the final trajectory.
+  void Finish();
+
+  /// Per-node smoothed states: each node's estimate when it left the window (and after Finish,
+  /// the remaining window), IMU frame, time order.
+  const std::vector<NavState>& final_trajectory() const { return final_trajectory_; }
+  /// The latest node after each update (what an online user sees at node rate).
+  const std::vector<NavState>& online_trajectory() const { return online_trajectory_; }
+  /// Callback for the high-rate (IMU-rate) propagated state.
+  void SetHighRateCallback(std::function<void(const NavState&)> callback) {
+    high_rate_callback_ = std::move(callback);
+  }
+  std::vector<NavState> WindowStates() const;
+  const SmootherStats& stats() const { return stats_; }
+  const SmootherOptions& options() const { return options_; }
+
+  // SmootherContext
+  WindowProblem& problem() override { return *problem_; }
+  NodeWindow& nodes() override { return nodes_; }
+  const std::deque<ImuSample>& imu_history() const override { return imu_; }
+  bool OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) const override;
+  const ImuNoiseParams& imu_params() const override { return imu_params_; }
+
+ private:
+  struct ImuLink {
+    const Node* from = nullptr;
+    std::shared_ptr<ImuPreintegrator> preintegration;
+  };
+
+  void TryStationaryInit(const ImuSample& sample);
+  void AddNodeBlocks(Node& node);
+  void AddFirstNodePrior(Node& node);
+  void CreateNode(Timestamp t_ns);
+  void AddLegFactors(Node& from, Node& to);
+  void Update();
+  bool Diverged(std::string* why) const;
+  void Reset(const NavState& state, const std::string& why);
+  void MarginalizeOld();
+  void RepropagateImu();
+  void TrimBuffers();
+
+  SmootherOptions options_;
+  ImuNoiseParams imu_params_;
+  std::unique_ptr<WindowProblem> problem_;
+  Marginalizer marginalizer_;
+  NodeWindow nodes_;
+  std::vector<std::unique_ptr<FactorPlugin>> plugins_;
+  std::deque<ImuSample> imu_;
+  std::deque<LegVelocityMeasurement> legs_;
+  std::vector<ImuLink> imu_links_;
+  bool initialized_ = false;
+  Timestamp next_node_t_ = 0;
+  Timestamp node_period_ns_ = 0;
+  std::vector<Timestamp> requested_nodes_;
+  NavState last_good_;
+  ImuPropagator propagator_;
+  std::function<void(const NavState&)> high_rate_callback_;
+  std::vector<NavState> final_trajectory_;
+  std::vector<NavState> online_trajectory_;
+  SmootherStats stats_;
+};
+
+}  // namespace vikd

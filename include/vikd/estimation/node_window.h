@@ -1,0 +1,47 @@
+// NodeWindow: bookkeeping of the nodes in the sliding window (no Ceres, no solving).
+//
+// A node owns its Ceres parameter blocks (DESIGN §2): pose[7] = (p_W_I, q_W_I), velocity[3] =
+// v_W_I, imu_bias[6] = (b_a, b_g), leg_bias[3] = b_v. Nodes live in stable heap storage so
+// their block addresses stay valid while the window slides.
+#pragma once
+
+#include <deque>
+#include <memory>
+
+#include "vikd/core/types.h"
+
+namespace vikd {
+
+struct Node {
+  int64_t index = 0;  // running index since the (re-)start
+  Timestamp t_ns = 0;
+  double pose[7] = {0, 0, 0, 0, 0, 0, 1};
+  double velocity[3] = {0, 0, 0};
+  double imu_bias[6] = {0, 0, 0, 0, 0, 0};
+  double leg_bias[3] = {0, 0, 0};
+
+  NavState State() const;
+  void SetState(const NavState& s);
+};
+
+class NodeWindow {
+ public:
+  Node& Add(Timestamp t_ns);
+  void PopFront();
+  void Clear();
+  bool empty() const { return nodes_.empty(); }
+  int size() const { return static_cast<int>(nodes_.size()); }
+  Node& front() { return *nodes_.front(); }
+  Node& back() { return *nodes_.back(); }
+  const Node& back() const { return *nodes_.back(); }
+  Node& at(int i) { return *nodes_.at(static_cast<size_t>(i)); }
+  const Node& at(int i) const { return *nodes_.at(static_cast<size_t>(i)); }
+  /// The node whose time is within `tolerance_ns` of t, or nullptr.
+  Node* Find(Timestamp t_ns, Timestamp tolerance_ns);
+
+ private:
+  std::deque<std::unique_ptr<Node>> nodes_;
+  int64_t next_index_ = 0;
+};
+
+}  // namespace vikd

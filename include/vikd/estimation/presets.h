@@ -1,0 +1,24 @@
+// The paper's estimators as named presets (DESIGN §5) and the estimator configuration file.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "vikd/estimation/estimator_runner.h"
+
+namespace vikd {
+
+/// Every preset name vikd_run accepts, in the paper's order.
+const std::vector<std::string>& KnownPresets();
+/// Presets implemented in this build (the rest are rejected with a clear message).
+bool IsPresetImplemented(const std::string& name);
+
+/// Fills `config` for a preset. Returns false with a message listing the known presets for an
+/// unknown name, or saying what is missing for a preset this build does not implement.
+bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* why);
+
+/// Applies an estimator configuration YAML (keys mirror SmootherOptions; see
+/// docs/estimation.md) on top of `config`. Throws InputError naming file, line and field.
+void ApplyConfigYaml(const std::string& path, EstimatorConfig* config);
+
+}  // namespace vikd

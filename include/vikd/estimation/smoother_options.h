@@ -1,0 +1,83 @@
+// Options of the fixed-lag smoother (DESIGN §5). Plain structs with documented defaults.
+#pragma once
+
+#include <ceres/types.h>
+
+#include <string>
+
+#include "vikd/estimation/marginalizer.h"
+#include "vikd/estimation/window_problem.h"
+
+namespace vikd {
+
+struct SolverOptions {
+  /// SPARSE_NORMAL_CHOLESKY (SuiteSparse) is the fastest on the banded window Hessian;
+  /// DENSE_SCHUR / ITERATIVE_SCHUR were 4-8x slower on this graph shape.
+  ceres::LinearSolverType linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
+  ceres::TrustRegionStrategyType trust_region = ceres::LEVENBERG_MARQUARDT;
+  /// Warm-started from the previous window: a few Gauss-Newton-like steps suffice.
+  int max_iterations = 3;
+  /// LM's default radius (1e4) damps weakly observable yaw/bias directions when only a few
+  /// iterations run; a large radius makes the first step a Gauss-Newton step.
+  double initial_trust_region_radius = 1e8;
+  /// Wall-clock budget per solve [s]; 0 = none.
+  double max_time_s = 0.0;
+  int num_threads = 1;
+  bool IsValid(std::string* why) const;
+};
+
+struct InitOptions {
+  enum class Mode {
+    kStationary,   // gravity from the mean specific force, gyro bias from the mean rate
+    kGroundTruth,  // first pose and velocity from the ground truth (evaluation)
+  };
+  Mode mode = Mode::kStationary;
+  /// IMU span averaged by the stationary initializer [s].
+  double stationary_window_s = 0.5;
+  /// Stationarity test: std of the specific-force norm [m/s²] and mean gyro norm [rad/s].
+  double max_accel_std = 0.5;
+  double max_gyro_mean = 0.1;
+  /// First-node prior (DESIGN §5: yaw and position fixed by a prior on the first node).
+  double position_sigma_m = 1e-3;
+  double yaw_sigma_rad = 1e-3;
+  double tilt_sigma_rad = 0.02;
+  double velocity_sigma_mps = 0.05;
+  double accel_bias_sigma = 0.2;  // m/s²
+  double gyro_bias_sigma = 0.01;  // rad/s (around the stationary mean when kStationary)
+  double leg_bias_sigma = 0.1;    // m/s
+  bool IsValid(std::string* why) const;
+};
+
+struct SmootherOptions {
+  /// Fixed lag [s]: nodes older than t_latest − lag are marginalized.
+  double lag_s = 5.0;
+  /// Fixed node rate [Hz] when no external trigger (camera keyframe) creates nodes.
+  double node_rate_hz = 20.0;
+  /// Create nodes only on RequestNode() (e.g. camera keyframes) instead of at node_rate_hz.
+  bool external_node_trigger = false;
+  /// Use the leg-odometry factors (IK presets); off for IMU-only tests.
+  bool use_leg_odometry = true;
+  /// Leg-odometry velocity-bias random walk [m/s/√s] (Wisth et al.).
+  double leg_bias_random_walk = 0.02;
+  /// Added to every leg velocity covariance [m/s] (unmodelled foot compliance, timing).
+  double leg_velocity_sigma_floor = 0.02;
+  /// Robust loss (Huber, in whitened units) on the leg-odometry factors; 0 disables.
+  double leg_huber_threshold = 2.0;
+  /// A leg velocity older than this is not held over an interval [s].
+  double max_leg_hold_s = 0.1;
+  /// Leg factor only when leg velocities cover at least this fraction of an interval.
+  double min_leg_coverage = 0.5;
+  /// Divergence: any node beyond these bounds (or a failed solve, or NaN) resets the window.
+  double max_speed_mps = 15.0;
+  double max_accel_bias = 3.0;  // m/s²
+  double max_gyro_bias = 0.5;   // rad/s
+  /// Emit an IMU-propagated state for every IMU sample between updates (400 Hz output).
+  bool high_rate_output = true;
+  InitOptions init;
+  SolverOptions solver;
+  MarginalizationOptions marginalization;
+  WindowProblemOptions window;
+  bool IsValid(std::string* why) const;
+};
+
+}  // namespace vikd

@@ -1,0 +1,216 @@
+#include "vikd/estimation/estimator_runner.h"
+
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "vikd/core/error.h"
+#include "vikd/core/so3.h"
+#include "vikd/legs/robot_model.h"
+
+namespace vikd {
+namespace {
+
+ImuNoiseParams ImuParamsFrom(const ImuCalibration& c) {
+  ImuNoiseParams p;
+  p.gyroscope_noise_density = c.gyroscope_noise_density;
+  p.gyroscope_random_walk = c.gyroscope_random_walk;
+  p.accelerometer_noise_density = c.accelerometer_noise_density;
+  p.accelerometer_random_walk = c.accelerometer_random_walk;
+  return p;
+}
+
+PoseSample ToGroundTruthFrame(const NavState& s, const Eigen::Isometry3d& T_I_G) {
+  Eigen::Isometry3d T_W_I = Eigen::Isometry3d::Identity();
+  T_W_I.linear() = s.q_W_I.normalized().toRotationMatrix();
+  T_W_I.translation() = s.p_W_I;
+  const Eigen::Isometry3d T_W_G = T_W_I * T_I_G;
+  PoseSample out;
+  out.t_ns = s.t_ns;
+  out.p = T_W_G.translation();
+  out.q = Eigen::Quaterniond(T_W_G.linear()).normalized();
+  return out;
+}
+
+// Ground-truth pose of G at t (linear / slerp interpolation); false outside the span.
+bool GroundTruthAt(const std::vector<GroundTruthState>& gt, Timestamp t, Eigen::Isometry3d* T) {
+  auto it = std::lower_bound(gt.begin(), gt.end(), t,
+                             [](const GroundTruthState& g, Timestamp x) { return g.t_ns < x; });
+  if (it == gt.end() || it == gt.begin()) {
+    if (it != gt.end() && it->t_ns == t) {
+      T->linear() = it->q_W.toRotationMatrix();
+      T->translation() = it->p_W;
+      return true;
+    }
+    return false;
+  }
+  const GroundTruthState& b = *it;
+  const GroundTruthState& a = *std::prev(it);
+  const double u = DeltaSeconds(a.t_ns, t) / DeltaSeconds(a.t_ns, b.t_ns);
+  *T = Eigen::Isometry3d::Identity();
+  T->linear() = a.q_W.slerp(u, b.q_W).toRotationMatrix();
+  T->translation() = (1 - u) * a.p_W + u * b.p_W;
+  return true;
+}
+
+NavState GroundTruthInitialState(const Sequence& seq, const Eigen::Isometry3d& T_I_G,
+                                 Timestamp t0) {
+  const Eigen::Isometry3d T_G_I = T_I_G.inverse();
+  Eigen::Isometry3d T0, Ta, Tb;
+  const Timestamp h = FromSeconds(0.05);
+  if (!GroundTruthAt(seq.groundtruth, t0, &T0) || !GroundTruthAt(seq.groundtruth, t0 + h, &Tb)) {
+    throw InputError(seq.dir + "/groundtruth.csv", 0, "t_ns",
+                     "ground-truth initialization needs ground truth at the first IMU time");
+  }
+  if (!GroundTruthAt(seq.groundtruth, t0 - h, &Ta)) Ta = T0;
+  const Eigen::Isometry3d T_W_I0 = T0 * T_G_I;
+  const double span = (Ta.isApprox(T0) ? 1.0 : 2.0) * ToSeconds(h);
+  NavState s;
+  s.t_ns = t0;
+  s.p_W_I = T_W_I0.translation();
+  s.q_W_I = Eigen::Quaterniond(T_W_I0.linear()).normalized();
+  s.v_W_I = ((Tb * T_G_I).translation() - (Ta * T_G_I).translation()) / span;
+  return s;
+}
+
+}  // namespace
+
+bool EstimatorConfig::IsValid(std::string* why) const {
+  if (!smoother.IsValid(why)) return false;
+  if (use_displacement && model_path.empty()) {
+    if (why) *why = "use_displacement needs model_path";
+    return false;
+  }
+  if (!(displacement_rate_hz > 0)) {
+    if (why) *why = "displacement_rate_hz must be > 0";
+    return false;
+  }
+  return true;
+}
+
+Eigen::Isometry3d ImuToGroundTruthFrame(const Calibration& calibration) {
+  return calibration.imu.T_B_I.inverse() * calibration.T_B_G;
+}
+
+RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
+                       const ProgressCallback& progress) {
+  std::string why;
+  if (!config.IsValid(&why)) throw InputError("estimator configuration", 0, "", why);
+  if (seq.imu.size() < 2) throw InputError(seq.dir + "/imu.csv", 0, "", "needs IMU samples");
+  const Calibration& calib = seq.calibration;
+  const Eigen::Isometry3d T_I_G = ImuToGroundTruthFrame(calib);
+  const auto t_start = std::chrono::steady_clock::now();
+
+  RunResult result;
+  // Leg odometry (causal, per joint sample).
+  std::vector<LegVelocityMeasurement> leg_measurements;
+  if (config.smoother.use_leg_odometry) {
+    if (!calib.has_robot || !seq.HasJoints()) {
+      throw InputError(seq.dir, 0, "joints.csv",
+                       "preset " + config.preset + " needs leg kinematics (robot and joints.csv)");
+    }
+    const RobotModel robot =
+        RobotModel::FromUrdfFile(calib.robot.urdf, calib.robot.base_frame, calib.robot.feet);
+    LegOdometryRunOptions lo;
+    lo.odometry = config.leg_odometry;
+    lo.odometry.noise.joint_position = calib.joints.position_noise;
+    lo.odometry.noise.joint_velocity = calib.joints.velocity_noise;
+    lo.contact.touchdown_debounce_s = config.leg_touchdown_debounce_s;
+    lo.contact.impact_window_s = config.leg_impact_window_s;
+    if (seq.HasContacts()) {
+      if (calib.contacts.type == ContactCalibration::Type::kProbability) {
+        lo.contact.source = ContactOptions::Source::kProbability;
+        lo.contact.probability_threshold = calib.contacts.threshold;
+      } else {
+        lo.contact.source = ContactOptions::Source::kForce;
+        lo.contact.force_threshold_n = calib.contacts.threshold_n;
+        lo.contact.force_hysteresis_n = calib.contacts.hysteresis_n;
+      }
+    } else if (seq.joints.has_torque) {
+      lo.contact.source = ContactOptions::Source::kTorque;
+      lo.contact.force_threshold_n = calib.contacts.threshold_n;
+      lo.contact.force_hysteresis_n = calib.contacts.hysteresis_n;
+    } else {
+      throw InputError(seq.dir, 0, "contacts.csv",
+                       "leg odometry needs contacts.csv or tau_ columns in joints.csv");
+    }
+    // The ω×r term uses the gyro; its bias is taken from the first (stationary) half second.
+    Eigen::Vector3d w_mean = Eigen::Vector3d::Zero();
+    int n = 0;
+    const Timestamp t_init =
+        seq.imu.front().t_ns + FromSeconds(config.smoother.init.stationary_window_s);
+    for (const ImuSample& s : seq.imu) {
+      if (s.t_ns > t_init) break;
+      w_mean += s.gyro;
+      ++n;
+    }
+    if (config.smoother.init.mode == InitOptions::Mode::kStationary && n > 0) {
+      lo.gyro_bias = w_mean / n;
+    }
+    LegLogs logs;
+    logs.joint_names = &seq.joints.names;
+    logs.joints = &seq.joints.samples;
+    logs.contact_feet = &seq.contacts.feet;
+    logs.contacts = &seq.contacts.samples;
+    logs.imu = &seq.imu;
+    LegOdometryRun run = RunLegOdometry(robot, calib.imu.T_B_I, logs, lo);
+    leg_measurements = std::move(run.measurements);
+    result.leg_stats = run.stats;
+  }
+
+  ImuNoiseParams imu_params = ImuParamsFrom(calib.imu);
+  FixedLagSmoother smoother(config.smoother, imu_params);
+  for (auto& plugin : MakePlugins(config)) smoother.AddPlugin(std::move(plugin));
+  smoother.SetHighRateCallback(
+      [&](const NavState& s) { result.high_rate_G.push_back(ToGroundTruthFrame(s, T_I_G)); });
+  if (config.smoother.init.mode == InitOptions::Mode::kGroundTruth) {
+    if (!seq.HasGroundTruth()) {
+      throw InputError(seq.dir, 0, "groundtruth.csv",
+                       "ground-truth initialization needs groundtruth.csv");
+    }
+    Timestamp t0 = std::max(seq.imu.front().t_ns, seq.groundtruth.front().t_ns + FromSeconds(0.05));
+    auto it = std::lower_bound(seq.imu.begin(), seq.imu.end(), t0,
+                               [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
+    if (it == seq.imu.end()) throw InputError(seq.dir, 0, "groundtruth.csv", "no IMU overlap");
+    smoother.AddImu(*it);  // first sample: the node needs a sample at or before it
+    smoother.InitializeFromState(GroundTruthInitialState(seq, T_I_G, it->t_ns));
+    t0 = it->t_ns;
+  }
+
+  size_t leg_i = 0;
+  const Timestamp t_first = seq.imu.front().t_ns;
+  const double total = DeltaSeconds(t_first, seq.imu.back().t_ns);
+  int last_percent = -1;
+  for (const ImuSample& s : seq.imu) {
+    if (smoother.initialized() && !smoother.imu_history().empty() &&
+        s.t_ns <= smoother.imu_history().back().t_ns) {
+      continue;
+    }
+    while (leg_i < leg_measurements.size() && leg_measurements[leg_i].t_ns <= s.t_ns) {
+      smoother.AddLegVelocity(leg_measurements[leg_i++]);
+    }
+    smoother.AddImu(s);
+    if (progress) {
+      const int percent = static_cast<int>(100.0 * DeltaSeconds(t_first, s.t_ns) / total);
+      if (percent != last_percent) {
+        last_percent = percent;
+        progress(percent / 100.0);
+      }
+    }
+  }
+  smoother.Finish();
+  result.processing_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  result.duration_s = total;
+  result.final_I = smoother.final_trajectory();
+  result.online_I = smoother.online_trajectory();
+  for (const NavState& s : result.final_I) result.final_G.push_back(ToGroundTruthFrame(s, T_I_G));
+  for (const NavState& s : result.online_I) {
+    result.online_G.push_back(ToGroundTruthFrame(s, T_I_G));
+  }
+  result.stats = smoother.stats();
+  return result;
+}
+
+}  // namespace vikd

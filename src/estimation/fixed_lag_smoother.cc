@@ -1,0 +1,467 @@
+#include "vikd/estimation/fixed_lag_smoother.h"
+
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "vikd/core/so3.h"
+#include "vikd/factors/imu_bias_random_walk_factor.h"
+#include "vikd/factors/imu_factor.h"
+#include "vikd/factors/leg_bias_random_walk_factor.h"
+#include "vikd/factors/leg_odometry_factor.h"
+#include "vikd/factors/marginalization_prior_factor.h"
+#include "vikd/legs/leg_preintegration.h"
+
+namespace vikd {
+namespace {
+
+bool Fail(std::string* why, const std::string& msg) {
+  if (why != nullptr) *why = msg;
+  return false;
+}
+
+bool AllFinite(const double* x, int n) {
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(x[i])) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool SolverOptions::IsValid(std::string* why) const {
+  if (max_iterations < 1) return Fail(why, "solver.max_iterations must be >= 1");
+  if (!(initial_trust_region_radius > 0)) {
+    return Fail(why, "solver.initial_trust_region_radius must be > 0");
+  }
+  if (!(max_time_s >= 0)) return Fail(why, "solver.max_time_s must be >= 0");
+  if (num_threads < 1) return Fail(why, "solver.num_threads must be >= 1");
+  return true;
+}
+
+bool InitOptions::IsValid(std::string* why) const {
+  if (!(stationary_window_s > 0)) return Fail(why, "init.stationary_window_s must be > 0");
+  for (double s : {position_sigma_m, yaw_sigma_rad, tilt_sigma_rad, velocity_sigma_mps,
+                   accel_bias_sigma, gyro_bias_sigma, leg_bias_sigma}) {
+    if (!(s > 0) || !std::isfinite(s)) return Fail(why, "init sigmas must be finite and > 0");
+  }
+  return true;
+}
+
+bool SmootherOptions::IsValid(std::string* why) const {
+  if (!(lag_s > 0)) return Fail(why, "lag_s must be > 0");
+  if (!(node_rate_hz > 0 && node_rate_hz <= 1000)) {
+    return Fail(why, "node_rate_hz must be in (0, 1000]");
+  }
+  if (lag_s * node_rate_hz < 2) return Fail(why, "lag_s * node_rate_hz must be >= 2 nodes");
+  if (!(leg_bias_random_walk > 0)) return Fail(why, "leg_bias_random_walk must be > 0");
+  if (!(leg_velocity_sigma_floor >= 0)) return Fail(why, "leg_velocity_sigma_floor must be >= 0");
+  if (!(leg_huber_threshold >= 0)) return Fail(why, "leg_huber_threshold must be >= 0");
+  if (!(max_leg_hold_s > 0)) return Fail(why, "max_leg_hold_s must be > 0");
+  if (!(min_leg_coverage >= 0 && min_leg_coverage <= 1)) {
+    return Fail(why, "min_leg_coverage must be in [0, 1]");
+  }
+  if (!(max_speed_mps > 0 && max_accel_bias > 0 && max_gyro_bias > 0)) {
+    return Fail(why, "divergence bounds must be > 0");
+  }
+  return init.IsValid(why) && solver.IsValid(why) && marginalization.IsValid(why) &&
+         window.IsValid(why);
+}
+
+FixedLagSmoother::FixedLagSmoother(const SmootherOptions& options, const ImuNoiseParams& imu_params)
+    : options_(options),
+      imu_params_(imu_params),
+      problem_(std::make_unique<WindowProblem>(options.window)),
+      marginalizer_(options.marginalization),
+      propagator_(imu_params) {
+  std::string why;
+  CHECK(options_.IsValid(&why)) << why;
+  CHECK(imu_params_.IsValid(&why)) << why;
+  node_period_ns_ = FromSeconds(1.0 / options_.node_rate_hz);
+}
+
+FixedLagSmoother::~FixedLagSmoother() = default;
+
+void FixedLagSmoother::AddPlugin(std::unique_ptr<FactorPlugin> plugin) {
+  plugins_.push_back(std::move(plugin));
+}
+
+void FixedLagSmoother::AddNodeBlocks(Node& node) {
+  problem_->AddBlock(node.pose, 7, BlockManifold::kPose);
+  problem_->AddBlock(node.velocity, 3, BlockManifold::kEuclidean);
+  problem_->AddBlock(node.imu_bias, 6, BlockManifold::kEuclidean);
+  if (options_.use_leg_odometry) problem_->AddBlock(node.leg_bias, 3, BlockManifold::kEuclidean);
+}
+
+void FixedLagSmoother::AddFirstNodePrior(Node& node) {
+  const InitOptions& io = options_.init;
+  std::vector<PriorBlock> blocks;
+  std::vector<double*> ptrs;
+  auto add = [&](double* x, int n, BlockManifold m) {
+    PriorBlock b;
+    b.ambient_size = n;
+    b.tangent_size = m == BlockManifold::kPose ? 6 : n;
+    b.manifold = m;
+    b.x0 = Eigen::Map<const Eigen::VectorXd>(x, n);
+    blocks.push_back(b);
+    ptrs.push_back(x);
+  };
+  add(node.pose, 7, BlockManifold::kPose);
+  add(node.velocity, 3, BlockManifold::kEuclidean);
+  add(node.imu_bias, 6, BlockManifold::kEuclidean);
+  if (options_.use_leg_odometry) add(node.leg_bias, 3, BlockManifold::kEuclidean);
+  const int n = options_.use_leg_odometry ? 18 : 15;
+  Eigen::MatrixXd J0 = Eigen::MatrixXd::Zero(n, n);
+  J0.block<3, 3>(0, 0) = Eigen::Matrix3d::Identity() / io.position_sigma_m;
+  // The rotation tangent is in the body frame; the sigmas are for world tilt and yaw:
+  // Σ_body = Rᵀ Σ_world R, so Σ_body^-½ = Rᵀ Σ_world^-½ R.
+  const Eigen::Matrix3d R = node.State().q_W_I.toRotationMatrix();
+  const Eigen::Vector3d w_info(1.0 / io.tilt_sigma_rad, 1.0 / io.tilt_sigma_rad,
+                               1.0 / io.yaw_sigma_rad);
+  J0.block<3, 3>(3, 3) = R.transpose() * w_info.asDiagonal() * R;
+  J0.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() / io.velocity_sigma_mps;
+  J0.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() / io.accel_bias_sigma;
+  J0.block<3, 3>(12, 12) = Eigen::Matrix3d::Identity() / io.gyro_bias_sigma;
+  if (options_.use_leg_odometry) {
+    J0.block<3, 3>(15, 15) = Eigen::Matrix3d::Identity() / io.leg_bias_sigma;
+  }
+  problem_->AddFactor(
+      std::make_unique<MarginalizationPriorFactor>(std::move(blocks), J0, Eigen::VectorXd::Zero(n)),
+      nullptr, ptrs, "init_prior");
+}
+
+void FixedLagSmoother::InitializeFromState(const NavState& state) {
+  CHECK(nodes_.empty()) << "InitializeFromState on a running smoother";
+  Node& node = nodes_.Add(state.t_ns);
+  node.SetState(state);
+  AddNodeBlocks(node);
+  AddFirstNodePrior(node);
+  initialized_ = true;
+  last_good_ = node.State();
+  next_node_t_ = state.t_ns + node_period_ns_;
+  propagator_.Reset(last_good_);
+  ++stats_.nodes;
+}
+
+void FixedLagSmoother::TryStationaryInit(const ImuSample& sample) {
+  if (options_.init.mode != InitOptions::Mode::kStationary) return;
+  const Timestamp span = FromSeconds(options_.init.stationary_window_s);
+  if (sample.t_ns - imu_.front().t_ns < span) return;
+  Eigen::Vector3d a_mean = Eigen::Vector3d::Zero(), w_mean = Eigen::Vector3d::Zero();
+  for (const ImuSample& s : imu_) {
+    a_mean += s.accel;
+    w_mean += s.gyro;
+  }
+  a_mean /= static_cast<double>(imu_.size());
+  w_mean /= static_cast<double>(imu_.size());
+  double var = 0;
+  for (const ImuSample& s : imu_) var += std::pow(s.accel.norm() - a_mean.norm(), 2);
+  const double accel_std = std::sqrt(var / static_cast<double>(imu_.size()));
+  if (accel_std > options_.init.max_accel_std || w_mean.norm() > options_.init.max_gyro_mean) {
+    std::ostringstream os;
+    os << "stationary initialization: the IMU does not look stationary over the first "
+       << options_.init.stationary_window_s << " s (specific-force std " << accel_std
+       << " m/s², mean rate " << w_mean.norm() << " rad/s); initializing anyway";
+    stats_.events.push_back(os.str());
+    LOG(WARNING) << os.str();
+  }
+  // At rest R_W_I ã = −g_W = (0, 0, g): align the mean specific force with +z, yaw zero.
+  Eigen::Matrix3d R =
+      Eigen::Quaterniond::FromTwoVectors(a_mean, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  R = so3::Rz(-so3::Yaw(R)) * R;
+  NavState s;
+  s.t_ns = sample.t_ns;
+  s.q_W_I = Eigen::Quaterniond(R);
+  s.b_g = w_mean;
+  InitializeFromState(s);
+}
+
+void FixedLagSmoother::AddImu(const ImuSample& sample) {
+  CHECK(imu_.empty() || sample.t_ns > imu_.back().t_ns) << "IMU samples must increase in time";
+  imu_.push_back(sample);
+  for (auto& p : plugins_) p->OnImu(sample);
+  if (!initialized_) {
+    TryStationaryInit(sample);
+    return;
+  }
+  if (options_.external_node_trigger) {
+    std::sort(requested_nodes_.begin(), requested_nodes_.end());
+    while (!requested_nodes_.empty() && requested_nodes_.front() <= sample.t_ns) {
+      const Timestamp t = requested_nodes_.front();
+      requested_nodes_.erase(requested_nodes_.begin());
+      if (t > nodes_.back().t_ns) {
+        CreateNode(t);
+        Update();
+      }
+    }
+  } else {
+    while (sample.t_ns >= next_node_t_) {
+      CreateNode(next_node_t_);
+      next_node_t_ += node_period_ns_;
+      Update();
+    }
+  }
+  if (options_.high_rate_output && sample.t_ns > propagator_.t_ns()) {
+    propagator_.Propagate(sample);
+    if (high_rate_callback_) high_rate_callback_(propagator_.state());
+  }
+  TrimBuffers();
+}
+
+void FixedLagSmoother::AddLegVelocity(const LegVelocityMeasurement& measurement) {
+  if (!options_.use_leg_odometry) return;
+  if (!legs_.empty() && measurement.t_ns <= legs_.back().t_ns) return;  // duplicates ignored
+  if (!measurement.v_I.allFinite() || !measurement.cov.allFinite()) return;
+  legs_.push_back(measurement);
+}
+
+void FixedLagSmoother::RequestNode(Timestamp t_ns) { requested_nodes_.push_back(t_ns); }
+
+void FixedLagSmoother::CreateNode(Timestamp t_ns) {
+  Node& prev = nodes_.back();
+  const NavState s_prev = prev.State();
+  // The preintegrator needs samples bracketing [prev.t, t].
+  std::vector<ImuSample> span;
+  for (const ImuSample& s : imu_) {
+    if (s.t_ns < prev.t_ns && !span.empty()) span.clear();
+    span.push_back(s);
+    if (s.t_ns >= t_ns) break;
+  }
+  auto pre = std::make_shared<ImuPreintegrator>(imu_params_, s_prev.b_a, s_prev.b_g);
+  pre->Integrate(span, prev.t_ns, t_ns);
+  Node& node = nodes_.Add(t_ns);
+  NavState predicted = pre->Predict(s_prev);
+  predicted.b_v = s_prev.b_v;
+  node.SetState(predicted);
+  AddNodeBlocks(node);
+  Node& from = nodes_.at(nodes_.size() - 2);
+  problem_->AddFactor(std::make_unique<ImuFactor>(pre), nullptr,
+                      {from.pose, from.velocity, from.imu_bias, node.pose, node.velocity}, "imu");
+  problem_->AddFactor(std::make_unique<ImuBiasRandomWalkFactor>(imu_params_, pre->delta_t()),
+                      nullptr, {from.imu_bias, node.imu_bias}, "imu_bias");
+  imu_links_.push_back({&from, pre});
+  ++stats_.imu_factors;
+  if (options_.use_leg_odometry) AddLegFactors(from, node);
+  ++stats_.nodes;
+  for (auto& p : plugins_) p->OnNodeAdded(node, *this);
+}
+
+void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
+  const double dt_total = DeltaSeconds(from.t_ns, to.t_ns);
+  problem_->AddFactor(
+      std::make_unique<LegBiasRandomWalkFactor>(options_.leg_bias_random_walk, dt_total), nullptr,
+      {from.leg_bias, to.leg_bias}, "leg_bias");
+  const NavState s_from = from.State();
+  LegOdometryPreintegration pre(s_from.b_v, imu_params_.gyroscope_noise_density);
+  const Timestamp max_hold = FromSeconds(options_.max_leg_hold_s);
+  // Segments of [from, to] over which one leg velocity is held.
+  struct Segment {
+    const LegVelocityMeasurement* m;
+    Timestamp start, end;
+  };
+  std::vector<Segment> segments;
+  for (size_t k = 0; k < legs_.size(); ++k) {
+    const LegVelocityMeasurement& m = legs_[k];
+    if (m.t_ns >= to.t_ns) break;
+    const Timestamp next = k + 1 < legs_.size() ? legs_[k + 1].t_ns : m.t_ns + max_hold;
+    const Timestamp seg_start = std::max(m.t_ns, from.t_ns);
+    const Timestamp seg_end = std::min({next, m.t_ns + max_hold, to.t_ns});
+    if (seg_end > seg_start) segments.push_back({&m, seg_start, seg_end});
+  }
+  // The floor models errors that are correlated over an interval (foot compliance, timing), so
+  // it must not average out over the samples: per sample it is scaled by √n, which makes its
+  // contribution to the displacement covariance floor² · T² (T the covered time).
+  const double n_seg = static_cast<double>(std::max<size_t>(segments.size(), 1));
+  const Eigen::Matrix3d floor_cov =
+      n_seg * std::pow(options_.leg_velocity_sigma_floor, 2) * Eigen::Matrix3d::Identity();
+  double covered = 0.0;
+  auto imu_it = imu_.begin();
+  for (const Segment& seg : segments) {
+    while (std::next(imu_it) != imu_.end() && std::next(imu_it)->t_ns <= seg.start) ++imu_it;
+    const Eigen::Vector3d omega = imu_it->gyro - s_from.b_g;
+    const double dt = DeltaSeconds(seg.start, seg.end);
+    pre.Add(seg.m->v_I, seg.m->cov + floor_cov, omega, dt);
+    covered += dt;
+  }
+  if (pre.num_samples() == 0 || covered < options_.min_leg_coverage * dt_total) {
+    ++stats_.leg_intervals_without_legs;
+    return;
+  }
+  ceres::LossFunction* loss = options_.leg_huber_threshold > 0
+                                  ? new ceres::HuberLoss(options_.leg_huber_threshold)
+                                  : nullptr;
+  problem_->AddFactor(std::make_unique<LegOdometryFactor>(pre), loss,
+                      {from.pose, to.pose, from.leg_bias}, "leg_odometry");
+  ++stats_.leg_factors;
+}
+
+bool FixedLagSmoother::Diverged(std::string* why) const {
+  for (int i = 0; i < nodes_.size(); ++i) {
+    const Node& n = nodes_.at(i);
+    if (!AllFinite(n.pose, 7) || !AllFinite(n.velocity, 3) || !AllFinite(n.imu_bias, 6) ||
+        !AllFinite(n.leg_bias, 3)) {
+      return !Fail(why, "non-finite state");
+    }
+    const NavState s = n.State();
+    if (s.v_W_I.norm() > options_.max_speed_mps) {
+      return !Fail(why, "speed " + std::to_string(s.v_W_I.norm()) + " m/s out of bounds");
+    }
+    if (s.b_a.norm() > options_.max_accel_bias) {
+      return !Fail(why, "accelerometer bias " + std::to_string(s.b_a.norm()) + " out of bounds");
+    }
+    if (s.b_g.norm() > options_.max_gyro_bias) {
+      return !Fail(why, "gyroscope bias " + std::to_string(s.b_g.norm()) + " out of bounds");
+    }
+  }
+  return false;
+}
+
+void FixedLagSmoother::Update() {
+  const auto t0 = std::chrono::steady_clock::now();
+  ceres::Solver::Options so;
+  so.linear_solver_type = options_.solver.linear_solver;
+  so.trust_region_strategy_type = options_.solver.trust_region;
+  so.max_num_iterations = options_.solver.max_iterations;
+  so.initial_trust_region_radius = options_.solver.initial_trust_region_radius;
+  so.num_threads = options_.solver.num_threads;
+  if (options_.solver.max_time_s > 0) so.max_solver_time_in_seconds = options_.solver.max_time_s;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem_->problem(), &summary);
+  ++stats_.updates;
+  std::string why;
+  bool bad = false;
+  if (summary.termination_type == ceres::FAILURE) {
+    ++stats_.failed_solves;
+    why = "solver failure: " + summary.message;
+    bad = true;
+  } else {
+    bad = Diverged(&why);
+  }
+  if (bad) {
+    Reset(last_good_, why);
+  } else {
+    last_good_ = nodes_.back().State();
+    online_trajectory_.push_back(last_good_);
+    RepropagateImu();
+    MarginalizeOld();
+  }
+  // Restart the high-rate propagation from the new estimate with the samples after it.
+  propagator_.Reset(nodes_.back().State());
+  for (const ImuSample& s : imu_) {
+    if (s.t_ns > nodes_.back().t_ns) propagator_.Propagate(s);
+  }
+  stats_.update_ms.push_back(
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+}
+
+void FixedLagSmoother::RepropagateImu() {
+  for (ImuLink& link : imu_links_) {
+    const NavState s = link.from->State();
+    if (link.preintegration->RepropagateIfNeeded(s.b_a, s.b_g)) ++stats_.imu_repropagations;
+  }
+}
+
+void FixedLagSmoother::MarginalizeOld() {
+  const Timestamp lag_ns = FromSeconds(options_.lag_s);
+  while (nodes_.size() > 2 && nodes_.front().t_ns < nodes_.back().t_ns - lag_ns) {
+    Node& old = nodes_.front();
+    final_trajectory_.push_back(old.State());
+    std::vector<double*> leaving{old.pose, old.velocity, old.imu_bias};
+    if (options_.use_leg_odometry) leaving.push_back(old.leg_bias);
+    if (!marginalizer_.MarginalizeAndReplace(*problem_, leaving)) {
+      // Numerical failure: drop the node without a prior rather than corrupt the window.
+      const std::string msg = "marginalization failed; node dropped without a prior";
+      stats_.events.push_back(msg);
+      LOG(WARNING) << msg;
+      for (double* b : leaving) {
+        if (problem_->HasBlock(b)) problem_->RemoveBlock(b);
+      }
+    }
+    imu_links_.erase(std::remove_if(imu_links_.begin(), imu_links_.end(),
+                                    [&](const ImuLink& l) { return l.from == &old; }),
+                     imu_links_.end());
+    nodes_.PopFront();
+    ++stats_.marginalized_nodes;
+  }
+}
+
+void FixedLagSmoother::Reset(const NavState& state, const std::string& why) {
+  std::ostringstream os;
+  os << "divergence at t = " << ToSeconds(nodes_.back().t_ns) << " s (" << why
+     << "): re-initializing from the last good state";
+  stats_.events.push_back(os.str());
+  LOG(WARNING) << os.str();
+  ++stats_.reinitializations;
+  // Nodes leave without a prior: keep their last good estimates in the final trajectory.
+  const Timestamp t_restart = nodes_.back().t_ns;
+  for (int i = 0; i < nodes_.size() - 1; ++i) {
+    const NavState s = nodes_.at(i).State();
+    if (s.p_W_I.allFinite() && s.v_W_I.allFinite() && s.t_ns <= state.t_ns) {
+      final_trajectory_.push_back(s);
+    }
+  }
+  imu_links_.clear();
+  nodes_.Clear();
+  problem_ = std::make_unique<WindowProblem>(options_.window);
+  for (auto& p : plugins_) p->OnReset();
+  NavState restart = state;
+  restart.t_ns = t_restart;
+  InitializeFromState(restart);
+  --stats_.nodes;
+}
+
+void FixedLagSmoother::TrimBuffers() {
+  if (nodes_.empty()) return;
+  // Keep the IMU for the window plus one second (learned displacement input, OrientationAt).
+  const Timestamp keep_from = nodes_.front().t_ns - FromSeconds(1.5);
+  while (imu_.size() > 2 && imu_[1].t_ns < keep_from) imu_.pop_front();
+  const Timestamp legs_from = nodes_.back().t_ns;
+  while (legs_.size() > 1 && legs_[1].t_ns <= legs_from) legs_.pop_front();
+}
+
+void FixedLagSmoother::Finish() {
+  for (int i = 0; i < nodes_.size(); ++i) final_trajectory_.push_back(nodes_.at(i).State());
+  // Later nodes may repeat: keep the time order strictly increasing.
+  std::vector<NavState> out;
+  for (const NavState& s : final_trajectory_) {
+    if (out.empty() || s.t_ns > out.back().t_ns) out.push_back(s);
+  }
+  final_trajectory_ = std::move(out);
+}
+
+std::vector<NavState> FixedLagSmoother::WindowStates() const {
+  std::vector<NavState> out;
+  for (int i = 0; i < nodes_.size(); ++i) out.push_back(nodes_.at(i).State());
+  return out;
+}
+
+bool FixedLagSmoother::OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) const {
+  if (nodes_.empty() || t < nodes_.at(0).t_ns) return false;
+  int i = nodes_.size() - 1;
+  while (i > 0 && nodes_.at(i).t_ns > t) --i;
+  const NavState s = nodes_.at(i).State();
+  Eigen::Quaterniond q = s.q_W_I;
+  Timestamp t_prev = s.t_ns;
+  // Integrate the bias-corrected gyro (held per sample) from the node to t.
+  auto it = std::upper_bound(imu_.begin(), imu_.end(), t_prev,
+                             [](Timestamp a, const ImuSample& b) { return a < b.t_ns; });
+  if (it != imu_.begin()) --it;
+  for (; it != imu_.end() && t_prev < t; ++it) {
+    const auto next = std::next(it);
+    const Timestamp t_next = next == imu_.end() ? t : std::min(next->t_ns, t);
+    if (t_next <= t_prev) continue;
+    const Eigen::Vector3d w = it->gyro - s.b_g;
+    q = q * so3::ExpQuat(Eigen::Vector3d(w * DeltaSeconds(t_prev, t_next)));
+    t_prev = t_next;
+  }
+  if (t_prev < t) return false;
+  *q_W_I = q.normalized();
+  return true;
+}
+
+}  // namespace vikd

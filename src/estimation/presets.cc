@@ -1,0 +1,123 @@
+#include "vikd/estimation/presets.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include "vikd/core/error.h"
+#include "vikd/estimation/displacement_plugin.h"
+#include "vikd/io/yaml_utils.h"
+
+namespace vikd {
+
+const std::vector<std::string>& KnownPresets() {
+  static const std::vector<std::string> kPresets{"FG-IK",  "FG-IKD",  "FG-VIK", "FG-VIKD",
+                                                 "EKF-IK", "EKF-IKD", "EKF-ID"};
+  return kPresets;
+}
+
+bool IsPresetImplemented(const std::string& name) { return name == "FG-IK" || name == "FG-IKD"; }
+
+bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* why) {
+  const auto& known = KnownPresets();
+  if (std::find(known.begin(), known.end(), name) == known.end()) {
+    std::ostringstream os;
+    os << "unknown preset '" << name << "'; known presets:";
+    for (const auto& k : known) os << " " << k;
+    if (why) *why = os.str();
+    return false;
+  }
+  if (!IsPresetImplemented(name)) {
+    if (why) {
+      *why = "preset '" + name +
+             "' is not implemented in this build yet (vision front-end and EKF are pending; "
+             "implemented: FG-IK, FG-IKD)";
+    }
+    return false;
+  }
+  EstimatorConfig c;
+  c.preset = name;
+  c.smoother.node_rate_hz = 20.0;
+  c.smoother.lag_s = 5.0;
+  c.smoother.use_leg_odometry = true;
+  c.use_displacement = name == "FG-IKD";
+  *config = c;
+  return true;
+}
+
+std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& config) {
+  std::vector<std::unique_ptr<FactorPlugin>> plugins;
+  if (config.use_displacement) {
+    DisplacementNetworkOptions no;
+    no.model_path = config.model_path;
+    auto network = std::make_unique<DisplacementNetwork>(no);
+    DisplacementPluginOptions po;
+    po.rate_hz = config.displacement_rate_hz;
+    po.huber_threshold = config.displacement_huber;
+    plugins.push_back(std::make_unique<DisplacementPlugin>(std::move(network), po));
+  }
+  return plugins;
+}
+
+void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
+  const YAML::Node root = LoadYamlFile(path);
+  const YamlMap m(root, path);
+  SmootherOptions& s = config->smoother;
+  static const std::vector<std::string> kKeys{"lag_s",
+                                              "node_rate_hz",
+                                              "leg_bias_random_walk",
+                                              "leg_velocity_sigma_floor",
+                                              "leg_huber_threshold",
+                                              "max_iterations",
+                                              "initial_trust_region_radius",
+                                              "max_time_s",
+                                              "num_threads",
+                                              "init",
+                                              "first_estimate_jacobians",
+                                              "displacement_rate_hz",
+                                              "displacement_huber",
+                                              "linear_solver"};
+  for (const std::string& key : m.Keys()) {
+    if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
+      throw InputError(path, m.Line(key), key, "unknown configuration key");
+    }
+  }
+  s.lag_s = m.Optional<double>("lag_s", s.lag_s);
+  s.node_rate_hz = m.Optional<double>("node_rate_hz", s.node_rate_hz);
+  s.leg_bias_random_walk = m.Optional<double>("leg_bias_random_walk", s.leg_bias_random_walk);
+  s.leg_velocity_sigma_floor =
+      m.Optional<double>("leg_velocity_sigma_floor", s.leg_velocity_sigma_floor);
+  s.leg_huber_threshold = m.Optional<double>("leg_huber_threshold", s.leg_huber_threshold);
+  s.solver.max_iterations = m.Optional<int>("max_iterations", s.solver.max_iterations);
+  s.solver.initial_trust_region_radius =
+      m.Optional<double>("initial_trust_region_radius", s.solver.initial_trust_region_radius);
+  s.solver.max_time_s = m.Optional<double>("max_time_s", s.solver.max_time_s);
+  s.solver.num_threads = m.Optional<int>("num_threads", s.solver.num_threads);
+  s.window.first_estimate_jacobians =
+      m.Optional<bool>("first_estimate_jacobians", s.window.first_estimate_jacobians);
+  config->displacement_rate_hz =
+      m.Optional<double>("displacement_rate_hz", config->displacement_rate_hz);
+  config->displacement_huber = m.Optional<double>("displacement_huber", config->displacement_huber);
+  if (m.Has("linear_solver")) {
+    const std::string ls = m.Required<std::string>("linear_solver");
+    if (!ceres::StringToLinearSolverType(ls, &s.solver.linear_solver)) {
+      throw InputError(
+          path, m.Line("linear_solver"), "linear_solver",
+          "expected a Ceres linear solver name (e.g. SPARSE_NORMAL_CHOLESKY), got '" + ls + "'");
+    }
+  }
+  if (m.Has("init")) {
+    const std::string mode = m.Required<std::string>("init");
+    if (mode == "stationary") {
+      s.init.mode = InitOptions::Mode::kStationary;
+    } else if (mode == "groundtruth") {
+      s.init.mode = InitOptions::Mode::kGroundTruth;
+    } else {
+      throw InputError(path, m.Line("init"), "init",
+                       "expected 'stationary' or 'groundtruth', got '" + mode + "'");
+    }
+  }
+  std::string why;
+  if (!config->IsValid(&why)) throw InputError(path, 0, "", why);
+}
+
+}  // namespace vikd
