@@ -6,11 +6,10 @@
 // throws InputError naming the file, the field and what was expected.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
+#include <vector>
 
 namespace vikd {
 

@@ -50,6 +50,10 @@ struct FootEvent {
   double magnitude = 0.0;
 };
 
+/// Ground-truth quaternions with | |q| - 1 | above this are rejected; smaller deviations are
+/// normalized (deviations below 1e-12 are kept as written, so round trips are exact).
+constexpr double kGroundTruthQuaternionTolerance = 1e-3;
+
 struct ReadOptions {
   /// Largest accepted gap between consecutive IMU samples [s]; larger gaps are an error.
   double max_imu_gap_s = 0.5;
@@ -64,14 +68,14 @@ struct Sequence {
   std::string dir;  // absolute
   SequenceInfo info;
   Calibration calibration;
-  std::vector<ImuSample> imu;              // always present, strictly increasing
-  JointTable joints;                       // empty when joints.csv is absent
-  ContactTable contacts;                   // empty when contacts.csv is absent
-  std::vector<FeatureObservation> features;  // empty when features.csv is absent
-  std::vector<CameraFrame> images;         // all cameras, sorted by time
+  std::vector<ImuSample> imu;                 // always present, strictly increasing
+  JointTable joints;                          // empty when joints.csv is absent
+  ContactTable contacts;                      // empty when contacts.csv is absent
+  std::vector<FeatureObservation> features;   // empty when features.csv is absent
+  std::vector<CameraFrame> images;            // all cameras, sorted by time
   std::vector<GroundTruthState> groundtruth;  // empty when groundtruth.csv is absent
-  std::vector<TerrainInterval> terrain;    // optional (simulator)
-  std::vector<FootEvent> events;           // optional (simulator)
+  std::vector<TerrainInterval> terrain;       // optional (simulator)
+  std::vector<FootEvent> events;              // optional (simulator)
 
   bool HasJoints() const { return !joints.samples.empty(); }
   bool HasContacts() const { return !contacts.samples.empty(); }
@@ -93,15 +97,23 @@ ContactTable ReadContactsCsv(const std::string& path);
 std::vector<FeatureObservation> ReadFeaturesCsv(const std::string& path);
 std::vector<CameraFrame> ReadCameraCsv(const std::string& path, int camera_id);
 SequenceInfo ReadSequenceYaml(const std::string& path);
+std::vector<TerrainInterval> ReadTerrainCsv(const std::string& path);
+std::vector<FootEvent> ReadEventsCsv(const std::string& path);
 void WriteImuCsv(const std::vector<ImuSample>& imu, const std::string& path);
 void WriteGroundTruthCsv(const std::vector<GroundTruthState>& gt, const std::string& path);
 void WriteJointsCsv(const JointTable& joints, const std::string& path);
 void WriteContactsCsv(const ContactTable& contacts, const std::string& path);
 void WriteFeaturesCsv(const std::vector<FeatureObservation>& features, const std::string& path);
 void WriteSequenceYaml(const SequenceInfo& info, const std::string& path);
+/// Writes `#t_ns,filename` rows for the frames of one camera (file names only, no folders).
+void WriteCameraCsv(const std::vector<CameraFrame>& frames, const std::string& path);
+void WriteTerrainCsv(const std::vector<TerrainInterval>& terrain, const std::string& path);
+void WriteEventsCsv(const std::vector<FootEvent>& events, const std::string& path);
 
 /// Reads an EuRoC ASL folder (the one holding mav0/, or mav0 itself): imu0, cam0/cam1 and
-/// state_groundtruth_estimate0 when present, with sensor.yaml noise and T_BS. Throws InputError.
-Sequence ReadEurocAsl(const std::string& dir);
+/// state_groundtruth_estimate0 when present, with sensor.yaml noise and T_BS. B is EuRoC's body
+/// frame; the ground truth describes the IMU (groundtruth.frame: imu). Only `max_imu_gap_s` and
+/// `load_images` of the options apply. Throws InputError.
+Sequence ReadEurocAsl(const std::string& dir, const ReadOptions& options = {});
 
 }  // namespace vikd

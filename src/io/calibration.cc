@@ -1,0 +1,379 @@
+#include "vikd/io/calibration.h"
+
+#include <cmath>
+#include <filesystem>
+#include <optional>
+#include <set>
+
+#include "vikd/core/error.h"
+#include "vikd/io/csv.h"
+#include "vikd/io/yaml_utils.h"
+#include "vikd/legs/robot_model.h"
+
+namespace vikd {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool Fail(std::string* why, const std::string& what) {
+  if (why) *why = what;
+  return false;
+}
+
+bool PositiveFinite(double v) { return std::isfinite(v) && v > 0.0; }
+
+bool IsRotation(const Eigen::Matrix3d& R, double tolerance = 1e-6) {
+  return R.allFinite() &&
+         (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= tolerance &&
+         R.determinant() > 0.0;
+}
+
+bool IsRigid(const Eigen::Isometry3d& T) {
+  return IsRotation(T.linear()) && T.translation().allFinite() &&
+         T.matrix().row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-12);
+}
+
+// T_B_L of a URDF link that is rigidly attached to the base. `key` is the field naming it.
+Eigen::Isometry3d ResolveLink(const YamlMap& map, const std::string& key, const std::string& link,
+                              const RobotModel* model, const std::string& urdf,
+                              const std::string& alternative) {
+  if (model == nullptr) {
+    map.Fail(key, "the URDF link '" + link +
+                      "' cannot be resolved without a robot section (robot.urdf); give " +
+                      alternative + " instead");
+  }
+  if (!model->HasLink(link)) {
+    map.Fail(key, "expected a link of the URDF " + urdf + ", got '" + link + "' (unknown frame)");
+  }
+  bool moves = false;
+  const Eigen::Isometry3d T = model->LinkPoseAtZero(link, &moves);
+  if (moves) {
+    map.Fail(key, "expected a link rigidly attached to the base frame '" + model->base_frame() +
+                      "', got '" + link + "', which moves with joints; give " + alternative +
+                      " instead");
+  }
+  return T;
+}
+
+// Reads `frame` (URDF link) or `transform_key` (16 numbers); exactly one must be present.
+void ReadExtrinsic(const YamlMap& map, const std::string& transform_key, const RobotModel* model,
+                   const std::string& urdf, std::string* frame, Eigen::Isometry3d* T) {
+  const bool has_frame = map.Has("frame");
+  const bool has_T = map.Has(transform_key);
+  if (has_frame && has_T) {
+    map.Fail(transform_key,
+             "give either 'frame' (a URDF link) or '" + transform_key + "' (16 numbers), not both");
+  }
+  if (!has_frame && !has_T) {
+    map.FailMissing("frame", "a URDF link, or " + transform_key + ": 16 numbers, row-major");
+  }
+  if (has_frame) {
+    *frame = map.Required<std::string>("frame");
+    if (frame->empty()) map.Fail("frame", "expected a URDF link name, got an empty string");
+    *T = ResolveLink(map, "frame", *frame, model, urdf, transform_key + " (16 numbers, row-major)");
+  } else {
+    frame->clear();
+    *T = map.RequiredRigidTransform(transform_key);
+  }
+}
+
+}  // namespace
+
+bool RobotCalibration::IsValid(std::string* why) const {
+  if (urdf.empty()) return Fail(why, "robot.urdf is empty");
+  if (base_frame.empty()) return Fail(why, "robot.base_frame is empty");
+  if (feet.empty()) return Fail(why, "robot.feet is empty: expected at least one foot frame");
+  std::set<std::string> seen;
+  for (const std::string& foot : feet) {
+    if (foot.empty()) return Fail(why, "robot.feet has an empty name");
+    if (!seen.insert(foot).second) return Fail(why, "robot.feet lists '" + foot + "' twice");
+  }
+  return true;
+}
+
+bool ImuCalibration::IsValid(std::string* why) const {
+  if (!IsRigid(T_B_I)) return Fail(why, "imu.T_B_I is not a rigid transform");
+  if (!PositiveFinite(rate_hz)) return Fail(why, "imu.rate_hz must be positive");
+  if (!PositiveFinite(gyroscope_noise_density) || !PositiveFinite(gyroscope_random_walk) ||
+      !PositiveFinite(accelerometer_noise_density) || !PositiveFinite(accelerometer_random_walk)) {
+    return Fail(why, "imu noise densities and random walks must be positive and finite");
+  }
+  return true;
+}
+
+bool JointNoiseCalibration::IsValid(std::string* why) const {
+  if (!PositiveFinite(position_noise)) return Fail(why, "joints.position_noise must be positive");
+  if (!PositiveFinite(velocity_noise)) return Fail(why, "joints.velocity_noise must be positive");
+  return true;
+}
+
+bool ContactCalibration::IsValid(std::string* why) const {
+  if (type == Type::kProbability) {
+    if (!(threshold > 0.0 && threshold < 1.0)) {
+      return Fail(why, "contacts.threshold must be in (0, 1)");
+    }
+  } else {
+    if (!PositiveFinite(threshold_n)) return Fail(why, "contacts.threshold_n must be positive");
+    if (!(std::isfinite(hysteresis_n) && hysteresis_n >= 0.0)) {
+      return Fail(why, "contacts.hysteresis_n must be >= 0");
+    }
+  }
+  return true;
+}
+
+bool CameraCalibration::IsValid(std::string* why) const {
+  const std::string name = "camera " + std::to_string(id);
+  if (id < 0) return Fail(why, name + ": id must be >= 0");
+  if (model != "pinhole-radtan") return Fail(why, name + ": model must be pinhole-radtan");
+  if (width <= 0 || height <= 0) return Fail(why, name + ": resolution must be positive");
+  if (!PositiveFinite(fx) || !PositiveFinite(fy)) return Fail(why, name + ": fx, fy must be > 0");
+  if (!std::isfinite(cx) || !std::isfinite(cy)) return Fail(why, name + ": cx, cy not finite");
+  if (!distortion.allFinite()) return Fail(why, name + ": distortion not finite");
+  if (!PositiveFinite(pixel_noise)) return Fail(why, name + ": pixel_noise must be positive");
+  if (!IsRigid(T_B_C)) return Fail(why, name + ": T_B_C is not a rigid transform");
+  return true;
+}
+
+bool GroundTruthCalibration::IsValid(std::string* why) const {
+  if (frame.empty()) return Fail(why, "groundtruth.frame is empty");
+  return true;
+}
+
+bool Calibration::IsValid(std::string* why) const {
+  if (has_robot && !robot.IsValid(why)) return false;
+  if (!imu.IsValid(why) || !joints.IsValid(why) || !contacts.IsValid(why)) return false;
+  std::set<int> ids;
+  for (const CameraCalibration& camera : cameras) {
+    if (!camera.IsValid(why)) return false;
+    if (!ids.insert(camera.id).second) {
+      return Fail(why, "camera id " + std::to_string(camera.id) + " appears twice");
+    }
+  }
+  if (has_groundtruth && !groundtruth.IsValid(why)) return false;
+  if (!IsRigid(T_B_G)) return Fail(why, "T_B_G is not a rigid transform");
+  return true;
+}
+
+Calibration LoadCalibration(const std::string& path) {
+  const YAML::Node root = LoadYamlFile(path);
+  const YamlMap top(root, path);
+  top.RejectUnknownKeys({"robot", "imu", "joints", "contacts", "cameras", "groundtruth"});
+
+  Calibration calibration;
+  const fs::path absolute = fs::absolute(path);
+  calibration.path = absolute.lexically_normal().string();
+  const fs::path dir = absolute.parent_path();
+
+  std::optional<RobotModel> model;
+  if (const auto robot = top.OptionalMap("robot")) {
+    robot->RejectUnknownKeys({"urdf", "base_frame", "feet"});
+    calibration.has_robot = true;
+    const std::string urdf = robot->Required<std::string>("urdf");
+    if (urdf.empty()) robot->Fail("urdf", "expected a path to a URDF file, got an empty string");
+    fs::path urdf_path(urdf);
+    if (urdf_path.is_relative()) urdf_path = dir / urdf_path;
+    calibration.robot.urdf = fs::weakly_canonical(urdf_path).string();
+    if (!fs::is_regular_file(calibration.robot.urdf)) {
+      robot->Fail("urdf", "URDF file does not exist: " + calibration.robot.urdf +
+                              " (relative paths are relative to the calibration file's folder)");
+    }
+    calibration.robot.base_frame = robot->Required<std::string>("base_frame");
+    if (calibration.robot.base_frame.empty()) {
+      robot->Fail("base_frame", "expected a URDF link name, got an empty string");
+    }
+    calibration.robot.feet = robot->Required<std::vector<std::string>>("feet");
+    std::string why;
+    if (!calibration.robot.IsValid(&why)) robot->Fail("feet", why);
+    try {
+      model.emplace(RobotModel::FromUrdfFile(calibration.robot.urdf, calibration.robot.base_frame,
+                                             calibration.robot.feet));
+    } catch (const InputError& e) {
+      throw InputError(path, robot->Line("urdf"), robot->path(),
+                       std::string("cannot build the robot model: ") + e.what());
+    }
+  }
+  const RobotModel* robot_model = model ? &*model : nullptr;
+  const std::string& urdf = calibration.robot.urdf;
+
+  // imu (required): extrinsic, rate and the four Kalibr noise parameters have no defaults.
+  {
+    const YamlMap imu = top.RequiredMap("imu");
+    imu.RejectUnknownKeys({"frame", "T_B_I", "rate_hz", "gyroscope_noise_density",
+                           "gyroscope_random_walk", "accelerometer_noise_density",
+                           "accelerometer_random_walk"});
+    ImuCalibration& c = calibration.imu;
+    ReadExtrinsic(imu, "T_B_I", robot_model, urdf, &c.frame, &c.T_B_I);
+    c.rate_hz = imu.RequiredPositive("rate_hz");
+    c.gyroscope_noise_density = imu.RequiredPositive("gyroscope_noise_density");
+    c.gyroscope_random_walk = imu.RequiredPositive("gyroscope_random_walk");
+    c.accelerometer_noise_density = imu.RequiredPositive("accelerometer_noise_density");
+    c.accelerometer_random_walk = imu.RequiredPositive("accelerometer_random_walk");
+  }
+
+  // joints (optional, documented defaults).
+  if (const auto joints = top.OptionalMap("joints")) {
+    joints->RejectUnknownKeys({"position_noise", "velocity_noise"});
+    JointNoiseCalibration& c = calibration.joints;
+    c.position_noise = joints->OptionalPositive("position_noise", c.position_noise);
+    c.velocity_noise = joints->OptionalPositive("velocity_noise", c.velocity_noise);
+  }
+
+  // contacts (optional; when present the type is required, force thresholds too).
+  if (const auto contacts = top.OptionalMap("contacts")) {
+    ContactCalibration& c = calibration.contacts;
+    const std::string type = contacts->Required<std::string>("type");
+    if (type == "probability") {
+      contacts->RejectUnknownKeys({"type", "threshold"});
+      c.type = ContactCalibration::Type::kProbability;
+      c.threshold = contacts->Optional<double>("threshold", c.threshold);
+      if (!(c.threshold > 0.0 && c.threshold < 1.0)) {
+        contacts->Fail("threshold",
+                       "expected a probability in (0, 1), got " + FormatDouble(c.threshold));
+      }
+    } else if (type == "force") {
+      contacts->RejectUnknownKeys({"type", "threshold_n", "hysteresis_n"});
+      c.type = ContactCalibration::Type::kForce;
+      c.threshold_n = contacts->RequiredPositive("threshold_n");
+      c.hysteresis_n = contacts->Required<double>("hysteresis_n");
+      if (!(c.hysteresis_n >= 0.0)) {
+        contacts->Fail("hysteresis_n",
+                       "expected a number >= 0 [N], got " + FormatDouble(c.hysteresis_n));
+      }
+    } else {
+      contacts->Fail("type", "expected 'probability' or 'force', got '" + type + "'");
+    }
+  }
+
+  // cameras (optional list).
+  if (top.Has("cameras") && !top.node()["cameras"].IsNull()) {
+    std::set<int> ids;
+    for (const YamlMap& cam : top.RequiredMapList("cameras")) {
+      cam.RejectUnknownKeys({"id", "model", "resolution", "intrinsics", "distortion", "frame",
+                             "T_B_C", "pixel_noise"});
+      CameraCalibration c;
+      c.id = cam.Required<int>("id");
+      if (c.id < 0) cam.Fail("id", "expected an integer >= 0, got " + std::to_string(c.id));
+      if (!ids.insert(c.id).second) {
+        cam.Fail("id", "camera id " + std::to_string(c.id) + " appears twice");
+      }
+      c.model = cam.Required<std::string>("model");
+      if (c.model != "pinhole-radtan") {
+        cam.Fail("model", "expected 'pinhole-radtan', got '" + c.model + "'");
+      }
+      const std::vector<int> resolution = cam.RequiredFixedList<int>("resolution", 2);
+      c.width = resolution[0];
+      c.height = resolution[1];
+      if (c.width <= 0 || c.height <= 0) {
+        cam.Fail("resolution", "expected [width, height] > 0 [px]");
+      }
+      const std::vector<double> k = cam.RequiredFixedList<double>("intrinsics", 4);
+      c.fx = k[0];
+      c.fy = k[1];
+      c.cx = k[2];
+      c.cy = k[3];
+      if (!(c.fx > 0.0 && c.fy > 0.0)) {
+        cam.Fail("intrinsics", "expected [fx, fy, cx, cy] with fx, fy > 0 [px]");
+      }
+      const std::vector<double> d =
+          cam.OptionalFixedList<double>("distortion", 4, {0.0, 0.0, 0.0, 0.0});
+      c.distortion = Eigen::Vector4d(d[0], d[1], d[2], d[3]);
+      ReadExtrinsic(cam, "T_B_C", robot_model, urdf, &c.frame, &c.T_B_C);
+      c.pixel_noise = cam.OptionalPositive("pixel_noise", c.pixel_noise);
+      calibration.cameras.push_back(c);
+    }
+  }
+
+  // groundtruth (optional): which frame groundtruth.csv describes.
+  calibration.T_B_G.setIdentity();
+  if (const auto gt = top.OptionalMap("groundtruth")) {
+    gt->RejectUnknownKeys({"frame"});
+    calibration.has_groundtruth = true;
+    const std::string frame = gt->Required<std::string>("frame");
+    calibration.groundtruth.frame = frame;
+    if (frame.empty()) {
+      gt->Fail("frame", "expected 'base', 'imu' or a URDF link, got an empty string");
+    } else if (frame == "base" ||
+               (calibration.has_robot && frame == calibration.robot.base_frame)) {
+      calibration.T_B_G.setIdentity();
+    } else if (frame == "imu") {
+      calibration.T_B_G = calibration.imu.T_B_I;
+    } else {
+      calibration.T_B_G = ResolveLink(*gt, "frame", frame, robot_model, urdf, "'base' or 'imu'");
+    }
+  }
+
+  std::string why;
+  if (!calibration.IsValid(&why)) throw InputError(path, 0, "", why);
+  return calibration;
+}
+
+void WriteCalibration(const Calibration& calibration, const std::string& path) {
+  std::string why;
+  if (!calibration.IsValid(&why)) {
+    throw InputError(path, 0, "", "refusing to write an invalid calibration: " + why);
+  }
+  const fs::path out_dir = fs::absolute(path).parent_path();
+  std::string y = "# vikd calibration (DESIGN 4), written by vikd::WriteCalibration\n";
+  if (calibration.has_robot) {
+    const RobotCalibration& r = calibration.robot;
+    std::string urdf = r.urdf;
+    std::error_code ec;
+    const fs::path relative = fs::relative(fs::absolute(r.urdf), out_dir, ec);
+    if (!ec && !relative.empty()) urdf = relative.generic_string();
+    y += "robot:\n";
+    y += "  urdf: " + YamlQuoted(urdf) + "\n";
+    y += "  base_frame: " + YamlQuoted(r.base_frame) + "\n";
+    y += "  feet: " + YamlFlowList(r.feet) + "\n";
+  }
+  const ImuCalibration& imu = calibration.imu;
+  y += "imu:\n";
+  if (!imu.frame.empty()) {
+    y += "  frame: " + YamlQuoted(imu.frame) + "\n";
+  } else {
+    y += "  T_B_I: " + YamlFlowList(RowMajor(imu.T_B_I)) + "\n";
+  }
+  y += "  rate_hz: " + FormatDouble(imu.rate_hz) + "\n";
+  y += "  gyroscope_noise_density: " + FormatDouble(imu.gyroscope_noise_density) + "\n";
+  y += "  gyroscope_random_walk: " + FormatDouble(imu.gyroscope_random_walk) + "\n";
+  y += "  accelerometer_noise_density: " + FormatDouble(imu.accelerometer_noise_density) + "\n";
+  y += "  accelerometer_random_walk: " + FormatDouble(imu.accelerometer_random_walk) + "\n";
+  y += "joints:\n";
+  y += "  position_noise: " + FormatDouble(calibration.joints.position_noise) + "\n";
+  y += "  velocity_noise: " + FormatDouble(calibration.joints.velocity_noise) + "\n";
+  const ContactCalibration& contacts = calibration.contacts;
+  y += "contacts:\n";
+  if (contacts.type == ContactCalibration::Type::kProbability) {
+    y += "  type: probability\n";
+    y += "  threshold: " + FormatDouble(contacts.threshold) + "\n";
+  } else {
+    y += "  type: force\n";
+    y += "  threshold_n: " + FormatDouble(contacts.threshold_n) + "\n";
+    y += "  hysteresis_n: " + FormatDouble(contacts.hysteresis_n) + "\n";
+  }
+  if (!calibration.cameras.empty()) {
+    y += "cameras:\n";
+    for (const CameraCalibration& c : calibration.cameras) {
+      y += "  - id: " + std::to_string(c.id) + "\n";
+      y += "    model: " + YamlQuoted(c.model) + "\n";
+      y += "    resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+      y += "    intrinsics: " + YamlFlowList(std::vector<double>{c.fx, c.fy, c.cx, c.cy}) + "\n";
+      y += "    distortion: " +
+           YamlFlowList(std::vector<double>{c.distortion[0], c.distortion[1], c.distortion[2],
+                                            c.distortion[3]}) +
+           "\n";
+      if (!c.frame.empty()) {
+        y += "    frame: " + YamlQuoted(c.frame) + "\n";
+      } else {
+        y += "    T_B_C: " + YamlFlowList(RowMajor(c.T_B_C)) + "\n";
+      }
+      y += "    pixel_noise: " + FormatDouble(c.pixel_noise) + "\n";
+    }
+  }
+  if (calibration.has_groundtruth) {
+    y += "groundtruth:\n";
+    y += "  frame: " + YamlQuoted(calibration.groundtruth.frame) + "\n";
+  }
+  WriteTextFile(path, y);
+}
+
+}  // namespace vikd
