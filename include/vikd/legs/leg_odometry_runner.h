@@ -1,0 +1,61 @@
+// Batch leg odometry over whole logs: contact detection, time association of contacts and gyro
+// with the joint samples, then LegOdometry sample by sample. Used by tools, tests and estimators
+// that precompute the leg measurements of a sequence.
+//
+// Association (documented in docs/legs.md):
+//  - contacts: zero-order hold, the latest contact sample at or before the joint sample (a
+//    contact sample older than `max_contact_age_s` counts as no information: swing);
+//  - gyro: linear interpolation of the IMU samples around the joint sample, bias removed; joint
+//    samples outside the IMU time range are skipped;
+//  - kTorque contacts: the normal force from EstimateFootForce along "up", with up_I the
+//    low-passed accelerometer direction (quasi-static tilt; time constant `up_time_constant_s`),
+//    or the orientation from `R_W_B_at` when the caller has it.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "vikd/core/types.h"
+#include "vikd/legs/contact.h"
+#include "vikd/legs/leg_odometry.h"
+#include "vikd/legs/robot_model.h"
+
+namespace vikd {
+
+/// Non-owning views of a sequence's logs (the io module's JointTable / ContactTable columns).
+struct LegLogs {
+  const std::vector<std::string>* joint_names = nullptr;   // required
+  const std::vector<JointState>* joints = nullptr;         // required
+  const std::vector<std::string>* contact_feet = nullptr;  // needed unless ContactOptions::kTorque
+  const std::vector<ContactState>* contacts = nullptr;
+  const std::vector<ImuSample>* imu = nullptr;  // required (gyro)
+};
+
+struct LegOdometryRunOptions {
+  ContactOptions contact;
+  LegOdometryOptions odometry;
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();  // subtracted from the gyro [rad/s]
+  double max_contact_age_s = 0.1;
+  double up_time_constant_s = 0.5;
+  /// Optional base orientation for kTorque (e.g. from ground truth or an estimator).
+  std::function<Eigen::Matrix3d(Timestamp)> R_W_B_at;
+  bool IsValid(std::string* why) const;
+};
+
+/// Per joint sample: the contact states used (for inspection and tests).
+struct LegOdometryRun {
+  std::vector<LegVelocityMeasurement> measurements;
+  std::vector<Timestamp> sample_t_ns;             // joint samples processed
+  std::vector<std::vector<LegContact>> contacts;  // [sample][leg]
+  LegOdometryStats stats;
+};
+
+/// Throws InputError for missing logs or columns (naming the joint or foot); CHECK-fails on
+/// invalid options.
+LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& T_B_I,
+                              const LegLogs& logs, const LegOdometryRunOptions& options);
+
+}  // namespace vikd

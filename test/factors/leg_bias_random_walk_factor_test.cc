@@ -1,0 +1,65 @@
+#include "vikd/factors/leg_bias_random_walk_factor.h"
+
+#include <ceres/ceres.h>
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "vikd/core/error.h"
+
+namespace vikd {
+namespace {
+
+TEST(LegBiasRandomWalkFactorTest, GradientChecker) {
+  std::mt19937 rng(301);
+  std::normal_distribution<double> n01;
+  const LegBiasRandomWalkFactor factor(0.01, 0.05);
+  ceres::NumericDiffOptions options;
+  ceres::GradientChecker checker(
+      &factor, static_cast<const std::vector<const ceres::Manifold*>*>(nullptr), options);
+  for (int trial = 0; trial < 10; ++trial) {
+    double b_i[3], b_j[3];
+    for (int k = 0; k < 3; ++k) {
+      b_i[k] = 0.1 * n01(rng);
+      b_j[k] = 0.1 * n01(rng);
+    }
+    const double* blocks[2] = {b_i, b_j};
+    ceres::GradientChecker::ProbeResults results;
+    EXPECT_TRUE(checker.Probe(blocks, 1e-7, &results)) << results.error_log;
+  }
+}
+
+// Known value, zero at equal biases, and 0.5‖r‖² equal to the Problem's cost.
+TEST(LegBiasRandomWalkFactorTest, KnownValueAndWhitening) {
+  const double sigma = 0.02, dt = 0.25;
+  auto* factor = new LegBiasRandomWalkFactor(sigma, dt);
+  EXPECT_DOUBLE_EQ(factor->sqrt_information(), 1.0 / (sigma * std::sqrt(dt)));
+  double b_i[3] = {0.1, 0.2, 0.3}, b_j[3] = {0.1, 0.2, 0.3};
+  const double* blocks[2] = {b_i, b_j};
+  double r[3];
+  ASSERT_TRUE(factor->Evaluate(blocks, r, nullptr));
+  EXPECT_EQ(Eigen::Map<Eigen::Vector3d>(r).norm(), 0.0);
+  b_j[0] = 0.11;  // Δb = 0.01 over √0.25 · 0.02 = 0.01 → r = 1
+  ASSERT_TRUE(factor->Evaluate(blocks, r, nullptr));
+  EXPECT_NEAR(r[0], 1.0, 1e-12);
+  EXPECT_EQ(r[1], 0.0);
+  ceres::Problem problem;
+  problem.AddResidualBlock(factor, nullptr, b_i, b_j);
+  double cost = 0.0;
+  ASSERT_TRUE(
+      problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr));
+  EXPECT_NEAR(cost, 0.5 * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-12);
+}
+
+TEST(LegBiasRandomWalkFactorTest, BadParametersAreRejected) {
+  EXPECT_THROW(LegBiasRandomWalkFactor(0.0, 0.1), InputError);
+  EXPECT_THROW(LegBiasRandomWalkFactor(0.01, -0.1), InputError);
+  EXPECT_THROW(LegBiasRandomWalkFactor(std::nan(""), 0.1), InputError);
+}
+
+}  // namespace
+}  // namespace vikd
