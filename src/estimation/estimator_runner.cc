@@ -162,6 +162,16 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
   ImuNoiseParams imu_params = ImuParamsFrom(calib.imu);
   FixedLagSmoother smoother(config.smoother, imu_params);
   for (auto& plugin : MakePlugins(config)) smoother.AddPlugin(std::move(plugin));
+  if (!config.initial_guess.empty()) {
+    const std::vector<NavState>* guess = &config.initial_guess;
+    smoother.SetInitialGuess([guess](Timestamp t, NavState* s) {
+      auto it = std::lower_bound(guess->begin(), guess->end(), t - 1000000,
+                                 [](const NavState& a, Timestamp x) { return a.t_ns < x; });
+      if (it == guess->end() || std::llabs(it->t_ns - t) > 1000000) return false;
+      *s = *it;
+      return true;
+    });
+  }
   smoother.SetHighRateCallback(
       [&](const NavState& s) { result.high_rate_G.push_back(ToGroundTruthFrame(s, T_I_G)); });
   if (config.smoother.init.mode == InitOptions::Mode::kGroundTruth) {

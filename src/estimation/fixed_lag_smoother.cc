@@ -57,6 +57,7 @@ bool SmootherOptions::IsValid(std::string* why) const {
     return Fail(why, "node_rate_hz must be in (0, 1000]");
   }
   if (lag_s * node_rate_hz < 2) return Fail(why, "lag_s * node_rate_hz must be >= 2 nodes");
+  if (batch_max_iterations < 1) return Fail(why, "batch_max_iterations must be >= 1");
   if (!(leg_bias_random_walk > 0)) return Fail(why, "leg_bias_random_walk must be > 0");
   if (!(leg_velocity_sigma_floor >= 0)) return Fail(why, "leg_velocity_sigma_floor must be >= 0");
   if (!(leg_huber_threshold >= 0)) return Fail(why, "leg_huber_threshold must be >= 0");
@@ -235,6 +236,11 @@ void FixedLagSmoother::CreateNode(Timestamp t_ns) {
   Node& node = nodes_.Add(t_ns);
   NavState predicted = pre->Predict(s_prev);
   predicted.b_v = s_prev.b_v;
+  NavState guess;
+  if (initial_guess_ && initial_guess_(t_ns, &guess)) {
+    guess.t_ns = t_ns;
+    predicted = guess;
+  }
   node.SetState(predicted);
   AddNodeBlocks(node);
   Node& from = nodes_.at(nodes_.size() - 2);
@@ -320,6 +326,10 @@ bool FixedLagSmoother::Diverged(std::string* why) const {
 }
 
 void FixedLagSmoother::Update() {
+  if (options_.batch) {
+    last_good_ = nodes_.back().State();
+    return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   ceres::Solver::Options so;
   so.linear_solver_type = options_.solver.linear_solver;
@@ -425,6 +435,19 @@ void FixedLagSmoother::TrimBuffers() {
 }
 
 void FixedLagSmoother::Finish() {
+  if (options_.batch && nodes_.size() > 1) {
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    so.max_num_iterations = options_.batch_max_iterations;
+    so.num_threads = options_.solver.num_threads;
+    so.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem_->problem(), &summary);
+    if (summary.termination_type == ceres::FAILURE) {
+      stats_.events.push_back("batch solve failed: " + summary.message);
+    }
+    ++stats_.updates;
+  }
   for (int i = 0; i < nodes_.size(); ++i) final_trajectory_.push_back(nodes_.at(i).State());
   // Later nodes may repeat: keep the time order strictly increasing.
   std::vector<NavState> out;

@@ -50,6 +50,11 @@ class FixedLagSmoother : public SmootherContext {
   ~FixedLagSmoother() override;
 
   void AddPlugin(std::unique_ptr<FactorPlugin> plugin);
+  /// Initial values for new nodes (e.g. a previous run) instead of the IMU prediction. Returns
+  /// false when it has none for a time. Used by batch reference runs.
+  void SetInitialGuess(std::function<bool(Timestamp, NavState*)> guess) {
+    initial_guess_ = std::move(guess);
+  }
 
   /// Starts the window at `state` (IMU frame) with the first-node prior of options.init. Used by
   /// kGroundTruth initialization and tests; kStationary initializes itself from the IMU.
@@ -119,6 +124,7 @@ class FixedLagSmoother : public SmootherContext {
   NavState last_good_;
   ImuPropagator propagator_;
   std::function<void(const NavState&)> high_rate_callback_;
+  std::function<bool(Timestamp, NavState*)> initial_guess_;
   std::vector<NavState> final_trajectory_;
   std::vector<NavState> online_trajectory_;
   SmootherStats stats_;

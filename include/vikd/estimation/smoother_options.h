@@ -71,6 +71,10 @@ struct SmootherOptions {
   double max_speed_mps = 15.0;
   double max_accel_bias = 3.0;  // m/s²
   double max_gyro_bias = 0.5;   // rad/s
+  /// Full batch instead of fixed lag: no solve and no marginalization while running; Finish()
+  /// solves the whole graph with `batch_max_iterations`. Reference for consistency tests.
+  bool batch = false;
+  int batch_max_iterations = 100;
   /// Emit an IMU-propagated state for every IMU sample between updates (400 Hz output).
   bool high_rate_output = true;
   InitOptions init;
