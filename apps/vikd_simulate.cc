@@ -1,0 +1,174 @@
+// vikd_simulate: writes a simulated quadruped sequence (DESIGN §4 format) for one of the
+// paper's scenarios. See docs/simulator.md.
+//
+//   vikd_simulate --scenario=slippery --duration_s=30 --seed=1 --out=/tmp/slippery_30s
+#include <gflags/gflags.h>
+#include <glog/logging.h>
+
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "vikd/core/error.h"
+#include "vikd/io/sequence.h"
+#include "vikd/simulation/simulator.h"
+
+DEFINE_string(scenario, "flat", "flat | slippery | soft | obstacle | mine");
+DEFINE_double(duration_s, 120.0,
+              "sequence length [s] (default 120; 600 for --scenario=mine unless given)");
+DEFINE_int64(seed, 1, "random seed (0 .. 4294967295); the same seed gives identical files");
+DEFINE_string(out, "", "output sequence directory (required)");
+DEFINE_string(robot, VIKD_SOURCE_DIR "/data/robots/anymal_c_class.urdf", "robot URDF");
+DEFINE_string(gait, "trot", "trot | walk");
+DEFINE_bool(camera, true, "simulate camera 0 feature tracks (features.csv)");
+DEFINE_bool(noise, true, "sensor noise, biases, vibration, delays and outliers (false: exact)");
+DEFINE_bool(vibration, true, "touchdown vibration in the accelerometer and gyroscope");
+DEFINE_string(name, "", "sequence name (default <scenario>_<duration>s_seed<seed>)");
+DEFINE_bool(overwrite, false, "replace the sequence files of an existing output directory");
+DEFINE_string(base_frame, "base", "URDF base link");
+DEFINE_string(feet, "LF_FOOT,RF_FOOT,LH_FOOT,RH_FOOT", "comma-separated URDF foot frames");
+DEFINE_string(imu_frame, "imu_link", "URDF link of the IMU (empty: base origin)");
+DEFINE_string(camera_frame, "depth_camera_front_color_optical_frame", "URDF link of camera 0");
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* const kSequenceFiles[] = {"sequence.yaml",   "calibration.yaml", "imu.csv",
+                                      "joints.csv",      "contacts.csv",     "features.csv",
+                                      "groundtruth.csv", "terrain.csv",      "events.csv"};
+
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+int Fail(const std::string& message, int code = 1) {
+  std::cerr << "vikd_simulate: " << message << "\n";
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gflags::SetUsageMessage(
+      "writes a simulated quadruped sequence\n"
+      "  vikd_simulate --scenario=flat|slippery|soft|obstacle|mine --duration_s=120 --seed=1 "
+      "--out=DIR [--robot=URDF] [--gait=trot|walk] [--camera=true]");
+  // Recorded in sequence.yaml; the output location is left out so that the same seed gives the
+  // same files wherever they are written.
+  std::string command_line = "vikd_simulate";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--out" || arg == "-out") {
+      ++i;  // "--out DIR": skip the value too
+      continue;
+    }
+    if (arg.rfind("--out=", 0) == 0 || arg.rfind("-out=", 0) == 0 ||
+        arg.rfind("--overwrite", 0) == 0 || arg.rfind("-overwrite", 0) == 0) {
+      continue;
+    }
+    command_line += " " + arg;
+  }
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  google::InitGoogleLogging(argv[0]);
+  FLAGS_logtostderr = true;
+  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
+
+  vikd::sim::SimulatorOptions options;
+  if (!vikd::sim::ParseScenario(FLAGS_scenario, &options.scenario.scenario)) {
+    return Fail(
+        "--scenario: expected flat, slippery, soft, obstacle or mine, got '" + FLAGS_scenario + "'",
+        2);
+  }
+  if (!vikd::sim::ParseGait(FLAGS_gait, &options.scenario.gait.type)) {
+    return Fail("--gait: expected trot or walk, got '" + FLAGS_gait + "'", 2);
+  }
+  double duration = FLAGS_duration_s;
+  if (options.scenario.scenario == vikd::sim::Scenario::kMine &&
+      gflags::GetCommandLineFlagInfoOrDie("duration_s").is_default) {
+    duration = 600.0;
+  }
+  if (!std::isfinite(duration) || duration < 1.0 || duration > 86400.0) {
+    return Fail(
+        "--duration_s: expected a duration in [1, 86400] s, got " + std::to_string(duration), 2);
+  }
+  if (FLAGS_seed < 0 || FLAGS_seed > 4294967295LL) {
+    return Fail("--seed: expected 0 .. 4294967295, got " + std::to_string(FLAGS_seed), 2);
+  }
+  if (FLAGS_out.empty()) return Fail("--out: expected an output directory", 2);
+  if (!fs::is_regular_file(FLAGS_robot)) {
+    return Fail("--robot: no such URDF file: " + FLAGS_robot, 2);
+  }
+  options.scenario.duration_s = duration;
+  options.scenario.seed = static_cast<uint32_t>(FLAGS_seed);
+  options.urdf = FLAGS_robot;
+  options.base_frame = FLAGS_base_frame;
+  options.feet = SplitList(FLAGS_feet);
+  options.imu_frame = FLAGS_imu_frame;
+  options.camera_frame = FLAGS_camera_frame;
+  options.name = FLAGS_name;
+  options.command_line = command_line;
+  options.keep_sample_truth = false;
+  if (!FLAGS_noise) {
+    const bool camera = options.sensors.camera.enabled;
+    options.sensors = vikd::sim::SensorOptions::NoiseFree();
+    options.sensors.camera.enabled = camera;
+  }
+  options.sensors.camera.enabled = FLAGS_camera;
+  if (!FLAGS_vibration) options.sensors.imu.touchdown_vibration = false;
+  std::string why;
+  if (!options.IsValid(&why)) return Fail("invalid options: " + why, 2);
+
+  // Never mix the files of two runs: refuse a non-empty directory unless --overwrite.
+  std::error_code ec;
+  if (fs::exists(FLAGS_out, ec)) {
+    if (!fs::is_directory(FLAGS_out, ec)) {
+      return Fail("--out: " + FLAGS_out + " exists and is not a directory", 2);
+    }
+    if (!fs::is_empty(FLAGS_out, ec)) {
+      if (!FLAGS_overwrite) {
+        return Fail("--out: " + FLAGS_out +
+                        " is not empty; pass --overwrite=true to replace its sequence files",
+                    2);
+      }
+      for (const char* f : kSequenceFiles) fs::remove(fs::path(FLAGS_out) / f, ec);
+    }
+  }
+
+  try {
+    const vikd::sim::SimulationResult result = vikd::sim::Simulate(options);
+    vikd::WriteSequence(result.sequence, FLAGS_out);
+    const vikd::sim::SimulationStats& s = result.truth.stats;
+    std::printf(
+        "wrote %s: '%s', %.1f s, %zu IMU samples, %.1f m walked (max %.2f m/s), %d stances, "
+        "%d slips, %d sinks, %d standstills, ground %.2f..%.2f m, %lld features in %lld tracks, "
+        "%.1f s blackout, IK failures %d (max error %.1e m); simulated in %.2f s\n",
+        FLAGS_out.c_str(), result.sequence.info.name.c_str(), result.sequence.info.duration_s,
+        result.sequence.imu.size(), s.distance_m, s.max_speed_mps, s.num_stances, s.num_slips,
+        s.num_sinks, s.num_stands, s.min_height_m, s.max_height_m,
+        static_cast<long long>(s.num_features), static_cast<long long>(s.num_tracks), s.blackout_s,
+        s.ik_failures, s.max_ik_error_m, s.wall_time_s);
+    if (s.ik_failures > 0) {
+      std::fprintf(stderr,
+                   "vikd_simulate: warning: %d samples missed the IK tolerance (worst %.2e m); "
+                   "the kinematics of those samples are not exact\n",
+                   s.ik_failures, s.max_ik_error_m);
+    }
+  } catch (const vikd::InputError& e) {
+    return Fail(e.what());
+  } catch (const std::exception& e) {
+    return Fail(std::string("failed: ") + e.what());
+  }
+  return 0;
+}

@@ -1,0 +1,265 @@
+#include "vikd/simulation/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+namespace vikd {
+namespace sim {
+namespace {
+
+struct PathPoint {
+  Eigen::Vector2d p;
+  double heading;  // direction of travel (yaw when still)
+  double distance;
+};
+
+std::vector<PathPoint> PathOf(const MotionPlan& plan) {
+  std::vector<PathPoint> path(plan.size());
+  double d = 0.0;
+  for (int k = 0; k < plan.size(); ++k) {
+    const Eigen::Vector2d p = plan.pose[k].head<2>();
+    if (k > 0) d += (p - plan.pose[k - 1].head<2>()).norm();
+    const int a = std::max(0, k - 2), b = std::min(plan.size() - 1, k + 2);
+    const Eigen::Vector2d delta = plan.pose[b].head<2>() - plan.pose[a].head<2>();
+    const double heading =
+        delta.norm() > 1e-3 ? std::atan2(delta.y(), delta.x()) : plan.pose[k].z();
+    path[k] = {p, heading, d};
+  }
+  return path;
+}
+
+// Places things of mean length `mean_length` along the walked path so that about `fraction` of
+// the walked distance lies on them: N = round(fraction·L/mean_length) target distances, one per
+// stratum of the path, each moved forward along the path (up to 3 m) until `place` accepts it.
+template <typename PlaceFn>
+void PlaceAlongPath(const std::vector<PathPoint>& path, double mean_length, double fraction,
+                    Random* rng, PlaceFn place) {
+  if (fraction <= 0.0 || path.empty()) return;
+  const double length = path.back().distance;
+  if (length < 1.0) return;
+  const int n = std::max(1, static_cast<int>(std::round(fraction * length / mean_length)));
+  size_t k = 0;
+  for (int i = 0; i < n; ++i) {
+    const double target = (i + rng->Uniform(0.2, 0.8)) * length / n;
+    while (k < path.size() && path[k].distance < target) ++k;
+    for (size_t j = k; j < path.size() && path[j].distance < target + 3.0; j += 2) {
+      if (place(path[j])) {
+        k = j;
+        break;
+      }
+    }
+  }
+}
+
+void AddWall(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& inward,
+             double height, double density, int region, const TerrainMap& terrain, Random* rng,
+             std::vector<Landmark>* out) {
+  const double length = (b - a).norm();
+  const int n = static_cast<int>(std::round(density * length * height));
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d xy = a + rng->Uniform() * (b - a);
+    Landmark l;
+    l.p_W = Eigen::Vector3d(xy.x(), xy.y(), terrain.Height(xy) + rng->Uniform(0.0, height));
+    l.n_W = Eigen::Vector3d(inward.x(), inward.y(), 0.0).normalized();
+    l.region = region;
+    out->push_back(l);
+  }
+}
+
+}  // namespace
+
+Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const MotionPlan& plan,
+                 MineRoute route, Random* rng) {
+  Scene scene;
+  const TerrainOptions& to = o.terrain;
+  const std::vector<PathPoint> path = PathOf(plan);
+
+  if (o.scenario != Scenario::kMine) {
+    scene.has_room = true;
+    scene.room_length_m = o.motion.room_length_m;
+    scene.room_width_m = o.motion.room_width_m;
+    const double hx = 0.5 * scene.room_length_m - 0.3, hy = 0.5 * scene.room_width_m - 0.3;
+    std::vector<std::pair<Eigen::Vector2d, double>> placed;  // centre, radius
+    // The start area (the standing robot plus 0.7 m) stays rigid and flat.
+    auto covers_start = [&](auto contains) {
+      for (double x = -1.1; x <= 1.1; x += 0.55) {
+        for (double y = -1.0; y <= 1.0; y += 0.5) {
+          if (contains(Eigen::Vector2d(x, y))) return true;
+        }
+      }
+      return false;
+    };
+    auto free_spot = [&](const Eigen::Vector2d& c, double radius) {
+      if (std::abs(c.x()) + radius > hx || std::abs(c.y()) + radius > hy) return false;
+      for (const auto& [pc, pr] : placed) {
+        if ((pc - c).norm() < pr + radius + 0.5) return false;
+      }
+      return true;
+    };
+    if (o.scenario == Scenario::kSlippery || o.scenario == Scenario::kSoft) {
+      const TerrainType type =
+          o.scenario == Scenario::kSlippery ? TerrainType::kSlippery : TerrainType::kSoft;
+      const double mean_len = 0.5 * (to.min_patch_length_m + to.max_patch_length_m);
+      PlaceAlongPath(path, mean_len, to.perturbed_fraction, rng, [&](const PathPoint& pt) {
+        SurfacePatch patch;
+        patch.type = type;
+        patch.yaw = pt.heading;
+        patch.half_length = 0.5 * rng->Uniform(to.min_patch_length_m, to.max_patch_length_m);
+        patch.half_width = 0.5 * rng->Uniform(to.min_patch_width_m, to.max_patch_width_m);
+        const double radius = std::hypot(patch.half_length, patch.half_width);
+        const Eigen::Vector2d dir(std::cos(pt.heading), std::sin(pt.heading));
+        // Centred on the path point, or shifted along the path so it starts/ends there.
+        for (double shift : {0.0, 0.7, -0.7}) {
+          patch.center = pt.p + shift * patch.half_length * dir;
+          if (!free_spot(patch.center, radius)) continue;
+          if (covers_start([&](const Eigen::Vector2d& p) { return patch.Contains(p); })) continue;
+          placed.emplace_back(patch.center, radius);
+          scene.terrain.AddPatch(patch);
+          return true;
+        }
+        return false;
+      });
+    } else if (o.scenario == Scenario::kObstacle && to.max_elevation_m > 0.0) {
+      PlaceAlongPath(path, 4.0, to.perturbed_fraction, rng, [&](const PathPoint& pt) {
+        ElevationFeature f;
+        const bool stairs = rng->Bernoulli(0.4);
+        const double sign = rng->Bernoulli(0.8) ? 1.0 : -1.0;  // mostly climbs, some dips
+        const double h = rng->Uniform(std::min(0.1, to.max_elevation_m), to.max_elevation_m);
+        f.height = sign * h;
+        f.yaw = pt.heading;
+        f.plateau_length = rng->Uniform(1.0, 2.5);
+        f.half_width = rng->Uniform(0.8, 1.5);
+        f.side_run = h / std::tan(to.max_ramp_slope_rad);
+        if (stairs) {
+          f.kind = ElevationFeature::Kind::kStairs;
+          f.steps = std::max(1, static_cast<int>(std::ceil(h / to.max_step_rise_m)));
+          f.run = rng->Uniform(0.35, 0.6);
+        } else {
+          f.kind = ElevationFeature::Kind::kPlatform;
+          f.run = h / std::tan(rng->Uniform(0.5, 1.0) * to.max_ramp_slope_rad);
+        }
+        const double len = f.Length();
+        const Eigen::Vector2d dir(std::cos(f.yaw), std::sin(f.yaw));
+        f.origin = pt.p - 0.5 * len * dir;
+        const double radius = std::hypot(0.5 * len, f.half_width + f.side_run);
+        if (!free_spot(pt.p, radius)) return false;
+        if (covers_start([&](const Eigen::Vector2d& p) { return f.Height(p) != 0.0; })) {
+          return false;
+        }
+        placed.emplace_back(pt.p, radius);
+        scene.terrain.AddFeature(f);
+        return true;
+      });
+    }
+    // Landmarks: four walls (3 m high) and the floor (on the obstacles too).
+    const double X = 0.5 * scene.room_length_m, Y = 0.5 * scene.room_width_m;
+    const double wall_h = 3.0;
+    AddWall({-X, -Y}, {X, -Y}, {0, 1}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
+            &scene.landmarks);
+    AddWall({X, -Y}, {X, Y}, {-1, 0}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
+            &scene.landmarks);
+    AddWall({X, Y}, {-X, Y}, {0, -1}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
+            &scene.landmarks);
+    AddWall({-X, Y}, {-X, -Y}, {1, 0}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
+            &scene.landmarks);
+    const int n_floor = static_cast<int>(
+        std::round(cam.floor_landmark_density * scene.room_length_m * scene.room_width_m));
+    for (int i = 0; i < n_floor; ++i) {
+      const Eigen::Vector2d xy(rng->Uniform(-X, X), rng->Uniform(-Y, Y));
+      Landmark l;
+      l.p_W = Eigen::Vector3d(xy.x(), xy.y(), scene.terrain.Height(xy));
+      scene.landmarks.push_back(l);
+    }
+    return scene;
+  }
+
+  // ---- Mine ----
+  scene.route = std::move(route);
+  const MineRoute& r = scene.route;
+  const int n_seg = static_cast<int>(r.segments.size());
+  // Sloped floor: half-plane slopes on segments roughly along +x (crossed once).
+  for (int i = 1; i < n_seg; ++i) {
+    const MineRoute::Segment& g = r.segments[i];
+    const Eigen::Vector2d ab = g.b - g.a;
+    const double heading = std::atan2(ab.y(), ab.x());
+    if (std::abs(heading) > 35.0 * M_PI / 180.0 || !rng->Bernoulli(to.mine_slope_probability)) {
+      continue;
+    }
+    const double len = ab.norm();
+    ElevationFeature f;
+    f.kind = ElevationFeature::Kind::kSlope;
+    f.yaw = heading;
+    f.run = std::min(len - 4.0, rng->Uniform(5.0, 15.0));
+    if (f.run < 3.0) continue;
+    f.height = rng->Sign() * f.run * std::tan(rng->Uniform(0.3, 1.0) * to.mine_max_slope_rad);
+    f.origin = g.a + ab.normalized() * rng->Uniform(2.0, len - 2.0 - f.run);
+    scene.terrain.AddFeature(f);
+  }
+  // Dust patches across the passage.
+  const double length = r.Length();
+  const int n_dust = static_cast<int>(std::round(to.mine_dust_patches_per_100m * length / 100.0));
+  std::vector<double> at;
+  for (int i = 0; i < n_dust; ++i) at.push_back(rng->Uniform(8.0, std::max(8.0, length - 5.0)));
+  std::sort(at.begin(), at.end());
+  double last = -1e9;
+  for (double s : at) {
+    if (s - last < 8.0) continue;
+    int si = 0;
+    const Eigen::Vector2d c = r.PointAt(s, &si);
+    const MineRoute::Segment& g = r.segments[si];
+    SurfacePatch patch;
+    patch.type = TerrainType::kSlippery;
+    patch.center = c;
+    patch.yaw = std::atan2((g.b - g.a).y(), (g.b - g.a).x());
+    patch.half_length = rng->Uniform(1.0, 3.0);
+    patch.half_width = 0.5 * g.width;
+    scene.terrain.AddPatch(patch);
+    last = s;
+  }
+  // Landmarks on walls, floor and ceiling of every segment.
+  scene.landmarks_by_region.assign(n_seg, {});
+  for (int i = 0; i < n_seg; ++i) {
+    const MineRoute::Segment& g = r.segments[i];
+    const Eigen::Vector2d d = (g.b - g.a).normalized();
+    const Eigen::Vector2d left(-d.y(), d.x());
+    const double hw = 0.5 * g.width;
+    const Eigen::Vector2d a = g.a - hw * d, b = g.b + hw * d;
+    AddWall(a + hw * left, b + hw * left, -left, g.height, cam.wall_landmark_density, i,
+            scene.terrain, rng, &scene.landmarks);
+    AddWall(a - hw * left, b - hw * left, left, g.height, cam.wall_landmark_density, i,
+            scene.terrain, rng, &scene.landmarks);
+    const double len = (b - a).norm();
+    const int n_floor = static_cast<int>(std::round(cam.floor_landmark_density * len * g.width));
+    const int n_ceiling =
+        static_cast<int>(std::round(cam.ceiling_landmark_density * len * g.width));
+    for (int k = 0; k < n_floor + n_ceiling; ++k) {
+      const Eigen::Vector2d xy = a + rng->Uniform(0.0, len) * d + rng->Uniform(-hw, hw) * left;
+      Landmark l;
+      l.region = i;
+      const double floor_z = scene.terrain.Height(xy);
+      if (k < n_floor) {
+        l.p_W = Eigen::Vector3d(xy.x(), xy.y(), floor_z);
+      } else {
+        l.p_W = Eigen::Vector3d(xy.x(), xy.y(), floor_z + g.height);
+        l.n_W = -Eigen::Vector3d::UnitZ();
+      }
+      scene.landmarks.push_back(l);
+    }
+  }
+  for (int i = 0; i < static_cast<int>(scene.landmarks.size()); ++i) {
+    scene.landmarks_by_region[scene.landmarks[i].region].push_back(i);
+  }
+  // Visual blackouts.
+  double t = rng->Uniform(0.25, 0.5) * to.max_blackout_gap_s;
+  while (true) {
+    const double dur = rng->Uniform(to.min_blackout_s, to.max_blackout_s);
+    if (t + dur > o.duration_s - 5.0) break;
+    scene.blackouts.push_back({t, t + dur});
+    t += dur + rng->Uniform(to.min_blackout_gap_s, to.max_blackout_gap_s);
+  }
+  return scene;
+}
+
+}  // namespace sim
+}  // namespace vikd

@@ -1,0 +1,755 @@
+#include "vikd/simulation/simulator.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "test_paths.h"
+#include "vikd/core/error.h"
+#include "vikd/core/so3.h"
+#include "vikd/io/sequence.h"
+#include "vikd/legs/robot_model.h"
+#include "vikd/vision/camera_model.h"
+
+namespace vikd::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Urdf() { return vikd::testing::SourcePath("data/robots/anymal_c_class.urdf"); }
+
+SimulatorOptions Options(Scenario scenario, double duration, uint32_t seed, bool noise) {
+  SimulatorOptions o;
+  o.urdf = Urdf();
+  o.scenario.scenario = scenario;
+  o.scenario.duration_s = duration;
+  o.scenario.seed = seed;
+  if (!noise) {
+    o.sensors = SensorOptions::NoiseFree();
+    o.output.round = false;
+  }
+  return o;
+}
+
+RobotModel Robot(const Sequence& seq) {
+  return RobotModel::FromUrdfFile(Urdf(), seq.calibration.robot.base_frame,
+                                  seq.calibration.robot.feet);
+}
+
+// Foot position in W from joint angles and the ground-truth base pose.
+Eigen::Vector3d FootInWorld(const RobotModel& robot, const JointTable& table,
+                            const JointIndexMap& map, int leg, size_t k,
+                            const GroundTruthState& gt) {
+  const Eigen::VectorXd q = RobotModel::LegVector(map, leg, table.samples[k].q);
+  return gt.p_W + gt.q_W * robot.FootPosition(leg, q);
+}
+
+// ---------------------------------------------------------------------------------------------
+// IMU consistency
+
+struct NavError {
+  double position_m = 0.0;
+  double rotation_rad = 0.0;
+};
+
+// Integrates the IMU from the ground-truth state at sample `k0` for `n` samples and returns the
+// final error against the ground truth of the IMU frame. rk4: classical RK4 over pairs of
+// samples (h = 2 dt, the middle sample as the midpoint); otherwise the trapezoid/midpoint
+// scheme at the IMU rate.
+NavError IntegrateImu(const SimulationResult& r, size_t k0, size_t n, bool rk4) {
+  const Sequence& seq = r.sequence;
+  const Eigen::Matrix3d R_B_I = r.truth.T_B_I.linear();
+  const Eigen::Vector3d p_B_I = r.truth.T_B_I.translation();
+  const Eigen::Vector3d g(0, 0, -kGravity);
+  auto imu_state = [&](size_t k, Eigen::Vector3d* p, Eigen::Quaterniond* q, Eigen::Vector3d* v) {
+    const GroundTruthState& gt = seq.groundtruth[k];
+    const BaseState st = r.truth.gait.base.Evaluate(ToSeconds(gt.t_ns));
+    *p = gt.p_W + gt.q_W * p_B_I;
+    *q = gt.q_W * Eigen::Quaterniond(R_B_I);
+    *v = gt.v_W + gt.q_W * st.omega_B.cross(p_B_I);
+  };
+  Eigen::Vector3d p, v;
+  Eigen::Quaterniond q;
+  imu_state(k0, &p, &q, &v);
+  const double dt = DeltaSeconds(seq.imu[0].t_ns, seq.imu[1].t_ns);
+  auto deriv = [&](const Eigen::Quaterniond& qq, const Eigen::Vector3d& vv, size_t k,
+                   Eigen::Quaterniond* dq, Eigen::Vector3d* dv, Eigen::Vector3d* dp) {
+    const Eigen::Vector3d w = seq.imu[k].gyro - seq.groundtruth[k].b_g;
+    const Eigen::Vector3d a = seq.imu[k].accel - seq.groundtruth[k].b_a;
+    dq->coeffs() = (qq * Eigen::Quaterniond(0, 0.5 * w.x(), 0.5 * w.y(), 0.5 * w.z())).coeffs();
+    *dv = qq * a + g;
+    *dp = vv;
+  };
+  if (rk4) {
+    for (size_t k = k0; k + 2 <= k0 + n; k += 2) {
+      const double h = 2 * dt;
+      Eigen::Quaterniond q1, q2, q3, q4, qt;
+      Eigen::Vector3d v1, v2, v3, v4, p1, p2, p3, p4;
+      deriv(q, v, k, &q1, &v1, &p1);
+      qt.coeffs() = q.coeffs() + 0.5 * h * q1.coeffs();
+      deriv(qt, v + 0.5 * h * v1, k + 1, &q2, &v2, &p2);
+      qt.coeffs() = q.coeffs() + 0.5 * h * q2.coeffs();
+      deriv(qt, v + 0.5 * h * v2, k + 1, &q3, &v3, &p3);
+      qt.coeffs() = q.coeffs() + h * q3.coeffs();
+      deriv(qt, v + h * v3, k + 2, &q4, &v4, &p4);
+      q.coeffs() += h / 6 * (q1.coeffs() + 2 * q2.coeffs() + 2 * q3.coeffs() + q4.coeffs());
+      q.normalize();
+      p += h / 6 * (p1 + 2 * p2 + 2 * p3 + p4);
+      v += h / 6 * (v1 + 2 * v2 + 2 * v3 + v4);
+    }
+  } else {
+    for (size_t k = k0; k < k0 + n; ++k) {
+      const Eigen::Vector3d w0 = seq.imu[k].gyro - seq.groundtruth[k].b_g;
+      const Eigen::Vector3d w1 = seq.imu[k + 1].gyro - seq.groundtruth[k + 1].b_g;
+      const Eigen::Quaterniond q_next =
+          (q * so3::ExpQuat<double>(0.5 * (w0 + w1) * dt)).normalized();
+      const Eigen::Vector3d a0 = q * (seq.imu[k].accel - seq.groundtruth[k].b_a) + g;
+      const Eigen::Vector3d a1 = q_next * (seq.imu[k + 1].accel - seq.groundtruth[k + 1].b_a) + g;
+      p += v * dt + (2.0 * a0 + a1) / 6.0 * dt * dt;  // exact for linearly varying acceleration
+      v += 0.5 * (a0 + a1) * dt;
+      q = q_next;
+    }
+  }
+  Eigen::Vector3d p_ref, v_ref;
+  Eigen::Quaterniond q_ref;
+  imu_state(k0 + n, &p_ref, &q_ref, &v_ref);
+  NavError e;
+  e.position_m = (p - p_ref).norm();
+  e.rotation_rad = q.angularDistance(q_ref);
+  return e;
+}
+
+TEST(SimulatorTest, NoiseFreeImuIntegratesToTheGroundTruth) {
+  for (Scenario scenario : {Scenario::kFlat, Scenario::kObstacle}) {
+    SimulatorOptions o = Options(scenario, 32.0, 7, /*noise=*/false);
+    o.sensors.camera.enabled = false;
+    const SimulationResult r = Simulate(o);
+    ASSERT_EQ(r.truth.stats.ik_failures, 0);
+    EXPECT_GT(r.truth.stats.distance_m, 5.0);
+    // The IMU is off the base origin: the lever-arm terms matter.
+    ASSERT_GT(r.truth.T_B_I.translation().norm(), 0.05);
+    for (size_t k0 : {size_t{0}, size_t{400 * 20}}) {
+      const NavError rk4 = IntegrateImu(r, k0, 4000, true);
+      const NavError mid = IntegrateImu(r, k0, 4000, false);
+      EXPECT_LT(rk4.position_m, 1e-3) << ScenarioName(scenario) << " from sample " << k0;
+      EXPECT_LT(rk4.rotation_rad, 1e-5);
+      // The 400 Hz trapezoid/midpoint scheme is also enough for the 1 mm bound.
+      EXPECT_LT(mid.position_m, 1e-3) << ScenarioName(scenario) << " from sample " << k0;
+      RecordProperty(std::string(ScenarioName(scenario)) + "_rk4_mm_" + std::to_string(k0),
+                     std::to_string(rk4.position_m * 1e3));
+      RecordProperty(std::string(ScenarioName(scenario)) + "_mid_mm_" + std::to_string(k0),
+                     std::to_string(mid.position_m * 1e3));
+    }
+  }
+}
+
+TEST(SimulatorTest, GroundTruthDerivativesAreConsistent) {
+  SimulatorOptions o = Options(Scenario::kObstacle, 20.0, 3, false);
+  o.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(o);
+  const BaseTrajectory& base = r.truth.gait.base;
+  const double h = 1e-5;
+  for (double t = 0.5; t < 19.5; t += 0.377) {
+    const BaseState s = base.Evaluate(t), sp = base.Evaluate(t + h), sm = base.Evaluate(t - h);
+    EXPECT_LT((s.v_W_B - (sp.p_W_B - sm.p_W_B) / (2 * h)).norm(), 1e-7);
+    EXPECT_LT((s.a_W_B - (sp.v_W_B - sm.v_W_B) / (2 * h)).norm(), 1e-5);
+    const Eigen::Vector3d w_num = so3::Log<double>(sm.R_W_B.transpose() * sp.R_W_B) / (2 * h);
+    EXPECT_LT((s.omega_B - w_num).norm(), 1e-7);
+    EXPECT_LT((s.alpha_B - (sp.omega_B - sm.omega_B) / (2 * h)).norm(), 1e-5);
+  }
+  // C2: acceleration continuous across the spline knots.
+  for (int k = 10; k < 300; k += 7) {
+    const double t = r.truth.plan.KnotTime(k);
+    EXPECT_LT((base.Evaluate(t + 1e-9).a_W_B - base.Evaluate(t - 1e-9).a_W_B).norm(), 1e-5);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Feet and joints
+
+// Contiguous stance runs [a, b] of one leg from the per-sample truth flags.
+std::vector<std::pair<size_t, size_t>> StanceRuns(const std::vector<uint8_t>& flags) {
+  std::vector<std::pair<size_t, size_t>> runs;
+  for (size_t k = 0; k < flags.size();) {
+    if (!flags[k]) {
+      ++k;
+      continue;
+    }
+    size_t e = k;
+    while (e + 1 < flags.size() && flags[e + 1]) ++e;
+    runs.emplace_back(k, e);
+    k = e + 1;
+  }
+  return runs;
+}
+
+TEST(SimulatorTest, StanceFeetStayFixedOnFlatGroundAndJointRatesMatchAngles) {
+  SimulatorOptions o = Options(Scenario::kFlat, 20.0, 11, false);
+  o.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(o);
+  const Sequence& seq = r.sequence;
+  const RobotModel robot = Robot(seq);
+  const JointIndexMap map = robot.MapJoints(seq.joints.names);
+  ASSERT_EQ(r.truth.stats.ik_failures, 0);
+  EXPECT_LT(r.truth.stats.max_ik_error_m, 1e-9);
+  double worst = 0.0;
+  int stances = 0;
+  for (int leg = 0; leg < robot.NumLegs(); ++leg) {
+    for (const auto& [a, b] : StanceRuns(r.truth.in_stance[leg])) {
+      const Eigen::Vector3d p0 = FootInWorld(robot, seq.joints, map, leg, a, seq.groundtruth[a]);
+      EXPECT_NEAR(p0.z(), 0.0, 1e-6);  // on the floor
+      for (size_t k = a; k <= b; ++k) {
+        worst = std::max(
+            worst, (FootInWorld(robot, seq.joints, map, leg, k, seq.groundtruth[k]) - p0).norm());
+      }
+      ++stances;
+    }
+  }
+  EXPECT_GT(stances, 4 * 20);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_TRUE(seq.events.empty());
+
+  // Joint rates: J(q)·dq equals the foot velocity in B, and agree with differenced angles.
+  const double dt = 1.0 / o.sensors.imu.rate_hz;
+  double worst_rate = 0.0, worst_diff = 0.0;
+  for (size_t k = 1; k + 1 < seq.joints.samples.size(); k += 3) {
+    for (int leg = 0; leg < robot.NumLegs(); ++leg) {
+      const Eigen::VectorXd q = RobotModel::LegVector(map, leg, seq.joints.samples[k].q);
+      const Eigen::VectorXd dq = RobotModel::LegVector(map, leg, seq.joints.samples[k].dq);
+      const Eigen::VectorXd qp = RobotModel::LegVector(map, leg, seq.joints.samples[k + 1].q);
+      const Eigen::VectorXd qm = RobotModel::LegVector(map, leg, seq.joints.samples[k - 1].q);
+      worst_diff = std::max(worst_diff, ((qp - qm) / (2 * dt) - dq).cwiseAbs().maxCoeff());
+      Eigen::Matrix<double, 3, Eigen::Dynamic> J;
+      const Eigen::Vector3d p_B = robot.FootPosition(leg, q, &J);
+      const BaseState st = r.truth.gait.base.Evaluate(ToSeconds(seq.joints.samples[k].t_ns));
+      const Eigen::Vector3d v_B =
+          st.R_W_B.transpose() * (r.truth.feet_v_W[leg][k] - st.v_W_B) - st.omega_B.cross(p_B);
+      worst_rate = std::max(worst_rate, (J * dq - v_B).norm());
+    }
+  }
+  EXPECT_LT(worst_rate, 1e-9);
+  EXPECT_LT(worst_diff, 0.05);  // O(dt²) of central differences of smooth joint trajectories
+}
+
+// Max foot speed and displacement of one stance from FK + ground truth.
+struct StanceMotion {
+  double max_speed = 0.0;
+  Eigen::Vector3d displacement = Eigen::Vector3d::Zero();
+  double max_deviation_before = 0.0;  // before the event starts
+};
+
+StanceMotion MeasureStance(const RobotModel& robot, const Sequence& seq, const JointIndexMap& map,
+                           int leg, size_t a, size_t b, Timestamp event_start) {
+  StanceMotion m;
+  const double dt = DeltaSeconds(seq.imu[0].t_ns, seq.imu[1].t_ns);
+  const Eigen::Vector3d p0 = FootInWorld(robot, seq.joints, map, leg, a, seq.groundtruth[a]);
+  for (size_t k = a; k <= b; ++k) {
+    const Eigen::Vector3d p = FootInWorld(robot, seq.joints, map, leg, k, seq.groundtruth[k]);
+    if (seq.groundtruth[k].t_ns <= event_start) {
+      m.max_deviation_before = std::max(m.max_deviation_before, (p - p0).norm());
+    }
+    if (k > a && k < b) {
+      const Eigen::Vector3d pp =
+          FootInWorld(robot, seq.joints, map, leg, k + 1, seq.groundtruth[k + 1]);
+      const Eigen::Vector3d pm =
+          FootInWorld(robot, seq.joints, map, leg, k - 1, seq.groundtruth[k - 1]);
+      m.max_speed = std::max(m.max_speed, (pp - pm).norm() / (2 * dt));
+    }
+    m.displacement = p - p0;
+  }
+  return m;
+}
+
+void CheckPerturbations(Scenario scenario, const std::string& type) {
+  SimulatorOptions o = Options(scenario, 40.0, 5, false);
+  o.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(o);
+  const Sequence& seq = r.sequence;
+  const RobotModel robot = Robot(seq);
+  const JointIndexMap map = robot.MapJoints(seq.joints.names);
+  const TerrainOptions& to = o.scenario.terrain;
+  ASSERT_EQ(r.truth.stats.ik_failures, 0);
+  ASSERT_GT(seq.events.size(), 10u) << ScenarioName(scenario);
+  std::map<std::string, int> foot_index;
+  for (int l = 0; l < robot.NumLegs(); ++l) foot_index[robot.FootNames()[l]] = l;
+  const TerrainType patch_type = type == "slip" ? TerrainType::kSlippery : TerrainType::kSoft;
+  for (const FootEvent& e : seq.events) EXPECT_EQ(e.type, type);
+
+  int checked_events = 0, rigid_stances = 0;
+  for (int leg = 0; leg < robot.NumLegs(); ++leg) {
+    for (const auto& [a, b] : StanceRuns(r.truth.in_stance[leg])) {
+      const Timestamp ta = seq.groundtruth[a].t_ns, tb = seq.groundtruth[b].t_ns;
+      const FootEvent* event = nullptr;
+      for (const FootEvent& e : seq.events) {
+        if (foot_index[e.foot] == leg && e.t_start_ns <= tb && e.t_end_ns >= ta - 2500000) {
+          event = &e;
+        }
+      }
+      const StanceMotion m =
+          MeasureStance(robot, seq, map, leg, a, b, event ? event->t_start_ns : tb);
+      if (event == nullptr) {
+        // No event: the foot does not move in W.
+        EXPECT_LT(m.displacement.norm(), 1e-6);
+        EXPECT_LT(m.max_speed, 1e-3);
+        ++rigid_stances;
+        continue;
+      }
+      ++checked_events;
+      // The stance of the schedule (its exact foothold) that this run belongs to.
+      const Stance* stance = nullptr;
+      for (const Stance& s : r.truth.gait.schedules[leg].stances) {
+        if (s.t_td <= ToSeconds(ta) + 1e-9 && s.t_lo >= ToSeconds(tb) - 1e-9) stance = &s;
+      }
+      ASSERT_NE(stance, nullptr);
+      const Eigen::Vector3d moved =
+          FootInWorld(robot, seq.joints, map, leg, b, seq.groundtruth[b]) - stance->foothold_W;
+      const Eigen::Vector3d foot = r.truth.feet_W[leg][a];
+      const TerrainType where = r.truth.scene.terrain.TypeAt(foot.head<2>());
+      EXPECT_EQ(where, patch_type) << "event outside its patch at " << foot.transpose();
+      EXPECT_LT(m.max_deviation_before, 1e-6);
+      const double duration = DeltaSeconds(event->t_start_ns, event->t_end_ns);
+      if (type == "slip") {
+        EXPECT_GE(event->magnitude, to.min_slip_speed_mps);
+        EXPECT_LE(event->magnitude, to.max_slip_speed_mps);
+        EXPECT_GE(duration, to.min_slip_duration_s - 1e-6);
+        EXPECT_LE(duration, to.max_slip_duration_s + 1e-6);
+        // Peak speed as specified (sampling + differencing cost ~1 %), displacement v_p T / 2.
+        EXPECT_NEAR(m.max_speed, event->magnitude, 0.03 * event->magnitude);
+        EXPECT_NEAR(moved.head<2>().norm(), 0.5 * event->magnitude * duration, 1e-6);
+        EXPECT_LT(std::abs(moved.z()), 1e-6);
+      } else {
+        EXPECT_GE(event->magnitude, to.min_sink_m);
+        EXPECT_LE(event->magnitude, to.max_sink_m);
+        EXPECT_NEAR(moved.z(), -event->magnitude, 1e-6);
+        EXPECT_LT(moved.head<2>().norm(), 1e-6);
+      }
+    }
+  }
+  EXPECT_EQ(checked_events, static_cast<int>(seq.events.size()));
+  EXPECT_GT(rigid_stances, checked_events) << "the scenario mixes rigid and perturbed stretches";
+  // terrain.csv marks the patch stretches.
+  double patch_time = 0.0;
+  for (const TerrainInterval& ti : seq.terrain) {
+    if (ti.terrain == TerrainName(patch_type)) {
+      patch_time += DeltaSeconds(ti.t_start_ns, ti.t_end_ns);
+    }
+    for (const FootEvent& e : seq.events) {
+      if (e.t_start_ns >= ti.t_start_ns && e.t_start_ns < ti.t_end_ns) {
+        EXPECT_EQ(ti.terrain, TerrainName(patch_type))
+            << "event in a '" << ti.terrain << "' stretch";
+      }
+    }
+  }
+  EXPECT_GT(patch_time, 2.0);
+  EXPECT_LT(patch_time, 0.9 * o.scenario.duration_s);
+}
+
+TEST(SimulatorTest, SlipsHappenOnlyOnSlipperyPatchesWithTheSpecifiedSpeeds) {
+  CheckPerturbations(Scenario::kSlippery, "slip");
+}
+
+TEST(SimulatorTest, SinksHappenOnlyOnSoftPatchesWithTheSpecifiedDepths) {
+  CheckPerturbations(Scenario::kSoft, "sink");
+}
+
+TEST(SimulatorTest, ObstacleCourseChangesTheElevationWithoutFootEvents) {
+  SimulatorOptions o = Options(Scenario::kObstacle, 60.0, 2, false);
+  o.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(o);
+  EXPECT_TRUE(r.sequence.events.empty());
+  EXPECT_EQ(r.truth.stats.ik_failures, 0);
+  double z_min = 1e9, z_max = -1e9;
+  for (const GroundTruthState& g : r.sequence.groundtruth) {
+    z_min = std::min(z_min, g.p_W.z());
+    z_max = std::max(z_max, g.p_W.z());
+  }
+  EXPECT_GT(z_max - z_min, 0.08);
+  EXPECT_LE(r.truth.stats.max_height_m, o.scenario.terrain.max_elevation_m + 1e-9);
+  EXPECT_GE(r.truth.stats.min_height_m, -o.scenario.terrain.max_elevation_m - 1e-9);
+  bool ramp_or_step = false;
+  for (const TerrainInterval& ti : r.sequence.terrain) {
+    ramp_or_step |= ti.terrain == "ramp" || ti.terrain == "step";
+  }
+  EXPECT_TRUE(ramp_or_step);
+  // Feet on obstacles stand on the ground under them.
+  const Sequence& seq = r.sequence;
+  for (int leg = 0; leg < 4; ++leg) {
+    for (const auto& [a, b] : StanceRuns(r.truth.in_stance[leg])) {
+      const Eigen::Vector3d p = r.truth.feet_W[leg][(a + b) / 2];
+      EXPECT_NEAR(p.z(), r.truth.scene.terrain.Height(p.head<2>()), 1e-9);
+    }
+  }
+  (void)seq;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Gait variety
+
+TEST(SimulatorTest, GaitFrequencyAndSpeedVaryWithinTheirRanges) {
+  std::vector<double> freqs;
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    SimulatorOptions o = Options(Scenario::kFlat, 60.0, seed, true);
+    o.sensors.camera.enabled = false;
+    const SimulationResult r = Simulate(o);
+    const LegSchedule& lf = r.truth.gait.schedules[0];
+    int moving_cycles = 0;
+    double min_f = 1e9, max_f = 0.0;
+    auto near_stand = [&](double t) {
+      for (const StandWindow& w : r.truth.gait.stands) {
+        if (t > w.t_start - o.scenario.motion.gait_ramp_s - 1.5 &&
+            t < w.t_end + o.scenario.motion.gait_ramp_s + 1.5) {
+          return true;
+        }
+      }
+      return false;
+    };
+    for (size_t i = 1; i + 1 < lf.stances.size(); ++i) {
+      const double T = lf.stances[i + 1].t_td - lf.stances[i].t_td;
+      if (near_stand(lf.stances[i].t_td) || near_stand(lf.stances[i + 1].t_td)) continue;
+      const double f = 1.0 / T;
+      min_f = std::min(min_f, f);
+      max_f = std::max(max_f, f);
+      ++moving_cycles;
+    }
+    ASSERT_GT(moving_cycles, 30);
+    EXPECT_GE(min_f, 0.9 * o.scenario.gait.min_step_frequency_hz);
+    EXPECT_LE(max_f, 3.0 * 1.1);
+    EXPECT_GT(max_f - min_f, 0.2) << "the step frequency should vary over time";
+    freqs.push_back(min_f);
+    EXPECT_GT(r.truth.stats.max_speed_mps, 0.4);
+    EXPECT_LE(r.truth.stats.max_speed_mps, 1.0 + 1e-9);
+    EXPECT_GE(r.truth.stats.num_stands, 2);
+    // Trot: diagonal pairs touch down together (LF with RH), the other pair half a cycle later.
+    const LegSchedule& rh = r.truth.gait.schedules[3];
+    const double dphase = rh.stances[5].phase_td - lf.stances[5].phase_td;
+    EXPECT_NEAR(dphase - std::round(dphase), 0.0, 0.05);
+    const LegSchedule& rf = r.truth.gait.schedules[1];
+    const double dphase_rf = rf.stances[5].phase_td - lf.stances[5].phase_td;
+    EXPECT_NEAR(std::abs(dphase_rf - std::round(dphase_rf)), 0.5, 0.05);
+  }
+  EXPECT_NE(freqs[0], freqs[1]);
+}
+
+TEST(SimulatorTest, WalkGaitKeepsThreeFeetDown) {
+  SimulatorOptions o = Options(Scenario::kFlat, 30.0, 4, false);
+  o.scenario.gait.type = GaitType::kWalk;
+  o.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(o);
+  EXPECT_EQ(r.truth.stats.ik_failures, 0);
+  for (size_t k = 0; k < r.sequence.imu.size(); k += 5) {
+    int down = 0;
+    for (int leg = 0; leg < 4; ++leg) down += r.truth.in_stance[leg][k];
+    EXPECT_GE(down, 3) << "at t = " << ToSeconds(r.sequence.imu[k].t_ns);
+  }
+  EXPECT_LE(r.truth.stats.max_speed_mps, 0.6 + 1e-9);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sensors
+
+TEST(SimulatorTest, ImuNoiseAndBiasFollowTheKalibrDensities) {
+  SimulatorOptions o = Options(Scenario::kFlat, 10.0, 9, true);
+  o.sensors.camera.enabled = false;
+  o.output.round = false;
+  const SimulationResult r = Simulate(o);
+  const Sequence& seq = r.sequence;
+  // Initial standstill (2 s): the gyro reads bias + white noise.
+  const ImuSimOptions& io = o.sensors.imu;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), var = Eigen::Vector3d::Zero();
+  const int n = 700;
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d e = seq.imu[k].gyro - r.truth.imu[k].gyro - seq.groundtruth[k].b_g;
+    mean += e / n;
+    var += e.cwiseProduct(e) / n;
+  }
+  const double sigma = io.gyroscope_noise_density * std::sqrt(io.rate_hz);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(std::sqrt(var[i]), sigma, 0.12 * sigma);
+    EXPECT_NEAR(mean[i], 0.0, 4.0 * sigma / std::sqrt(n));
+  }
+  const double bg = seq.groundtruth[0].b_g.norm(), ba = seq.groundtruth[0].b_a.norm();
+  EXPECT_GE(bg, io.min_gyro_bias);
+  EXPECT_LE(bg, io.max_gyro_bias);
+  EXPECT_GE(ba, io.min_accel_bias);
+  EXPECT_LE(ba, io.max_accel_bias);
+  // Bias random walk: the bias moves, by about random_walk·√T.
+  const double drift = (seq.groundtruth.back().b_a - seq.groundtruth[0].b_a).norm();
+  EXPECT_GT(drift, 0.0);
+  EXPECT_LT(drift, 6.0 * io.accelerometer_random_walk * std::sqrt(10.0));
+}
+
+TEST(SimulatorTest, TouchdownVibrationDecaysAfterTouchdowns) {
+  SimulatorOptions o = Options(Scenario::kFlat, 12.0, 9, false);
+  o.sensors.imu.touchdown_vibration = true;
+  o.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(o);
+  std::vector<double> touchdowns;
+  for (const LegSchedule& s : r.truth.gait.schedules) {
+    for (size_t i = 1; i < s.stances.size(); ++i) touchdowns.push_back(s.stances[i].t_td);
+  }
+  const ImuSimOptions& io = o.sensors.imu;
+  double max_far = 0.0, max_near = 0.0;
+  for (size_t k = 0; k < r.sequence.imu.size(); ++k) {
+    const double t = ToSeconds(r.sequence.imu[k].t_ns);
+    const double e = (r.sequence.imu[k].accel - r.truth.imu[k].accel).norm();
+    double since = 1e9;
+    for (double td : touchdowns) {
+      if (td <= t) since = std::min(since, t - td);
+    }
+    if (since > 8.0 * io.vibration_max_decay_s) {
+      max_far = std::max(max_far, e);
+    } else {
+      max_near = std::max(max_near, e);
+    }
+  }
+  EXPECT_LT(max_far, 1e-12);
+  EXPECT_GT(max_near, 0.5 * io.vibration_min_amplitude);
+  EXPECT_LT(max_near, 4.0 * io.vibration_max_amplitude);
+}
+
+TEST(SimulatorTest, ContactProbabilityFollowsStanceWithDelays) {
+  SimulatorOptions exact = Options(Scenario::kFlat, 15.0, 6, false);
+  exact.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(exact);
+  auto near_edge = [&](int leg, double t) {
+    for (const Stance& s : r.truth.gait.schedules[leg].stances) {
+      if (std::abs(t - s.t_td) < 1e-4 || std::abs(t - s.t_lo) < 1e-4) return true;
+    }
+    return false;
+  };
+  for (size_t k = 0; k < r.sequence.contacts.samples.size(); ++k) {
+    for (int leg = 0; leg < 4; ++leg) {
+      if (near_edge(leg, ToSeconds(r.sequence.contacts.samples[k].t_ns))) continue;
+      const double p = r.sequence.contacts.samples[k].values[leg];
+      if (r.truth.in_stance[leg][k]) {
+        EXPECT_GT(p, 0.9) << k;
+      } else {
+        EXPECT_LT(p, 0.1) << k;
+      }
+    }
+  }
+  // With the default model, touchdowns are detected 10–30 ms late.
+  SimulatorOptions noisy = Options(Scenario::kFlat, 15.0, 6, true);
+  noisy.sensors.camera.enabled = false;
+  noisy.sensors.contacts.false_contact_probability = 0.0;
+  noisy.sensors.contacts.dropout_probability = 0.0;
+  const SimulationResult n = Simulate(noisy);
+  int checked = 0;
+  for (int leg = 0; leg < 4; ++leg) {
+    const std::vector<uint8_t>& st = n.truth.in_stance[leg];
+    for (size_t k = 1; k + 20 < st.size(); ++k) {
+      if (!(st[k] && !st[k - 1])) continue;
+      size_t d = k;
+      while (d < k + 20 && n.sequence.contacts.samples[d].values[leg] < 0.5) ++d;
+      const double delay =
+          DeltaSeconds(n.sequence.contacts.samples[k].t_ns, n.sequence.contacts.samples[d].t_ns);
+      EXPECT_GE(delay, 0.0075);
+      EXPECT_LE(delay, 0.0325);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 40);
+}
+
+TEST(SimulatorTest, FeaturesAreExactProjectionsOfTheLandmarks) {
+  SimulatorOptions o = Options(Scenario::kFlat, 12.0, 8, false);
+  const SimulationResult r = Simulate(o);
+  const Sequence& seq = r.sequence;
+  ASSERT_EQ(seq.calibration.cameras.size(), 1u);
+  const CameraCalibration& cc = seq.calibration.cameras[0];
+  const PinholeRadtanCamera camera(cc);
+  ASSERT_EQ(r.truth.features.size(), seq.features.size());
+  ASSERT_GT(seq.features.size(), 12u * 20u * 30u);
+  std::map<Timestamp, size_t> gt_index;
+  for (size_t k = 0; k < seq.groundtruth.size(); ++k) gt_index[seq.groundtruth[k].t_ns] = k;
+  double worst = 0.0;
+  for (size_t i = 0; i < seq.features.size(); ++i) {
+    const FeatureObservation& f = seq.features[i];
+    const GroundTruthState& gt = seq.groundtruth.at(gt_index.at(f.t_ns));
+    const Eigen::Isometry3d T_W_B = Eigen::Translation3d(gt.p_W) * gt.q_W;
+    const Eigen::Isometry3d T_W_C = T_W_B * cc.T_B_C;
+    const Eigen::Vector3d p_C =
+        T_W_C.inverse() * r.truth.scene.landmarks[r.truth.features[i].landmark].p_W;
+    Eigen::Vector2d uv;
+    ASSERT_TRUE(camera.Project(p_C, &uv));
+    EXPECT_FALSE(r.truth.features[i].outlier);
+    worst = std::max(worst, (uv - f.uv).norm());
+    EXPECT_TRUE(camera.IsInImage(f.uv));
+    EXPECT_LE(p_C.norm(), o.sensors.camera.max_range_m + 0.3);
+  }
+  EXPECT_LT(worst, 1e-6);
+}
+
+TEST(SimulatorTest, FeatureNoiseOutliersAndTracksAreRealistic) {
+  SimulatorOptions o = Options(Scenario::kFlat, 30.0, 8, true);
+  const SimulationResult r = Simulate(o);
+  const Sequence& seq = r.sequence;
+  const CameraSimOptions& co = o.sensors.camera;
+  int outliers = 0;
+  double sq = 0.0;
+  int inliers = 0;
+  std::map<int64_t, std::pair<Timestamp, Timestamp>> span;
+  std::map<int64_t, int> landmark_of_track;
+  for (size_t i = 0; i < seq.features.size(); ++i) {
+    const FeatureTruth& t = r.truth.features[i];
+    if (t.outlier) {
+      ++outliers;
+    } else {
+      sq += (seq.features[i].uv - t.uv_true).squaredNorm();
+      ++inliers;
+    }
+    auto it = span.find(seq.features[i].track_id);
+    if (it == span.end()) {
+      span[seq.features[i].track_id] = {seq.features[i].t_ns, seq.features[i].t_ns};
+      landmark_of_track[seq.features[i].track_id] = t.landmark;
+    } else {
+      it->second.second = seq.features[i].t_ns;
+      EXPECT_EQ(landmark_of_track[seq.features[i].track_id], t.landmark)
+          << "one landmark per track";
+    }
+  }
+  const double n = static_cast<double>(seq.features.size());
+  EXPECT_NEAR(outliers / n, co.outlier_fraction, 0.4 * co.outlier_fraction);
+  EXPECT_NEAR(std::sqrt(sq / (2.0 * inliers)), co.pixel_noise, 0.05 * co.pixel_noise);
+  double mean_len = 0.0, max_len = 0.0;
+  for (const auto& [id, s] : span) {
+    const double frames = DeltaSeconds(s.first, s.second) * co.rate_hz + 1.0;
+    mean_len += frames / span.size();
+    max_len = std::max(max_len, frames);
+  }
+  EXPECT_LE(max_len, co.max_track_length_frames + 0.5);
+  EXPECT_GT(mean_len, 3.0);
+  EXPECT_LT(mean_len, 2.0 * co.mean_track_length_frames);
+  const double per_frame = n / r.truth.stats.num_frames;
+  EXPECT_GT(per_frame, 0.5 * co.target_features);
+  EXPECT_LE(per_frame, co.target_features + 1e-9);
+}
+
+TEST(SimulatorTest, MineHasTunnelsSlipperyDustAndVisualBlackouts) {
+  SimulatorOptions o = Options(Scenario::kMine, 150.0, 1, true);
+  const SimulationResult r = Simulate(o);
+  const Sequence& seq = r.sequence;
+  EXPECT_EQ(r.truth.stats.ik_failures, 0);
+  EXPECT_GT(r.truth.stats.distance_m, 40.0);
+  EXPECT_FALSE(r.truth.scene.route.segments.empty());
+  std::vector<std::pair<Timestamp, Timestamp>> blackouts;
+  for (const TerrainInterval& ti : seq.terrain) {
+    if (ti.terrain == "blackout") blackouts.emplace_back(ti.t_start_ns, ti.t_end_ns);
+  }
+  ASSERT_FALSE(blackouts.empty());
+  for (const auto& [a, b] : blackouts) {
+    EXPECT_GE(DeltaSeconds(a, b), o.scenario.terrain.min_blackout_s - 1e-9);
+    EXPECT_LE(DeltaSeconds(a, b), o.scenario.terrain.max_blackout_s + 1e-9);
+  }
+  int inside = 0;
+  for (const FeatureObservation& f : seq.features) {
+    for (const auto& [a, b] : blackouts) inside += f.t_ns >= a && f.t_ns < b;
+  }
+  EXPECT_EQ(inside, 0);
+  EXPECT_GT(seq.features.size(), 1000u);
+  for (const FootEvent& e : seq.events) EXPECT_EQ(e.type, "slip");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Files
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(SimulatorTest, SameSeedGivesByteIdenticalFiles) {
+  const std::string dir = vikd::testing::TempDir("sim_determinism");
+  SimulatorOptions o = Options(Scenario::kSlippery, 20.0, 42, true);
+  WriteSequence(Simulate(o).sequence, dir + "/a");
+  WriteSequence(Simulate(o).sequence, dir + "/b");
+  o.scenario.seed = 43;
+  WriteSequence(Simulate(o).sequence, dir + "/c");
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(dir + "/a")) {
+    const std::string name = entry.path().filename().string();
+    EXPECT_EQ(ReadFile(entry.path()), ReadFile(fs::path(dir) / "b" / name)) << name;
+    ++files;
+  }
+  EXPECT_GE(files, 9) << "sequence.yaml, calibration.yaml and 7 CSV files incl. events.csv";
+  EXPECT_NE(ReadFile(fs::path(dir) / "a" / "imu.csv"), ReadFile(fs::path(dir) / "c" / "imu.csv"));
+  fs::remove_all(dir);
+}
+
+TEST(SimulatorTest, EveryScenarioWritesASequenceThatPassesTheReader) {
+  const std::string dir = vikd::testing::TempDir("sim_scenarios");
+  for (Scenario s : {Scenario::kFlat, Scenario::kSlippery, Scenario::kSoft, Scenario::kObstacle,
+                     Scenario::kMine}) {
+    SimulatorOptions o = Options(s, s == Scenario::kMine ? 70.0 : 15.0, 3, true);
+    const SimulationResult r = Simulate(o);
+    EXPECT_EQ(r.truth.stats.ik_failures, 0) << ScenarioName(s);
+    const std::string out = dir + "/" + ScenarioName(s);
+    WriteSequence(r.sequence, out);
+    Sequence read;
+    ASSERT_NO_THROW(read = ReadSequence(out)) << ScenarioName(s);
+    EXPECT_EQ(read.info.name, r.sequence.info.name);
+    EXPECT_THAT(read.info.tags, ::testing::Contains(ScenarioName(s)));
+    EXPECT_THAT(read.info.tags, ::testing::Contains("simulated"));
+    ASSERT_EQ(read.imu.size(), r.sequence.imu.size());
+    EXPECT_EQ(read.imu.size(), static_cast<size_t>(o.scenario.duration_s * 400 + 1));
+    EXPECT_EQ(read.imu[123].accel, r.sequence.imu[123].accel) << "files hold the rounded values";
+    EXPECT_EQ(read.joints.samples.size(), r.sequence.joints.samples.size());
+    EXPECT_EQ(read.joints.names.size(), 12u);
+    EXPECT_EQ(read.contacts.samples.size(), r.sequence.contacts.samples.size());
+    EXPECT_EQ(read.features.size(), r.sequence.features.size());
+    EXPECT_EQ(read.groundtruth.size(), r.sequence.groundtruth.size());
+    EXPECT_TRUE(read.groundtruth[0].has_biases);
+    EXPECT_EQ(read.terrain.size(), r.sequence.terrain.size());
+    EXPECT_EQ(read.events.size(), r.sequence.events.size());
+    EXPECT_EQ(read.calibration.imu.frame, "imu_link");
+    EXPECT_TRUE(read.calibration.imu.T_B_I.isApprox(r.truth.T_B_I, 1e-12));
+    ASSERT_EQ(read.calibration.cameras.size(), 1u);
+    EXPECT_TRUE(read.calibration.cameras[0].T_B_C.isApprox(r.truth.T_B_C, 1e-12));
+    EXPECT_TRUE(fs::equivalent(read.calibration.robot.urdf, Urdf()));
+  }
+  fs::remove_all(dir);
+}
+
+TEST(SimulatorTest, RejectsBadOptionsAndRobots) {
+  SimulatorOptions o = Options(Scenario::kFlat, 10.0, 1, true);
+  o.scenario.duration_s = -1.0;
+  try {
+    Simulate(o);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("duration_s"));
+  }
+  o = Options(Scenario::kFlat, 10.0, 1, true);
+  o.scenario.terrain.min_slip_speed_mps = 0.9;  // above max
+  EXPECT_THROW(Simulate(o), InputError);
+  o = Options(Scenario::kFlat, 10.0, 1, true);
+  o.sensors.camera.outlier_fraction = 1.5;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THAT(why, ::testing::HasSubstr("outlier_fraction"));
+  o = Options(Scenario::kFlat, 10.0, 1, true);
+  o.urdf = "/nonexistent/robot.urdf";
+  EXPECT_THROW(Simulate(o), InputError);
+  o = Options(Scenario::kFlat, 10.0, 1, true);
+  o.imu_frame = "no_such_link";
+  try {
+    Simulate(o);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("no_such_link"));
+  }
+  o = Options(Scenario::kFlat, 10.0, 1, true);
+  o.feet = {"LF_FOOT", "NO_FOOT"};
+  EXPECT_THROW(Simulate(o), InputError);
+}
+
+}  // namespace
+}  // namespace vikd::sim
