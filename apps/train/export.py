@@ -1,0 +1,99 @@
+"""ONNX export of the displacement network and its model.yaml (DESIGN §6).
+
+    imu           [N, 6, samples] float32   input (dynamic batch N)
+    displacement  [N, 3] float32            d_hat in the heading frame H_i [m]
+    log_sigma     [N, 3] float32            u_hat [log m], unclamped (clamp range in model.yaml)
+
+Exported in eval mode: BatchNorm uses its running statistics and torch folds it into the
+preceding convolutions. Opset 11 with the native 1D operators (Conv, MaxPool,
+GlobalAveragePool, Gemm): OpenCV 4.6's dnn module imports these (checked by the C++ tests).
+
+CLI: python3 export.py --checkpoint OUT/best.pt --out data/models/displacement.onnx
+     (re-exports a checkpoint written by train.py, with its recorded model.yaml fields).
+"""
+
+import argparse
+import os
+
+import torch
+import yaml
+
+from model import ResNet1D, count_parameters
+
+OPSET = 11
+FRAME = "heading (gravity-aligned, yaw of window start)"
+CHANNELS = ["wx", "wy", "wz", "ax", "ay", "az"]
+LOG_SIGMA_CLAMP = [-6.0, 1.0]
+
+
+def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", extra=None):
+    """The model.yaml dict; `extra` (training record, metrics) is appended."""
+    rate_hz = samples / window_s
+    doc = {
+        "format": "vikd-displacement-model",
+        "version": 1,
+        "onnx": onnx_name,
+        "input": {"name": "imu", "shape": ["N", 6, samples], "dtype": "float32"},
+        "outputs": {"displacement": ["N", 3], "log_sigma": ["N", 3]},
+        "window_s": float(window_s),
+        "rate_hz": float(rate_hz),
+        "samples": int(samples),
+        "frame": FRAME,
+        "channels": list(CHANNELS),
+        "units": {"gyro": "rad/s (bias compensated)",
+                  "accel": "m/s^2, specific force, gravity NOT subtracted (bias compensated)",
+                  "displacement": "m, in H_i = Rz(yaw(R_W_I(t_i)))",
+                  "log_sigma": "log(m); covariance diag(exp(2 log_sigma))"},
+        "window": "samples at t_j - (samples-1-k)*window_s/samples, k = 0..samples-1",
+        "log_sigma_clamp": list(LOG_SIGMA_CLAMP),
+        "architecture": {"name": "resnet18_1d", "width": int(model.width),
+                         "blocks": list(model.blocks),
+                         "channels": [model.width * 2 ** k for k in range(len(model.blocks))],
+                         "stem": "conv k7 s2 + BN + ReLU + maxpool k3 s2",
+                         "heads": "global average pool -> Linear(3) displacement, Linear(3) "
+                                  "log_sigma",
+                         "parameters": int(count_parameters(model))},
+        "onnx_opset": OPSET,
+        "torch_version": str(torch.__version__),
+    }
+    if extra:
+        doc.update(extra)
+    return doc
+
+
+def export_onnx(model, onnx_path, samples=400, window_s=1.0, extra=None, yaml_path=None):
+    """Writes `onnx_path` and model.yaml beside it (or `yaml_path`). Returns the yaml path."""
+    model = model.cpu().eval()
+    dummy = torch.zeros(1, 6, samples)
+    os.makedirs(os.path.dirname(os.path.abspath(onnx_path)), exist_ok=True)
+    with torch.no_grad():
+        torch.onnx.export(model, dummy, onnx_path, input_names=["imu"],
+                          output_names=["displacement", "log_sigma"],
+                          dynamic_axes={"imu": {0: "N"}, "displacement": {0: "N"},
+                                        "log_sigma": {0: "N"}},
+                          opset_version=OPSET, do_constant_folding=True)
+    if yaml_path is None:
+        yaml_path = os.path.join(os.path.dirname(os.path.abspath(onnx_path)), "model.yaml")
+    doc = model_yaml(model, samples, window_s, os.path.basename(onnx_path), extra)
+    with open(yaml_path, "w") as f:
+        f.write("# Learned displacement model for vikd (docs/learning.md). Written by "
+                "apps/train/export.py.\n")
+        yaml.safe_dump(doc, f, sort_keys=False, default_flow_style=None, width=100)
+    return yaml_path
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint", required=True, help="best.pt written by train.py")
+    ap.add_argument("--out", required=True, help="output .onnx path (model.yaml beside it)")
+    args = ap.parse_args(argv)
+    ckpt = torch.load(args.checkpoint, map_location="cpu")
+    model = ResNet1D(width=ckpt["width"], blocks=ckpt["blocks"])
+    model.load_state_dict(ckpt["state_dict"])
+    path = export_onnx(model, args.out, ckpt["samples"], ckpt["window_s"], ckpt.get("record"))
+    print(f"wrote {args.out} and {path}")
+
+
+if __name__ == "__main__":
+    main()

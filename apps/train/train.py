@@ -1,0 +1,296 @@
+"""Trains the learned-displacement network (DESIGN §6, docs/learning.md).
+
+    /usr/bin/python3 apps/train/train.py --data out/train_data --out out/model \
+        --epochs 40 --width 16 --threads 1
+
+Data: training-sequence directories written by vikd_export_windows (see dataset.py). The
+sequences are split BY SEQUENCE into train/val/test (stratified by the first tag, i.e. the
+scenario), unless --val_data / --test_data give held-out sequences explicitly.
+
+Loss: MSE for the first --mse_epochs epochs, then the robust Gaussian NLL with a per-axis Huber
+kernel on the whitened error (losses.py). The model with the lowest validation loss is kept; the
+validation loss is that of the current phase, and the best model is reset when the NLL phase
+starts (an MSE-phase model has an untrained uncertainty head). Adam, lr 1e-4.
+
+Outputs in --out: best.pt (checkpoint), history.json (per-epoch losses and timing),
+evaluation.json, displacement.onnx + model.yaml (export.py), train.log (stdout copy).
+With a fixed --seed and --threads the run is reproducible.
+"""
+
+import argparse
+import copy
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import dataset  # noqa: E402
+import export  # noqa: E402
+import losses  # noqa: E402
+from model import ResNet1D, count_parameters  # noqa: E402
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", nargs="+", required=True,
+                    help="training-sequence dirs, or folders holding them")
+    ap.add_argument("--val_data", nargs="*", default=None,
+                    help="explicit validation sequences (default: split from --data)")
+    ap.add_argument("--test_data", nargs="*", default=None,
+                    help="explicit held-out test sequences (default: split from --data)")
+    ap.add_argument("--out", required=True, help="output directory")
+    ap.add_argument("--epochs", type=int, default=100)
+    ap.add_argument("--mse_epochs", type=int, default=10,
+                    help="epochs of MSE before the robust NLL (paper: 10)")
+    ap.add_argument("--width", type=int, default=64,
+                    help="channels of the first stage (64 = ResNet-18 64/128/256/512)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate")
+    ap.add_argument("--threads", type=int, default=1, help="torch.set_num_threads")
+    ap.add_argument("--window_s", type=float, default=1.0)
+    ap.add_argument("--samples", type=int, default=400, help="samples per window (400 Hz)")
+    ap.add_argument("--stride_hz", type=float, default=20.0, help="window rate")
+    ap.add_argument("--val_stride_hz", type=float, default=0.0,
+                    help="window rate of the per-epoch validation (0: --stride_hz); the final "
+                         "val/test metrics always use --stride_hz")
+    ap.add_argument("--windows_per_epoch", type=int, default=0,
+                    help="random subset of training windows per epoch (0: all)")
+    ap.add_argument("--val_fraction", type=float, default=0.2)
+    ap.add_argument("--test_fraction", type=float, default=0.1)
+    ap.add_argument("--huber_delta", type=float, default=losses.HUBER_DELTA)
+    ap.add_argument("--gyro_bias_aug", type=float, default=0.01, help="rad/s, uniform +-")
+    ap.add_argument("--accel_bias_aug", type=float, default=0.1, help="m/s^2, uniform +-")
+    ap.add_argument("--tilt_aug_deg", type=float, default=2.0, help="max gravity tilt")
+    ap.add_argument("--yaw_aug_deg", type=float, default=10.0,
+                    help="max random yaw (180 = TLIO full range; see docs/learning.md)")
+    ap.add_argument("--max_minutes", type=float, default=0.0,
+                    help="stop after the epoch that exceeds this wall time (0: no limit)")
+    ap.add_argument("--no_export", action="store_true", help="do not write the ONNX model")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines within an epoch")
+    return ap.parse_args(argv)
+
+
+class Tee:
+    def __init__(self, path):
+        self.file = open(path, "w")
+
+    def __call__(self, *args):
+        line = " ".join(str(a) for a in args)
+        print(line, flush=True)
+        self.file.write(line + "\n")
+        self.file.flush()
+
+
+def predict(model, windows, batch=256):
+    model.eval()
+    d_hat, u = [], []
+    with torch.no_grad():
+        for s in range(0, len(windows), batch):
+            x, _ = windows.batch(np.arange(s, min(s + batch, len(windows))))
+            a, b = model(torch.from_numpy(x))
+            d_hat.append(a.numpy())
+            u.append(b.numpy())
+    if not d_hat:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    return np.concatenate(d_hat).astype(np.float64), np.concatenate(u).astype(np.float64)
+
+
+def rmse(e):
+    return np.sqrt(np.mean(e ** 2, axis=0)) if len(e) else np.full(3, np.nan)
+
+
+def metrics(d, d_hat, u, train_mean, delta, clamp):
+    """Displacement error statistics of one split (no augmentation)."""
+    if len(d) == 0:
+        return {"windows": 0}
+    e = d - d_hat
+    u_c = np.clip(u, clamp[0], clamp[1])
+    z = e * np.exp(-u_c)
+    hub = np.where(np.abs(z) < delta, 0.5 * z * z, delta * np.abs(z) - 0.5 * delta ** 2)
+    axes = lambda v: {k: float(x) for k, x in zip("xyz", v)}  # noqa: E731
+    norm = lambda v: float(np.sqrt(np.mean(np.sum(v ** 2, axis=1))))  # noqa: E731
+    return {
+        "windows": int(len(d)),
+        "rmse_m": axes(rmse(e)), "rmse_norm_m": norm(e),
+        "zero_motion_rmse_m": axes(rmse(d)), "zero_motion_rmse_norm_m": norm(d),
+        "constant_mean_rmse_m": axes(rmse(d - train_mean)),
+        "constant_mean_rmse_norm_m": norm(d - train_mean),
+        "robust_nll": float(np.mean(np.sum(u_c + hub, axis=1))),
+        "mse": float(np.mean(np.sum(e ** 2, axis=1))),
+        "within_1sigma": axes(np.mean(np.abs(z) < 1.0, axis=0)),
+        "median_sigma_m": axes(np.median(np.exp(u_c), axis=0)),
+    }
+
+
+def evaluate_loss(model, windows, phase, delta, batch=256):
+    d_hat, u = predict(model, windows, batch)
+    d = torch.from_numpy(windows.targets())
+    dh, uu = torch.from_numpy(d_hat), torch.from_numpy(u)
+    if phase == "mse":
+        return float(losses.mse_loss(dh, d)), d_hat, u
+    return float(losses.robust_gaussian_nll(dh, uu, d, delta)), d_hat, u
+
+
+def load_all(paths, args):
+    return [dataset.load_sequence(p, args.window_s, args.samples)
+            for p in dataset.find_sequence_dirs(paths)]
+
+
+def main(argv=None):
+    args = parse_args(argv if argv is not None else sys.argv[1:])
+    os.makedirs(args.out, exist_ok=True)
+    log = Tee(os.path.join(args.out, "train.log"))
+    torch.set_num_threads(max(1, args.threads))
+    torch.manual_seed(args.seed)
+    torch.use_deterministic_algorithms(True)
+    rng = np.random.default_rng(args.seed)
+    t_start = time.time()
+
+    sequences = load_all(args.data, args)
+    val_seqs = load_all(args.val_data, args) if args.val_data else None
+    test_seqs = load_all(args.test_data, args) if args.test_data else None
+    if val_seqs is None or test_seqs is None:
+        tr, va, te = dataset.split_by_sequence(
+            sequences, 0.0 if val_seqs is not None else args.val_fraction,
+            0.0 if test_seqs is not None else args.test_fraction, args.seed)
+        train_seqs = [sequences[i] for i in tr]
+        val_seqs = val_seqs if val_seqs is not None else [sequences[i] for i in va]
+        test_seqs = test_seqs if test_seqs is not None else [sequences[i] for i in te]
+    else:
+        train_seqs = sequences
+    if not train_seqs or not val_seqs:
+        raise SystemExit("need at least one training and one validation sequence")
+    stride = max(1, int(round(args.samples / args.window_s / args.stride_hz)))
+    train_w = dataset.WindowSet(train_seqs, args.samples, stride)
+    val_w = dataset.WindowSet(val_seqs, args.samples, stride)
+    val_stride = stride if args.val_stride_hz <= 0 else \
+        max(1, int(round(args.samples / args.window_s / args.val_stride_hz)))
+    val_epoch_w = val_w if val_stride == stride else \
+        dataset.WindowSet(val_seqs, args.samples, val_stride)
+    test_w = dataset.WindowSet(test_seqs, args.samples, stride)
+    log(f"data: {len(train_seqs)} train / {len(val_seqs)} val / {len(test_seqs)} test sequences,"
+        f" {len(train_w)} / {len(val_w)} / {len(test_w)} windows "
+        f"(load {time.time() - t_start:.1f} s)")
+    if len(train_w) == 0 or len(val_w) == 0:
+        raise SystemExit("no windows: sequences shorter than one window?")
+    train_mean = train_w.targets().mean(axis=0)
+
+    model = ResNet1D(width=args.width)
+    n_params = count_parameters(model)
+    log(f"model: resnet18_1d width {args.width}, {n_params:,d} parameters; torch "
+        f"{torch.__version__}, {torch.get_num_threads()} thread(s), seed {args.seed}")
+    opt = torch.optim.Adam(model.parameters(), lr=args.lr)
+    aug = dataset.Augmentation(args.gyro_bias_aug, args.accel_bias_aug, args.tilt_aug_deg,
+                               args.yaw_aug_deg)
+    history = []
+    best = {"loss": np.inf, "epoch": -1, "phase": None, "state": None}
+    per_epoch = len(train_w) if args.windows_per_epoch <= 0 else \
+        min(args.windows_per_epoch, len(train_w))
+    for epoch in range(args.epochs):
+        phase = "mse" if epoch < args.mse_epochs else "nll"
+        if phase != best["phase"]:
+            best.update(loss=np.inf, epoch=-1, phase=phase, state=None)
+        model.train()
+        t0 = time.time()
+        order = rng.permutation(len(train_w))[:per_epoch]
+        total, count = 0.0, 0
+        n_batches = (len(order) + args.batch - 1) // args.batch
+        for b in range(n_batches):
+            which = order[b * args.batch:(b + 1) * args.batch]
+            x, d = train_w.batch(which, aug, rng)
+            x, d = torch.from_numpy(x), torch.from_numpy(d)
+            d_hat, u = model(x)
+            loss = losses.mse_loss(d_hat, d) if phase == "mse" else \
+                losses.robust_gaussian_nll(d_hat, u, d, args.huber_delta)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss) * len(which)
+            count += len(which)
+            if not args.quiet and n_batches >= 20 and (b + 1) % (n_batches // 10) == 0:
+                print(f"  epoch {epoch + 1} {100 * (b + 1) // n_batches:3d}%  loss "
+                      f"{total / count:.5f}  {count / (time.time() - t0):.0f} windows/s",
+                      flush=True)
+        train_loss = total / count
+        t_train = time.time() - t0
+        val_loss, d_hat, u = evaluate_loss(model, val_epoch_w, phase, args.huber_delta)
+        val_rmse = rmse(val_epoch_w.targets() - d_hat)
+        improved = val_loss < best["loss"]
+        if improved:
+            best.update(loss=val_loss, epoch=epoch + 1, state=copy.deepcopy(model.state_dict()))
+        t_epoch = time.time() - t0
+        history.append({"epoch": epoch + 1, "phase": phase, "train_loss": train_loss,
+                        "val_loss": val_loss, "val_rmse_m": val_rmse.tolist(),
+                        "train_s": t_train, "epoch_s": t_epoch,
+                        "windows_per_s": count / t_train})
+        log(f"epoch {epoch + 1:3d}/{args.epochs} [{phase}] train {train_loss:.5f} "
+            f"val {val_loss:.5f}{' *' if improved else '  '} val rmse xyz "
+            f"{val_rmse[0]:.4f} {val_rmse[1]:.4f} {val_rmse[2]:.4f} m  "
+            f"{t_epoch:.1f} s ({count / t_train:.0f} windows/s)")
+        if args.max_minutes > 0 and time.time() - t_start > 60 * args.max_minutes:
+            log(f"stopping: --max_minutes {args.max_minutes} reached after epoch {epoch + 1}")
+            break
+
+    model.load_state_dict(best["state"])
+    clamp = export.LOG_SIGMA_CLAMP
+    evaluation = {}
+    for name, w in (("val", val_w), ("test", test_w)):
+        d_hat, u = predict(model, w)
+        evaluation[name] = metrics(w.targets(), d_hat, u, train_mean, args.huber_delta, clamp)
+    duration = time.time() - t_start
+    record = {
+        "training": {
+            "command": "apps/train/train.py " + " ".join(argv if argv is not None
+                                                         else sys.argv[1:]),
+            "seed": args.seed, "epochs_run": len(history), "epochs": args.epochs,
+            "mse_epochs": args.mse_epochs, "best_epoch": best["epoch"],
+            "best_phase": best["phase"], "best_val_loss": float(best["loss"]),
+            "optimizer": f"Adam lr {args.lr}", "batch": args.batch,
+            "windows_per_epoch": per_epoch, "stride_hz": args.stride_hz,
+            "val_windows_per_epoch": len(val_epoch_w),
+            "loss": f"MSE for {args.mse_epochs} epochs, then sum_axes(u + huber(e/sigma, "
+                    f"delta={args.huber_delta}))",
+            "augmentation": aug.as_dict(), "threads": torch.get_num_threads(),
+            "duration_s": round(duration, 1),
+            "sequences": {"train": [s.name for s in train_seqs],
+                          "val": [s.name for s in val_seqs],
+                          "test": [s.name for s in test_seqs]},
+            "windows": {"train": len(train_w), "val": len(val_w), "test": len(test_w)},
+            "train_mean_displacement_m": [float(v) for v in train_mean],
+        },
+        "metrics": evaluation,
+    }
+    torch.save({"state_dict": model.state_dict(), "width": args.width, "blocks": model.blocks,
+                "samples": args.samples, "window_s": args.window_s, "record": record},
+               os.path.join(args.out, "best.pt"))
+    with open(os.path.join(args.out, "history.json"), "w") as f:
+        json.dump(history, f, indent=1)
+    with open(os.path.join(args.out, "evaluation.json"), "w") as f:
+        json.dump(record, f, indent=1)
+    for name in ("val", "test"):
+        m = evaluation[name]
+        if m["windows"]:
+            r, z, c = m["rmse_m"], m["zero_motion_rmse_m"], m["constant_mean_rmse_m"]
+            log(f"{name}: {m['windows']} windows, rmse xyz {r['x']:.4f} {r['y']:.4f} {r['z']:.4f}"
+                f" m (zero-motion {z['x']:.4f} {z['y']:.4f} {z['z']:.4f}, constant-mean "
+                f"{c['x']:.4f} {c['y']:.4f} {c['z']:.4f}); within 1 sigma "
+                f"{m['within_1sigma']['x']:.2f} {m['within_1sigma']['y']:.2f} "
+                f"{m['within_1sigma']['z']:.2f}")
+    if not args.no_export:
+        onnx_path = os.path.join(args.out, "displacement.onnx")
+        yaml_path = export.export_onnx(model, onnx_path, args.samples, args.window_s, record)
+        log(f"exported {onnx_path} and {yaml_path}")
+    log(f"best epoch {best['epoch']} ({best['phase']}), total {duration:.1f} s")
+    log.file.close()
+    return {"history": history, "evaluation": evaluation, "best_epoch": best["epoch"]}
+
+
+if __name__ == "__main__":
+    main()

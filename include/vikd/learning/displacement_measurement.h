@@ -1,0 +1,72 @@
+// The learned displacement measurement and its residual model (DESIGN §6, docs/learning.md).
+//
+// Measurement (network output for the window [t_i, t_j], t_j − t_i = 1 s):
+//   d̂ ≈ d = H_iᵀ (p_W_I(t_j) − p_W_I(t_i)),   H_i = Rz(ψ_i),  ψ_i = yaw(R_W_I(t_i))
+//   Σ = diag(exp(2û))
+// The paper writes R_iᵀ; the network input is gravity aligned and yaw removed (heading frame),
+// so the displacement is expressed in the heading frame H_i as in TLIO.
+//
+// Residual on node poses x_i = (p_i, q_i), x_j = (p_j, q_j) in stored order (px,py,pz,qx,qy,qz,qw):
+//   r = diag(exp(−û)) (H(q_i)ᵀ (p_j − p_i) − d̂)          (whitened: ½‖r‖² is the cost)
+//
+// Yaw as a function of the stored quaternion q = (x, y, z, w), in the homogeneous form of the
+// rotation matrix (exactly scale invariant, so it is a function of the stored coordinates for any
+// non-zero q, not only on the unit sphere):
+//   a = R00 = w² + x² − y² − z²,   b = R10 = 2(xy + wz),   ψ = atan2(b, a),   ρ² = a² + b²
+//   dψ/dq = (a·db/dq − b·da/dq) / ρ²,  da/dq = 2(x, −y, −z, w),  db/dq = 2(y, x, w, z)
+// With c = a/ρ, s = b/ρ and e = p_j − p_i:
+//   u = H(q_i)ᵀ e = (c·e_x + s·e_y, −s·e_x + c·e_y, e_z),  du/dψ = (u_y, −u_x, 0)
+//   d r/d p_i = −S Hᵀ,  d r/d p_j = S Hᵀ,  d r/d q_i = S (u_y, −u_x, 0)ᵀ dψ/dq,  d r/d q_j = 0
+// with S = diag(exp(−û)).
+//
+// Pitch guard: at pitch ±90° (R00 = R10 = 0) the yaw is undefined and dψ/dq grows like
+// 1/cos(pitch). cos(pitch) = ρ/‖q‖². Below `min_cos_pitch` (default 1e-6, i.e. |pitch| within
+// 0.2 mdeg of 90°) the residual is not evaluated: the functions return false, which a Ceres cost
+// function reports as a numerical failure (the step is rejected). Legged robots do not reach
+// this; callers that may (e.g. a robot that fell over) should not add the factor when
+// HeadingWellDefined() is false for the node, with a margin of their choice.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "vikd/core/types.h"
+
+namespace vikd {
+
+/// Default pitch guard (cos(pitch) threshold) of the heading functions below.
+constexpr double kDefaultMinHeadingCosPitch = 1e-6;
+
+/// One network output, with û clamped to the model's range.
+struct DisplacementMeasurement {
+  Timestamp t_start_ns = 0;                                 // t_i
+  Timestamp t_end_ns = 0;                                   // t_j
+  Eigen::Vector3d d = Eigen::Vector3d::Zero();              // d̂ in H_i [m]
+  Eigen::Vector3d log_sigma = Eigen::Vector3d::Zero();      // û (clamped) [log m]
+  Eigen::Vector3d raw_log_sigma = Eigen::Vector3d::Zero();  // network output before clamping
+  double yaw = 0.0;  // ψ_i of the orientation the input was aligned with [rad]
+
+  Eigen::Vector3d Sigma() const { return log_sigma.array().exp(); }
+  /// Σ = diag(exp(2û)) [m²].
+  Eigen::Matrix3d Covariance() const {
+    return (2.0 * log_sigma).array().exp().matrix().asDiagonal();
+  }
+};
+
+/// ψ = atan2(R10, R00) of the stored quaternion q[4] = (x, y, z, w) and, if `d_yaw_d_q` is not
+/// null, dψ/dq (4 values). Returns false when q is not finite, is zero, or cos(pitch) <
+/// min_cos_pitch.
+bool HeadingOfQuaternion(const double* q, double* yaw, double* d_yaw_d_q = nullptr,
+                         double min_cos_pitch = kDefaultMinHeadingCosPitch);
+
+/// Whether the heading of q (stored order) is defined under the pitch guard.
+bool HeadingWellDefined(const double* q, double min_cos_pitch = kDefaultMinHeadingCosPitch);
+
+/// Whitened residual r[3] (see the file comment) and, when not null, its Jacobians w.r.t. the
+/// stored coordinates of pose_i and pose_j (3 × 7, row-major). Returns false on non-finite
+/// input or when the pitch guard trips.
+bool DisplacementResidual(const double* pose_i, const double* pose_j, const Eigen::Vector3d& d_hat,
+                          const Eigen::Vector3d& log_sigma, double* residual,
+                          double* d_res_d_pose_i = nullptr, double* d_res_d_pose_j = nullptr,
+                          double min_cos_pitch = kDefaultMinHeadingCosPitch);
+
+}  // namespace vikd

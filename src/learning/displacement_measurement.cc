@@ -1,0 +1,66 @@
+#include "vikd/learning/displacement_measurement.h"
+
+#include <cmath>
+
+namespace vikd {
+
+bool HeadingOfQuaternion(const double* q, double* yaw, double* d_yaw_d_q, double min_cos_pitch) {
+  const double x = q[0], y = q[1], z = q[2], w = q[3];
+  const double n2 = x * x + y * y + z * z + w * w;
+  if (!std::isfinite(n2) || !(n2 > 0.0)) return false;
+  const double a = w * w + x * x - y * y - z * z;  // R00 · ‖q‖²
+  const double b = 2.0 * (x * y + w * z);          // R10 · ‖q‖²
+  const double rho2 = a * a + b * b;
+  // cos(pitch) = ρ / ‖q‖²; compare squares to avoid the square root.
+  if (!(rho2 >= min_cos_pitch * min_cos_pitch * n2 * n2) || !(rho2 > 0.0)) return false;
+  *yaw = std::atan2(b, a);
+  if (d_yaw_d_q != nullptr) {
+    const double da[4] = {2.0 * x, -2.0 * y, -2.0 * z, 2.0 * w};
+    const double db[4] = {2.0 * y, 2.0 * x, 2.0 * w, 2.0 * z};
+    for (int k = 0; k < 4; ++k) d_yaw_d_q[k] = (a * db[k] - b * da[k]) / rho2;
+  }
+  return true;
+}
+
+bool HeadingWellDefined(const double* q, double min_cos_pitch) {
+  double yaw;
+  return HeadingOfQuaternion(q, &yaw, nullptr, min_cos_pitch);
+}
+
+bool DisplacementResidual(const double* pose_i, const double* pose_j, const Eigen::Vector3d& d_hat,
+                          const Eigen::Vector3d& log_sigma, double* residual,
+                          double* d_res_d_pose_i, double* d_res_d_pose_j, double min_cos_pitch) {
+  for (int k = 0; k < 7; ++k) {
+    if (!std::isfinite(pose_i[k]) || !std::isfinite(pose_j[k])) return false;
+  }
+  if (!d_hat.allFinite() || !log_sigma.allFinite()) return false;
+  double yaw;
+  double d_yaw_d_q[4];
+  if (!HeadingOfQuaternion(pose_i + 3, &yaw, d_yaw_d_q, min_cos_pitch)) return false;
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  const Eigen::Vector3d e(pose_j[0] - pose_i[0], pose_j[1] - pose_i[1], pose_j[2] - pose_i[2]);
+  const Eigen::Vector3d u(c * e.x() + s * e.y(), -s * e.x() + c * e.y(), e.z());
+  const Eigen::Vector3d S = (-log_sigma).array().exp();
+  Eigen::Map<Eigen::Vector3d> r(residual);
+  r = S.cwiseProduct(u - d_hat);
+  if (!r.allFinite()) return false;
+
+  Eigen::Matrix3d Ht;
+  Ht << c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0;
+  const Eigen::Matrix3d SHt = S.asDiagonal() * Ht;
+  if (d_res_d_pose_i != nullptr) {
+    Eigen::Map<Eigen::Matrix<double, 3, 7, Eigen::RowMajor>> J(d_res_d_pose_i);
+    J.leftCols<3>() = -SHt;
+    const Eigen::Vector3d du_dyaw(u.y(), -u.x(), 0.0);
+    const Eigen::Vector3d dr_dyaw = S.cwiseProduct(du_dyaw);
+    for (int k = 0; k < 4; ++k) J.col(3 + k) = dr_dyaw * d_yaw_d_q[k];
+  }
+  if (d_res_d_pose_j != nullptr) {
+    Eigen::Map<Eigen::Matrix<double, 3, 7, Eigen::RowMajor>> J(d_res_d_pose_j);
+    J.leftCols<3>() = SHt;
+    J.rightCols<4>().setZero();
+  }
+  return true;
+}
+
+}  // namespace vikd
