@@ -21,3 +21,11 @@ add_test(NAME cmake_consumer_find_package
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/cmake_consumer_work
     -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_consumer/run_consumer_test.cmake)
 set_tests_properties(cmake_consumer_find_package PROPERTIES LABELS packaging TIMEOUT 600)
+
+# Training pipeline (apps/train): a tiny training run, ONNX export, C++ load (needs torch).
+if(VIKD_PYTHON)
+  add_test(NAME python_training_pipeline
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/run_python_tests.sh
+            ${VIKD_PYTHON} ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+  set_tests_properties(python_training_pipeline PROPERTIES LABELS python TIMEOUT 900)
+endif()
