@@ -28,6 +28,7 @@ DEFINE_string(gait, "trot", "trot | walk");
 DEFINE_bool(camera, true, "simulate camera 0 feature tracks (features.csv)");
 DEFINE_bool(noise, true, "sensor noise, biases, vibration, delays and outliers (false: exact)");
 DEFINE_bool(vibration, true, "touchdown vibration in the accelerometer and gyroscope");
+DEFINE_bool(torques, false, "write quasi-static joint torques (tau_ columns of joints.csv)");
 DEFINE_string(name, "", "sequence name (default <scenario>_<duration>s_seed<seed>)");
 DEFINE_bool(overwrite, false, "replace the sequence files of an existing output directory");
 DEFINE_string(base_frame, "base", "URDF base link");
@@ -127,6 +128,7 @@ int main(int argc, char** argv) {
   }
   options.sensors.camera.enabled = FLAGS_camera;
   if (!FLAGS_vibration) options.sensors.imu.touchdown_vibration = false;
+  options.sensors.joints.torques = FLAGS_torques;
   std::string why;
   if (!options.IsValid(&why)) return Fail("invalid options: " + why, 2);
 

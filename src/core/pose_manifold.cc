@@ -12,7 +12,8 @@ using Mat34 = Eigen::Matrix<double, 3, 4>;
 // d(q ⊗ Exp(δ))/dδ at δ = 0, stored order (4x3).
 Eigen::Matrix<double, 4, 3> QuatPlusJacobian(const Eigen::Quaterniond& q) {
   Eigen::Matrix<double, 4, 3> J;
-  J.topRows<3>() = 0.5 * (q.w() * Eigen::Matrix3d::Identity() + so3::Skew(Eigen::Vector3d(q.vec())));
+  J.topRows<3>() =
+      0.5 * (q.w() * Eigen::Matrix3d::Identity() + so3::Skew(Eigen::Vector3d(q.vec())));
   J.bottomRows<1>() = -0.5 * q.vec().transpose();
   return J;
 }
@@ -26,7 +27,8 @@ bool IsValidQuat(const Eigen::Quaterniond& q) {
 
 Eigen::Matrix4d QuatLeftMatrix(const Eigen::Quaterniond& a) {
   Eigen::Matrix4d L;
-  L.topLeftCorner<3, 3>() = a.w() * Eigen::Matrix3d::Identity() + so3::Skew(Eigen::Vector3d(a.vec()));
+  L.topLeftCorner<3, 3>() =
+      a.w() * Eigen::Matrix3d::Identity() + so3::Skew(Eigen::Vector3d(a.vec()));
   L.topRightCorner<3, 1>() = a.vec();
   L.bottomLeftCorner<1, 3>() = -a.vec().transpose();
   L(3, 3) = a.w();
@@ -35,7 +37,8 @@ Eigen::Matrix4d QuatLeftMatrix(const Eigen::Quaterniond& a) {
 
 Eigen::Matrix4d QuatRightMatrix(const Eigen::Quaterniond& b) {
   Eigen::Matrix4d R;
-  R.topLeftCorner<3, 3>() = b.w() * Eigen::Matrix3d::Identity() - so3::Skew(Eigen::Vector3d(b.vec()));
+  R.topLeftCorner<3, 3>() =
+      b.w() * Eigen::Matrix3d::Identity() - so3::Skew(Eigen::Vector3d(b.vec()));
   R.topRightCorner<3, 1>() = b.vec();
   R.bottomLeftCorner<1, 3>() = -b.vec().transpose();
   R(3, 3) = b.w();
@@ -50,9 +53,8 @@ Mat34 RotateJacobian(const Eigen::Quaterniond& q, const Eigen::Vector3d& v) {
   const double w = q.w();
   Mat34 J;
   // d/du [2w u×v] = −2w [v]×;  d/du [2 u×(u×v)] = 2((u·v)I + u vᵀ − 2 v uᵀ)
-  J.leftCols<3>() = -2.0 * w * so3::Skew(v) +
-                    2.0 * (u.dot(v) * Eigen::Matrix3d::Identity() + u * v.transpose() -
-                           2.0 * v * u.transpose());
+  J.leftCols<3>() = -2.0 * w * so3::Skew(v) + 2.0 * (u.dot(v) * Eigen::Matrix3d::Identity() +
+                                                     u * v.transpose() - 2.0 * v * u.transpose());
   J.col(3) = 2.0 * u.cross(v);
   return J;
 }

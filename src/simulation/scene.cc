@@ -31,7 +31,7 @@ std::vector<PathPoint> PathOf(const MotionPlan& plan) {
 
 // Places things of mean length `mean_length` along the walked path so that about `fraction` of
 // the walked distance lies on them: N = round(fraction·L/mean_length) target distances, one per
-// stratum of the path, each moved forward along the path (up to 3 m) until `place` accepts it.
+// stratum of the path, each moved forward along the path (up to 8 m) until `place` accepts it.
 template <typename PlaceFn>
 void PlaceAlongPath(const std::vector<PathPoint>& path, double mean_length, double fraction,
                     Random* rng, PlaceFn place) {
@@ -43,7 +43,7 @@ void PlaceAlongPath(const std::vector<PathPoint>& path, double mean_length, doub
   for (int i = 0; i < n; ++i) {
     const double target = (i + rng->Uniform(0.2, 0.8)) * length / n;
     while (k < path.size() && path[k].distance < target) ++k;
-    for (size_t j = k; j < path.size() && path[j].distance < target + 3.0; j += 2) {
+    for (size_t j = k; j < path.size() && path[j].distance < target + 8.0; j += 2) {
       if (place(path[j])) {
         k = j;
         break;
@@ -93,7 +93,7 @@ Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const Mo
     auto free_spot = [&](const Eigen::Vector2d& c, double radius) {
       if (std::abs(c.x()) + radius > hx || std::abs(c.y()) + radius > hy) return false;
       for (const auto& [pc, pr] : placed) {
-        if ((pc - c).norm() < pr + radius + 0.5) return false;
+        if ((pc - c).norm() < pr + radius + 0.3) return false;
       }
       return true;
     };
@@ -141,15 +141,19 @@ Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const Mo
         }
         const double len = f.Length();
         const Eigen::Vector2d dir(std::cos(f.yaw), std::sin(f.yaw));
-        f.origin = pt.p - 0.5 * len * dir;
-        const double radius = std::hypot(0.5 * len, f.half_width + f.side_run);
-        if (!free_spot(pt.p, radius)) return false;
-        if (covers_start([&](const Eigen::Vector2d& p) { return f.Height(p) != 0.0; })) {
-          return false;
+        // Elongated footprint: a disc of the larger half extent is a conservative bound.
+        const double radius = std::max(0.5 * len, f.half_width + f.side_run);
+        // Centred on the path point, or shifted along the path (the path still crosses it).
+        for (double shift : {0.0, 0.3, -0.3}) {
+          const Eigen::Vector2d centre = pt.p + shift * len * dir;
+          f.origin = centre - 0.5 * len * dir;
+          if (!free_spot(centre, radius)) continue;
+          if (covers_start([&](const Eigen::Vector2d& p) { return f.Height(p) != 0.0; })) continue;
+          placed.emplace_back(centre, radius);
+          scene.terrain.AddFeature(f);
+          return true;
         }
-        placed.emplace_back(pt.p, radius);
-        scene.terrain.AddFeature(f);
-        return true;
+        return false;
       });
     }
     // Landmarks: four walls (3 m high) and the floor (on the obstacles too).
@@ -178,24 +182,32 @@ Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const Mo
   scene.route = std::move(route);
   const MineRoute& r = scene.route;
   const int n_seg = static_cast<int>(r.segments.size());
-  // Sloped floor: half-plane slopes on segments roughly along +x (crossed once).
+  // Sloped floor: a ramp of 5–15 m in the middle of some segments (H piecewise linear in the
+  // route's arc length), flat near the turns.
+  RouteFloor floor;
+  for (int i = 0; i < n_seg; ++i) floor.vertices.push_back(r.segments[i].a);
+  floor.vertices.push_back(r.segments.back().b);
+  double level = 0.0;
+  floor.s.push_back(0.0);
+  floor.h.push_back(0.0);
   for (int i = 1; i < n_seg; ++i) {
     const MineRoute::Segment& g = r.segments[i];
-    const Eigen::Vector2d ab = g.b - g.a;
-    const double heading = std::atan2(ab.y(), ab.x());
-    if (std::abs(heading) > 35.0 * M_PI / 180.0 || !rng->Bernoulli(to.mine_slope_probability)) {
-      continue;
-    }
-    const double len = ab.norm();
-    ElevationFeature f;
-    f.kind = ElevationFeature::Kind::kSlope;
-    f.yaw = heading;
-    f.run = std::min(len - 4.0, rng->Uniform(5.0, 15.0));
-    if (f.run < 3.0) continue;
-    f.height = rng->Sign() * f.run * std::tan(rng->Uniform(0.3, 1.0) * to.mine_max_slope_rad);
-    f.origin = g.a + ab.normalized() * rng->Uniform(2.0, len - 2.0 - f.run);
-    scene.terrain.AddFeature(f);
+    const double len = (g.b - g.a).norm();
+    const double next_w = i + 1 < n_seg ? r.segments[i + 1].width : 0.0;
+    const double margin =
+        std::max(3.0, 0.5 * std::max({g.width, r.segments[i - 1].width, next_w}) + 1.0);
+    if (!rng->Bernoulli(to.mine_slope_probability) || len - 2.0 * margin < 5.0) continue;
+    const double run = rng->Uniform(5.0, std::min(15.0, len - 2.0 * margin));
+    const double start = r.start_s[i] + rng->Uniform(margin, len - margin - run);
+    const double rise =
+        rng->Sign() * run * std::tan(rng->Uniform(0.3, 1.0) * to.mine_max_slope_rad);
+    floor.s.push_back(start);
+    floor.h.push_back(level);
+    level += rise;
+    floor.s.push_back(start + run);
+    floor.h.push_back(level);
   }
+  scene.terrain.SetRouteFloor(std::move(floor));
   // Dust patches across the passage.
   const double length = r.Length();
   const int n_dust = static_cast<int>(std::round(to.mine_dust_patches_per_100m * length / 100.0));

@@ -64,6 +64,12 @@ bool JointSimOptions::IsValid(std::string* why) const {
   if (!NonNegative(velocity_noise)) {
     return Fail(why, "joints.velocity_noise", "expected a value >= 0", velocity_noise);
   }
+  if (!Positive(robot_mass_kg)) {
+    return Fail(why, "joints.robot_mass_kg", "expected a mass > 0", robot_mass_kg);
+  }
+  if (!NonNegative(torque_noise)) {
+    return Fail(why, "joints.torque_noise", "expected a value >= 0", torque_noise);
+  }
   if (encoder_bits < 0 || encoder_bits > 30) {
     return Fail(why, "joints.encoder_bits", "expected 0 (off) to 30", encoder_bits);
   }
@@ -161,6 +167,7 @@ SensorOptions SensorOptions::NoiseFree() {
   s.joints.position_noise = 0.0;
   s.joints.velocity_noise = 0.0;
   s.joints.encoder_bits = 0;
+  s.joints.torque_noise = 0.0;
   s.contacts.min_touchdown_delay_s = s.contacts.max_touchdown_delay_s = 0.0;
   s.contacts.min_liftoff_delay_s = s.contacts.max_liftoff_delay_s = 0.0;
   s.contacts.edge_time_s = 1e-5;

@@ -295,6 +295,7 @@ SimulationResult Simulate(const SimulatorOptions& options) {
   const std::vector<std::string> joint_names = robot.AllLegJointNames();
   seq.joints.names = joint_names;
   seq.joints.has_velocity = true;
+  seq.joints.has_torque = sen.joints.torques;
   std::vector<std::vector<int>> leg_columns(n_legs);
   for (int l = 0; l < n_legs; ++l) {
     for (const std::string& j : robot.LegJointNames(l)) {
@@ -388,6 +389,10 @@ SimulationResult Simulate(const SimulatorOptions& options) {
     js.t_ns = t_ns;
     js.q.resize(joint_names.size());
     js.dq.resize(joint_names.size());
+    if (jo.torques) js.tau = Eigen::VectorXd::Zero(joint_names.size());
+    int n_stance = 0;
+    std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> jacobians(n_legs);
+    std::vector<bool> stance_legs(n_legs, false);
     TerrainType label = scene.terrain.TypeAt(st.p_W_B.head<2>());
     const double ground = scene.terrain.Height(st.p_W_B.head<2>());
     stats.min_height_m = std::min(stats.min_height_m, ground);
@@ -412,6 +417,9 @@ SimulationResult Simulate(const SimulatorOptions& options) {
       // q̇ = J⁺ ṗ_B (exact inverse for 3-DoF legs, minimum norm otherwise).
       const Eigen::VectorXd dq = J.completeOrthogonalDecomposition().solve(v_B);
       q_prev[l] = q;
+      jacobians[l] = J;
+      stance_legs[l] = stance;
+      n_stance += stance ? 1 : 0;
       for (size_t j = 0; j < leg_columns[l].size(); ++j) {
         js.q[leg_columns[l][j]] = q[j];
         js.dq[leg_columns[l][j]] = dq[j];
@@ -425,12 +433,26 @@ SimulationResult Simulate(const SimulatorOptions& options) {
       }
     }
     labels.push_back(label);
+    if (jo.torques && n_stance > 0) {
+      // Ground reaction force per stance foot (in B) carrying the base: m (a − g) / n_stance.
+      const Eigen::Vector3d F_B = R.transpose() * (jo.robot_mass_kg * (st.a_W_B - g_W)) / n_stance;
+      for (int l = 0; l < n_legs; ++l) {
+        if (!stance_legs[l]) continue;
+        const Eigen::VectorXd tau = -jacobians[l].transpose() * F_B;
+        for (size_t j = 0; j < leg_columns[l].size(); ++j) js.tau[leg_columns[l][j]] = tau[j];
+      }
+    }
     JointState measured = js;
     for (Eigen::Index j = 0; j < measured.q.size(); ++j) {
       double q = measured.q[j] + rng_joints.Normal(jo.position_noise);
       if (q_step > 0.0) q = q_step * std::round(q / q_step);
       measured.q[j] = q;
       measured.dq[j] += rng_joints.Normal(jo.velocity_noise);
+    }
+    if (jo.torques) {
+      for (Eigen::Index j = 0; j < measured.tau.size(); ++j) {
+        measured.tau[j] += rng_joints.Normal(jo.torque_noise);
+      }
     }
     seq.joints.samples.push_back(std::move(measured));
     if (options.keep_sample_truth) truth.joints.push_back(std::move(js));
@@ -737,8 +759,8 @@ SimulationResult Simulate(const SimulatorOptions& options) {
                   : scenario_name + "_" + dur.str() + "s_seed" + std::to_string(seed);
   info.duration_s = static_cast<double>(sample_time_ns(n_samples - 1)) / 1e9;
   std::ostringstream desc;
-  desc << "Simulated " << GaitName(so.gait.type) << " of a " << robot.name() << " (" << n_legs
-       << " legs), scenario '" << scenario_name << "', seed " << seed << ", "
+  desc << "Simulated " << GaitName(so.gait.type) << " of the robot '" << robot.name() << "' ("
+       << n_legs << " legs), scenario '" << scenario_name << "', seed " << seed << ", "
        << FormatNumber(info.duration_s, 1) << " s, " << FormatNumber(stats.distance_m, 1)
        << " m walked, " << stats.num_slips << " slips, " << stats.num_sinks << " sinks, "
        << stats.num_stands << " standstills";
@@ -767,6 +789,7 @@ SimulationResult Simulate(const SimulatorOptions& options) {
     for (JointState& s : seq.joints.samples) {
       RoundAll(&s.q, out.joint_position_decimals);
       RoundAll(&s.dq, out.joint_velocity_decimals);
+      RoundAll(&s.tau, out.joint_velocity_decimals);
     }
     for (ContactState& s : seq.contacts.samples) RoundAll(&s.values, out.contact_decimals);
     for (FeatureObservation& f : seq.features) RoundAll(&f.uv, out.pixel_decimals);

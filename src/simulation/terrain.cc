@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace vikd {
 namespace sim {
@@ -88,8 +89,37 @@ TerrainType ElevationFeature::TypeAt(const Eigen::Vector2d& xy) const {
   return kind == Kind::kStairs ? TerrainType::kStep : TerrainType::kRamp;
 }
 
+double RouteFloor::ArcLength(const Eigen::Vector2d& xy) const {
+  double best = std::numeric_limits<double>::infinity(), best_s = 0.0, s0 = 0.0;
+  for (size_t i = 0; i + 1 < vertices.size(); ++i) {
+    const Eigen::Vector2d ab = vertices[i + 1] - vertices[i];
+    const double len = ab.norm();
+    const double f =
+        len > 0.0 ? std::clamp((xy - vertices[i]).dot(ab) / (len * len), 0.0, 1.0) : 0.0;
+    const double d = (vertices[i] + f * ab - xy).squaredNorm();
+    if (d < best) {
+      best = d;
+      best_s = s0 + f * len;
+    }
+    s0 += len;
+  }
+  return best_s;
+}
+
+double RouteFloor::Height(const Eigen::Vector2d& xy, bool* sloped) const {
+  if (sloped != nullptr) *sloped = false;
+  if (empty()) return 0.0;
+  const double a = ArcLength(xy);
+  if (a <= s.front()) return h.front();
+  if (a >= s.back()) return h.back();
+  const size_t k = static_cast<size_t>(std::upper_bound(s.begin(), s.end(), a) - s.begin());
+  const double f = (a - s[k - 1]) / (s[k] - s[k - 1]);
+  if (sloped != nullptr) *sloped = h[k] != h[k - 1];
+  return h[k - 1] + f * (h[k] - h[k - 1]);
+}
+
 double TerrainMap::Height(const Eigen::Vector2d& xy) const {
-  double h = 0.0;
+  double h = floor_.Height(xy);
   for (const ElevationFeature& f : features_) h += f.Height(xy);
   return h;
 }
@@ -114,6 +144,9 @@ TerrainType TerrainMap::TypeAt(const Eigen::Vector2d& xy) const {
     const TerrainType t = f.TypeAt(xy);
     if (rank(t) > rank(best)) best = t;
   }
+  bool sloped = false;
+  floor_.Height(xy, &sloped);
+  if (sloped && rank(TerrainType::kSlope) > rank(best)) best = TerrainType::kSlope;
   return best;
 }
 

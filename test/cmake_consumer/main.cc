@@ -1,8 +1,8 @@
 // A user's program: links vikd::vikd from an installed copy and uses the pose manifold.
-#include <iostream>
-
 #include <vikd/core/pose_manifold.h>
 #include <vikd/core/so3.h>
+
+#include <iostream>
 
 int main() {
   vikd::PoseManifold manifold;

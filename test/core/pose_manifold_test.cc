@@ -1,9 +1,9 @@
 #include "vikd/core/pose_manifold.h"
 
-#include <random>
-
 #include <ceres/manifold_test_utils.h>
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "vikd/core/so3.h"
 

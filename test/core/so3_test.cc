@@ -1,8 +1,8 @@
 #include "vikd/core/so3.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 namespace vikd {
 namespace {
@@ -23,8 +23,7 @@ TEST(So3, ExpLogRoundTripOverAllAngles) {
       const Eigen::Vector3d back = Log(Exp(phi));
       EXPECT_LT((back - phi).norm(), 1e-9 * std::max(1.0, 1.0 / (M_PI - angle + 1e-3)))
           << "angle " << angle;
-      EXPECT_NEAR((Exp(phi) * Exp(phi).transpose() - Eigen::Matrix3d::Identity()).norm(), 0,
-                  1e-14);
+      EXPECT_NEAR((Exp(phi) * Exp(phi).transpose() - Eigen::Matrix3d::Identity()).norm(), 0, 1e-14);
     }
   }
 }
@@ -62,8 +61,10 @@ TEST(So3, RightJacobianMatchesNumeric) {
       Eigen::Vector3d d = Eigen::Vector3d::Zero();
       d[i] = h;
       // Exp(φ + d) = Exp(φ) Exp(Jr d)  =>  Jr d = Log(Exp(φ)ᵀ Exp(φ + d)).
-      const Eigen::Vector3d plus = Log(Eigen::Matrix3d(Exp(phi).transpose() * Exp(Eigen::Vector3d(phi + d))));
-      const Eigen::Vector3d minus = Log(Eigen::Matrix3d(Exp(phi).transpose() * Exp(Eigen::Vector3d(phi - d))));
+      const Eigen::Vector3d plus =
+          Log(Eigen::Matrix3d(Exp(phi).transpose() * Exp(Eigen::Vector3d(phi + d))));
+      const Eigen::Vector3d minus =
+          Log(Eigen::Matrix3d(Exp(phi).transpose() * Exp(Eigen::Vector3d(phi - d))));
       Jnum.col(i) = (plus - minus) / (2 * h);
     }
     EXPECT_LT((Jr - Jnum).norm(), 1e-8) << "angle " << angle;

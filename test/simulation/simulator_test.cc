@@ -237,6 +237,37 @@ TEST(SimulatorTest, StanceFeetStayFixedOnFlatGroundAndJointRatesMatchAngles) {
   EXPECT_LT(worst_diff, 0.05);  // O(dt²) of central differences of smooth joint trajectories
 }
 
+TEST(SimulatorTest, QuasiStaticTorquesCarryTheBase) {
+  SimulatorOptions o = Options(Scenario::kFlat, 12.0, 4, false);
+  o.sensors.camera.enabled = false;
+  o.sensors.joints.torques = true;
+  const SimulationResult r = Simulate(o);
+  const Sequence& seq = r.sequence;
+  ASSERT_TRUE(seq.joints.has_torque);
+  const RobotModel robot = Robot(seq);
+  const JointIndexMap map = robot.MapJoints(seq.joints.names);
+  for (size_t k = 0; k < seq.joints.samples.size(); k += 97) {
+    // Sum of the stance feet's ground reaction forces F = −J⁻ᵀ τ equals m (a − g) in B.
+    Eigen::Vector3d total = Eigen::Vector3d::Zero();
+    for (int leg = 0; leg < robot.NumLegs(); ++leg) {
+      const Eigen::VectorXd q = RobotModel::LegVector(map, leg, seq.joints.samples[k].q);
+      const Eigen::VectorXd tau = RobotModel::LegVector(map, leg, seq.joints.samples[k].tau);
+      Eigen::Matrix<double, 3, Eigen::Dynamic> J;
+      robot.FootPosition(leg, q, &J);
+      if (!r.truth.in_stance[leg][k]) {
+        EXPECT_LT(tau.norm(), 1e-12);
+        continue;
+      }
+      total += -(J.transpose()).colPivHouseholderQr().solve(tau);
+    }
+    const BaseState st = r.truth.gait.base.Evaluate(ToSeconds(seq.joints.samples[k].t_ns));
+    const Eigen::Vector3d expected =
+        st.R_W_B.transpose() *
+        (o.sensors.joints.robot_mass_kg * (st.a_W_B + kGravity * Eigen::Vector3d::UnitZ()));
+    EXPECT_LT((total - expected).norm(), 1e-6 * expected.norm()) << k;
+  }
+}
+
 // Max foot speed and displacement of one stance from FK + ground truth.
 struct StanceMotion {
   double max_speed = 0.0;
@@ -638,6 +669,14 @@ TEST(SimulatorTest, MineHasTunnelsSlipperyDustAndVisualBlackouts) {
   EXPECT_EQ(r.truth.stats.ik_failures, 0);
   EXPECT_GT(r.truth.stats.distance_m, 40.0);
   EXPECT_FALSE(r.truth.scene.route.segments.empty());
+  // Sloped stretches of floor along the route (flat near the turns).
+  const RouteFloor& floor = r.truth.scene.terrain.route_floor();
+  ASSERT_GE(floor.s.size(), 3u);
+  EXPECT_NE(floor.h.front(), floor.h.back());
+  for (size_t k = 1; k < floor.s.size(); ++k) {
+    const double slope = std::abs(floor.h[k] - floor.h[k - 1]) / (floor.s[k] - floor.s[k - 1]);
+    EXPECT_LE(slope, std::tan(o.scenario.terrain.mine_max_slope_rad) + 1e-9);
+  }
   std::vector<std::pair<Timestamp, Timestamp>> blackouts;
   for (const TerrainInterval& ti : seq.terrain) {
     if (ti.terrain == "blackout") blackouts.emplace_back(ti.t_start_ns, ti.t_end_ns);

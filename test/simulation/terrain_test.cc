@@ -88,3 +88,28 @@ TEST(TerrainTest, MapSumsFeaturesAndPatchesWin) {
 
 }  // namespace
 }  // namespace vikd::sim
+
+namespace vikd::sim {
+namespace {
+
+TEST(TerrainTest, RouteFloorFollowsTheArcLengthOfTheClosestRoutePoint) {
+  RouteFloor floor;
+  floor.vertices = {{0, 0}, {10, 0}, {10, 10}};
+  floor.s = {0.0, 3.0, 7.0};
+  floor.h = {0.0, 0.0, 0.4};
+  TerrainMap map;
+  map.SetRouteFloor(floor);
+  EXPECT_NEAR(floor.ArcLength({5.0, 1.5}), 5.0, 1e-12);
+  EXPECT_NEAR(floor.ArcLength({11.0, 4.0}), 14.0, 1e-12);
+  EXPECT_NEAR(map.Height({5.0, -1.0}), 0.2, 1e-12);  // half way up the ramp
+  EXPECT_NEAR(map.Height({2.0, 1.0}), 0.0, 1e-12);
+  EXPECT_NEAR(map.Height({9.0, 8.0}), 0.4, 1e-12);  // beyond the last knot: constant
+  EXPECT_EQ(map.TypeAt({5.0, 0.5}), TerrainType::kSlope);
+  EXPECT_EQ(map.TypeAt({9.5, 5.0}), TerrainType::kRigid);
+  bool sloped = true;
+  EXPECT_NEAR(floor.Height({1.0, 0.0}, &sloped), 0.0, 1e-12);
+  EXPECT_FALSE(sloped);
+}
+
+}  // namespace
+}  // namespace vikd::sim

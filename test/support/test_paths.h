@@ -1,11 +1,11 @@
 // Paths for tests: the source tree, and ../shared (real data; tests skip when absent).
 #pragma once
 
-#include <filesystem>
-#include <string>
+#include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
+#include <filesystem>
+#include <string>
 
 namespace vikd::testing {
 
@@ -28,10 +28,10 @@ inline std::string TempDir(const std::string& name) {
 }  // namespace vikd::testing
 
 /// Skips the current test with a clear message when a file of ../shared is absent.
-#define VIKD_REQUIRE_SHARED(rel)                                                             \
-  do {                                                                                      \
-    if (!std::filesystem::exists(::vikd::testing::SharedPath(rel))) {                       \
-      GTEST_SKIP() << "real data not available: " << ::vikd::testing::SharedPath(rel)       \
-                   << " is absent (needs ../shared beside the checkout)";                   \
-    }                                                                                       \
+#define VIKD_REQUIRE_SHARED(rel)                                                      \
+  do {                                                                                \
+    if (!std::filesystem::exists(::vikd::testing::SharedPath(rel))) {                 \
+      GTEST_SKIP() << "real data not available: " << ::vikd::testing::SharedPath(rel) \
+                   << " is absent (needs ../shared beside the checkout)";             \
+    }                                                                                 \
   } while (0)

@@ -5,10 +5,9 @@
 // templated so they can be used inside Ceres autodiff functors.
 #pragma once
 
-#include <cmath>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 
 namespace vikd {
 namespace so3 {

@@ -5,13 +5,12 @@
 // to A); velocities v_W_I are of I in W, expressed in W.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 namespace vikd {
 

@@ -5,12 +5,11 @@
 // their URDF names so a JointTable (joints.csv, any column order) maps onto the legs by name.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 
 namespace vikd {
 
@@ -52,7 +51,8 @@ class RobotModel {
 
   /// T_B_L of a link with all movable joints between B and L at q = 0. Throws InputError for an
   /// unknown link. `moves_with_joints` (optional) says whether a movable joint lies between.
-  Eigen::Isometry3d LinkPoseAtZero(const std::string& link, bool* moves_with_joints = nullptr) const;
+  Eigen::Isometry3d LinkPoseAtZero(const std::string& link,
+                                   bool* moves_with_joints = nullptr) const;
 
   /// Foot position in B for the leg's joint positions (chain order) and, optionally, its
   /// Jacobian d p_B_foot / d q_leg (3 x n_leg).

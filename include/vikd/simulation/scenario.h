@@ -74,9 +74,9 @@ struct GaitOptions {
   double min_pitch_sway_rad = 0.002;
   double max_pitch_sway_rad = 0.02;
   double max_yaw_sway_rad = 0.01;
-  double max_surge_m = 0.008;              // fore-aft and lateral sway of the base
-  double body_perturbation_m = 0.002;      // σ of band-limited random base motion
-  double body_perturbation_rad = 0.004;    // σ of band-limited random base rotation
+  double max_surge_m = 0.008;             // fore-aft and lateral sway of the base
+  double body_perturbation_m = 0.002;     // σ of band-limited random base motion
+  double body_perturbation_rad = 0.004;   // σ of band-limited random base rotation
   double body_height_variation_m = 0.01;  // σ of the slow change of the standing height
   double stance_height_ratio = 0.78;  // base height = ratio × foot depth at q = 0 (straight legs)
   double base_height_m = 0.0;         // > 0 overrides stance_height_ratio

@@ -41,6 +41,12 @@ struct JointSimOptions {
   double position_noise = 1.0e-3;  // σ [rad] before quantization
   double velocity_noise = 2.0e-2;  // σ [rad/s]
   int encoder_bits = 17;           // quantization step 2π/2^bits; 0 disables quantization
+  // Optional quasi-static joint torques (tau_ columns): the base's inertial and gravity load
+  // m (a_W_B − g_W) shared equally by the stance feet, τ = −Jᵀ F_B per stance leg, 0 for swing
+  // legs (leg inertia neglected), plus noise.
+  bool torques = false;
+  double robot_mass_kg = 50.0;
+  double torque_noise = 0.5;  // σ [Nm]
   bool IsValid(std::string* why) const;
 };
 

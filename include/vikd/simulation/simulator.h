@@ -62,8 +62,8 @@ struct SimulationStats {
   int num_slips = 0;
   int num_sinks = 0;
   int num_stands = 0;
-  int ik_failures = 0;          // samples where IK missed its 1e-9 m tolerance
-  double max_ik_error_m = 0.0;  // worst |FK(q) − target|
+  int ik_failures = 0;               // samples where IK missed its 1e-9 m tolerance
+  double max_ik_error_m = 0.0;       // worst |FK(q) − target|
   double first_ik_failure_s = -1.0;  // time and foot of the first IK failure (−1: none)
   std::string first_ik_failure_foot;
   int64_t num_features = 0;

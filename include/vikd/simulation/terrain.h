@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace vikd {
@@ -52,16 +53,32 @@ struct ElevationFeature {
   Eigen::Vector2d Local(const Eigen::Vector2d& xy) const;
 };
 
+/// Floor height along a route polyline (the mine's tunnels): h = H(s), s the arc length of the
+/// closest route point, H piecewise linear through knots (s_k, h_k) and constant beyond them.
+/// Slopes sit in the middle of segments, away from the turns, so the closest-segment switch at
+/// a turn never changes the height.
+struct RouteFloor {
+  std::vector<Eigen::Vector2d> vertices;  // polyline
+  std::vector<double> s, h;               // knots of H, s increasing
+  bool empty() const { return vertices.size() < 2 || s.empty(); }
+  double ArcLength(const Eigen::Vector2d& xy) const;
+  /// Height at xy; `sloped` (optional) tells whether H changes there.
+  double Height(const Eigen::Vector2d& xy, bool* sloped = nullptr) const;
+};
+
 class TerrainMap {
  public:
+  void SetRouteFloor(RouteFloor floor) { floor_ = std::move(floor); }
+  const RouteFloor& route_floor() const { return floor_; }
   void AddPatch(const SurfacePatch& patch) { patches_.push_back(patch); }
   void AddFeature(const ElevationFeature& feature) { features_.push_back(feature); }
   const std::vector<SurfacePatch>& patches() const { return patches_; }
   const std::vector<ElevationFeature>& features() const { return features_; }
 
-  /// Ground height [m] at (x, y): the sum of all elevation features (0 without any).
+  /// Ground height [m] at (x, y): the sum of all elevation features and the route floor.
   double Height(const Eigen::Vector2d& xy) const;
-  /// Surface type: a patch wins over an elevation feature; stairs over ramps over slopes.
+  /// Surface type: a patch wins over an elevation feature; stairs over ramps over slopes
+  /// (route floor slopes included).
   TerrainType TypeAt(const Eigen::Vector2d& xy) const;
   /// The patch containing xy, or nullptr (the first one when patches overlap).
   const SurfacePatch* PatchAt(const Eigen::Vector2d& xy) const;
@@ -69,6 +86,7 @@ class TerrainMap {
  private:
   std::vector<SurfacePatch> patches_;
   std::vector<ElevationFeature> features_;
+  RouteFloor floor_;
 };
 
 }  // namespace sim
