@@ -361,9 +361,19 @@ void FixedLagSmoother::Update() {
     MarginalizeOld();
   }
   // Restart the high-rate propagation from the new estimate with the samples after it.
+  // The last sample at or before the node is the left end for interpolating at the node time.
   propagator_.Reset(nodes_.back().State());
+  const ImuSample* left = nullptr;
   for (const ImuSample& s : imu_) {
-    if (s.t_ns > nodes_.back().t_ns) propagator_.Propagate(s);
+    if (s.t_ns <= nodes_.back().t_ns) {
+      left = &s;
+      continue;
+    }
+    if (left != nullptr) {
+      propagator_.Propagate(*left);
+      left = nullptr;
+    }
+    propagator_.Propagate(s);
   }
   stats_.update_ms.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
