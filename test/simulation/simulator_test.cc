@@ -792,3 +792,47 @@ TEST(SimulatorTest, RejectsBadOptionsAndRobots) {
 
 }  // namespace
 }  // namespace vikd::sim
+
+namespace vikd::sim {
+namespace {
+
+// The shipped sample is what the CLI makes today. After changing the simulator, regenerate it:
+//   vikd_simulate --scenario=slippery --duration_s=30 --seed=1
+//                 --out=data/sequences/slippery_30s --overwrite=true
+TEST(ShippedSampleTest, Slippery30sIsValidAndUpToDate) {
+  const std::string dir = vikd::testing::SourcePath("data/sequences/slippery_30s");
+  ASSERT_TRUE(std::filesystem::exists(dir + "/sequence.yaml")) << dir;
+  const Sequence shipped = ReadSequence(dir);
+  EXPECT_EQ(shipped.imu.size(), 12001u);
+  EXPECT_TRUE(shipped.HasJoints());
+  EXPECT_TRUE(shipped.HasContacts());
+  EXPECT_TRUE(shipped.HasFeatures());
+  EXPECT_TRUE(shipped.HasGroundTruth());
+  ASSERT_FALSE(shipped.events.empty());
+  for (const FootEvent& e : shipped.events) EXPECT_EQ(e.type, "slip");
+  EXPECT_THAT(shipped.info.tags, ::testing::Contains("slippery"));
+
+  SimulatorOptions o;
+  o.urdf = vikd::testing::SourcePath("data/robots/anymal_c_class.urdf");
+  o.scenario.scenario = Scenario::kSlippery;
+  o.scenario.duration_s = 30.0;
+  o.scenario.seed = 1;
+  o.keep_sample_truth = false;
+  const Sequence now = Simulate(o).sequence;
+  const char* hint = "data/sequences/slippery_30s is out of date: regenerate it with vikd_simulate";
+  ASSERT_EQ(now.imu.size(), shipped.imu.size()) << hint;
+  ASSERT_EQ(now.features.size(), shipped.features.size()) << hint;
+  ASSERT_EQ(now.events.size(), shipped.events.size()) << hint;
+  double imu = 0.0, gt = 0.0, q = 0.0;
+  for (size_t k = 0; k < now.imu.size(); ++k) {
+    imu = std::max(imu, (now.imu[k].accel - shipped.imu[k].accel).cwiseAbs().maxCoeff());
+    gt = std::max(gt, (now.groundtruth[k].p_W - shipped.groundtruth[k].p_W).norm());
+    q = std::max(q, (now.joints.samples[k].q - shipped.joints.samples[k].q).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(imu, 1e-5) << hint;
+  EXPECT_LT(gt, 1e-5) << hint;
+  EXPECT_LT(q, 1e-5) << hint;
+}
+
+}  // namespace
+}  // namespace vikd::sim
