@@ -2,7 +2,9 @@
 
 #include <glog/logging.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <sstream>
 
 #include "vikd/factors/displacement_factor.h"
@@ -12,6 +14,10 @@ namespace vikd {
 bool DisplacementPluginOptions::IsValid(std::string* why) const {
   if (!(rate_hz > 0)) {
     if (why) *why = "displacement rate_hz must be > 0";
+    return false;
+  }
+  if (!(overlap_inflation >= 0)) {
+    if (why) *why = "displacement overlap_inflation must be >= 0";
     return false;
   }
   if (!(huber_threshold >= 0)) {
@@ -78,6 +84,10 @@ void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
     ++skipped_inference_;
     return;
   }
+  const double overlap = options_.overlap_inflation > 0
+                             ? options_.overlap_inflation
+                             : std::max(1.0, buffer_.options().window_s * options_.rate_hz);
+  m.log_sigma.array() += 0.5 * std::log(overlap);
   ceres::LossFunction* loss =
       options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
   context.problem().AddFactor(std::make_unique<DisplacementFactor>(m), loss,

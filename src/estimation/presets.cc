@@ -53,6 +53,7 @@ std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& co
     DisplacementPluginOptions po;
     po.rate_hz = config.displacement_rate_hz;
     po.huber_threshold = config.displacement_huber;
+    po.overlap_inflation = config.displacement_overlap_inflation;
     plugins.push_back(std::make_unique<DisplacementPlugin>(std::move(network), po));
   }
   return plugins;
@@ -97,6 +98,8 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   config->displacement_rate_hz =
       m.Optional<double>("displacement_rate_hz", config->displacement_rate_hz);
   config->displacement_huber = m.Optional<double>("displacement_huber", config->displacement_huber);
+  config->displacement_overlap_inflation =
+      m.Optional<double>("displacement_overlap_inflation", config->displacement_overlap_inflation);
   if (m.Has("linear_solver")) {
     const std::string ls = m.Required<std::string>("linear_solver");
     if (!ceres::StringToLinearSolverType(ls, &s.solver.linear_solver)) {
@@ -116,8 +119,12 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                        "expected 'stationary' or 'groundtruth', got '" + mode + "'");
     }
   }
+  // The model path is set later (command line), so only the options are validated here.
   std::string why;
-  if (!config->IsValid(&why)) throw InputError(path, 0, "", why);
+  if (!config->smoother.IsValid(&why)) throw InputError(path, 0, "", why);
+  if (!(config->displacement_rate_hz > 0)) {
+    throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
+  }
 }
 
 }  // namespace vikd

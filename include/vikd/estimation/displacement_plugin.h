@@ -20,6 +20,11 @@ struct DisplacementPluginOptions {
   double rate_hz = 20.0;
   /// Huber threshold on the whitened residual; 0 disables.
   double huber_threshold = 0.0;
+  /// Covariance inflation for overlapping windows: at 20 Hz with 1 s windows every instant is
+  /// covered by 20 factors whose errors are strongly correlated (largely the same IMU data), so
+  /// treating them as independent counts the same information ~20 times. σ is multiplied by
+  /// √overlap_inflation; 0 means "window_s × rate_hz" (the number of overlapping factors).
+  double overlap_inflation = 0.0;
   bool IsValid(std::string* why) const;
 };
 

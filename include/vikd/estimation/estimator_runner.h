@@ -31,6 +31,8 @@ struct EstimatorConfig {
   double displacement_rate_hz = 20.0;
   /// Huber threshold (whitened) on displacement factors; 0 disables.
   double displacement_huber = 0.0;
+  /// Covariance inflation for overlapping displacement windows; 0: the overlap count.
+  double displacement_overlap_inflation = 0.0;
   /// Optional initial values for the nodes (IMU frame, time order), matched by nearest time
   /// within 1 ms; used to start a batch reference run from a fixed-lag result.
   std::vector<NavState> initial_guess;
