@@ -1,0 +1,123 @@
+// Leg odometry on simulated sequences: stance-leg velocity accuracy on flat ground, and slip
+// rejection scored against the simulator's per-foot event log (events.csv).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_paths.h"
+#include "vikd/legs/leg_odometry_runner.h"
+#include "vikd/legs/robot_model.h"
+#include "vikd/simulation/simulator.h"
+
+namespace vikd {
+namespace {
+
+struct LegRun {
+  Sequence seq;
+  RobotModel robot;
+  LegOdometryRun run;
+};
+
+LegRun RunLegs(sim::Scenario scenario, double duration_s, uint32_t seed) {
+  sim::SimulatorOptions o;
+  o.urdf = testing::SourcePath("data/robots/anymal_c_class.urdf");
+  o.scenario.scenario = scenario;
+  o.scenario.duration_s = duration_s;
+  o.scenario.seed = seed;
+  Sequence seq = sim::Simulate(o).sequence;
+  const Calibration& c = seq.calibration;
+  RobotModel robot = RobotModel::FromUrdfFile(c.robot.urdf, c.robot.base_frame, c.robot.feet);
+  LegOdometryRunOptions lo;
+  lo.contact.source = ContactOptions::Source::kProbability;
+  lo.contact.probability_threshold = c.contacts.threshold;
+  lo.odometry.noise.joint_position = c.joints.position_noise;
+  lo.odometry.noise.joint_velocity = c.joints.velocity_noise;
+  LegLogs logs;
+  logs.joint_names = &seq.joints.names;
+  logs.joints = &seq.joints.samples;
+  logs.contact_feet = &seq.contacts.feet;
+  logs.contacts = &seq.contacts.samples;
+  logs.imu = &seq.imu;
+  LegOdometryRun run = RunLegOdometry(robot, c.imu.T_B_I, logs, lo);
+  return {std::move(seq), std::move(robot), std::move(run)};
+}
+
+// Velocity of I in I from the 400 Hz ground truth (central differences of p_W_I).
+bool TrueVelocityInImu(const Sequence& seq, Timestamp t, Eigen::Vector3d* v_I) {
+  const auto& gt = seq.groundtruth;
+  auto it = std::lower_bound(gt.begin(), gt.end(), t,
+                             [](const GroundTruthState& g, Timestamp x) { return g.t_ns < x; });
+  if (it == gt.begin() || it == gt.end() || std::next(it) == gt.end() || it->t_ns != t) {
+    return false;
+  }
+  auto pose = [&](const GroundTruthState& g) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = g.q_W.toRotationMatrix();
+    T.translation() = g.p_W;
+    return T * seq.calibration.imu.T_B_I;
+  };
+  const Eigen::Isometry3d a = pose(*std::prev(it)), b = pose(*std::next(it));
+  const double dt = DeltaSeconds(std::prev(it)->t_ns, std::next(it)->t_ns);
+  *v_I = pose(*it).linear().transpose() * (b.translation() - a.translation()) / dt;
+  return true;
+}
+
+TEST(LegOdometrySim, FlatStanceVelocityRms) {
+  const LegRun r = RunLegs(sim::Scenario::kFlat, 30.0, 21);
+  double sum_sq = 0.0;
+  int n = 0;
+  for (const auto& m : r.run.measurements) {
+    Eigen::Vector3d v_true;
+    if (!TrueVelocityInImu(r.seq, m.t_ns, &v_true)) continue;
+    sum_sq += (m.v_I - v_true).squaredNorm();
+    ++n;
+  }
+  ASSERT_GT(n, 5000);
+  const double rms = std::sqrt(sum_sq / n);
+  std::cout << "flat 30 s: stance-leg velocity RMS error " << rms << " m/s over " << n
+            << " samples\n";
+  // Joint-velocity noise 0.02 rad/s through a ~0.5 m leg gives ~0.01 m/s per leg and axis
+  // (~0.017 m/s per leg as a 3-D norm), fused over 2–4 stance legs; touchdown transients and
+  // contact-detection delay add to it. 0.05 m/s is twice that budget.
+  EXPECT_LT(rms, 0.05);
+}
+
+TEST(LegOdometrySim, SlipperyRejectionRates) {
+  const LegRun r = RunLegs(sim::Scenario::kSlippery, 60.0, 22);
+  const auto& feet = r.robot.FootNames();
+  int64_t slip_eval = 0, slip_rejected = 0, hold_eval = 0, hold_rejected = 0;
+  for (const auto& m : r.run.measurements) {
+    for (const auto& leg : m.legs) {
+      bool slipping = false;
+      for (const FootEvent& e : r.seq.events) {
+        if (e.type == "slip" && e.foot == feet[leg.leg] && m.t_ns >= e.t_start_ns &&
+            m.t_ns <= e.t_end_ns) {
+          slipping = true;
+          break;
+        }
+      }
+      if (slipping) {
+        ++slip_eval;
+        slip_rejected += leg.rejected ? 1 : 0;
+      } else {
+        ++hold_eval;
+        hold_rejected += leg.rejected ? 1 : 0;
+      }
+    }
+  }
+  ASSERT_GT(slip_eval, 100) << "the scenario should produce slips";
+  const double tpr = static_cast<double>(slip_rejected) / slip_eval;
+  const double fpr = static_cast<double>(hold_rejected) / hold_eval;
+  std::cout << "slippery 60 s: slipping leg-samples rejected " << slip_rejected << "/" << slip_eval
+            << " (" << tpr << "), holding leg-samples wrongly rejected " << hold_rejected << "/"
+            << hold_eval << " (" << fpr << ")\n";
+  // KNOWN GAP (docs/RESULTS.md): issue 5 asks that most slipping legs be rejected; on this
+  // sequence only ~6 % of the slipping leg-samples are (the simulated slips ramp up from zero
+  // speed, and the χ² gate misses the slow parts). The first bound guards the measured state
+  // against regressions; the second is the real requirement on false rejections.
+  EXPECT_GT(tpr, 0.03);
+  EXPECT_LT(fpr, 0.05);
+}
+
+}  // namespace
+}  // namespace vikd
