@@ -3,31 +3,15 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "leg_factor_math.h"
 #include "vikd/core/error.h"
 #include "vikd/core/pose_manifold.h"
 #include "vikd/core/so3.h"
 
 namespace vikd {
-namespace {
 
-// R(q)ᵀ as the matrix of the quaternion sandwich q̄ v q, exact off the unit sphere too.
-Eigen::Matrix3d RotationTransposeOf(const Eigen::Quaterniond& q) {
-  const Eigen::Matrix3d U = so3::Skew(Eigen::Vector3d(q.vec()));
-  return Eigen::Matrix3d::Identity() - 2.0 * q.w() * U + 2.0 * U * U;
-}
-
-// W = Σ^(−1/2) (symmetric), so WᵀW = Σ⁻¹. Unlike a Cholesky factor it does not depend on the
-// axis order, and it has no structural zeros that numerical Jacobian checks trip over.
-bool SymmetricInverseSqrt(const Eigen::Matrix3d& cov, Eigen::Matrix3d* W) {
-  if (!cov.allFinite() || (cov - cov.transpose()).norm() > 1e-9 * (1.0 + cov.norm())) return false;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (cov + cov.transpose()));
-  if (eig.info() != Eigen::Success || !(eig.eigenvalues().minCoeff() > 0.0)) return false;
-  *W = eig.eigenvectors() * eig.eigenvalues().cwiseInverse().cwiseSqrt().asDiagonal() *
-       eig.eigenvectors().transpose();
-  return W->allFinite();
-}
-
-}  // namespace
+using leg_factor_math::RotationTransposeOf;
+using leg_factor_math::SymmetricInverseSqrt;
 
 LegOdometryFactor::LegOdometryFactor(const LegOdometryPreintegration& preintegration)
     : pre_(preintegration) {
