@@ -33,6 +33,7 @@ DEFINE_string(python, VIKD_PYTHON, "Python interpreter with matplotlib for the p
 
 namespace fs = std::filesystem;
 namespace ev = vikd::evaluation;
+using vikd::evaluation::JsonString;
 
 namespace {
 
@@ -92,19 +93,6 @@ Quantiles ComputeQuantiles(std::vector<double> v) {
   q.p95 = at(0.95);
   q.max = v.back();
   return q;
-}
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (c == '\n') {
-      out += "\\n";
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
 }
 
 std::string Num(double v, int precision = 6, const char* missing = "null") {

@@ -22,6 +22,24 @@ StampedPose Normalized(const StampedPose& pose) {
 
 std::string JsonNumber(double value) { return std::isfinite(value) ? FormatDouble(value) : "null"; }
 
+std::string Fixed(double value, int width, int precision) {
+  if (std::abs(value) < 0.5 * std::pow(10.0, -precision)) value = 0.0;  // no "-0.0000"
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%*.*f", width, precision, value);
+  return buf;
+}
+
+std::string StatsRow(const std::string& label, const ErrorStatistics& s) {
+  std::string row = label;
+  row.resize(10, ' ');
+  for (double v : {s.rmse, s.mean, s.median, s.std, s.min, s.max}) row += Fixed(v, 10, 4);
+  char n[32];
+  std::snprintf(n, sizeof(n), "%8zu", s.n);
+  return row + n + "\n";
+}
+
+}  // namespace
+
 std::string JsonString(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
@@ -50,24 +68,6 @@ std::string JsonString(const std::string& s) {
   }
   return out + "\"";
 }
-
-std::string Fixed(double value, int width, int precision) {
-  if (std::abs(value) < 0.5 * std::pow(10.0, -precision)) value = 0.0;  // no "-0.0000"
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%*.*f", width, precision, value);
-  return buf;
-}
-
-std::string StatsRow(const std::string& label, const ErrorStatistics& s) {
-  std::string row = label;
-  row.resize(10, ' ');
-  for (double v : {s.rmse, s.mean, s.median, s.std, s.min, s.max}) row += Fixed(v, 10, 4);
-  char n[32];
-  std::snprintf(n, sizeof(n), "%8zu", s.n);
-  return row + n + "\n";
-}
-
-}  // namespace
 
 std::string ToString(RpePairsFrom from) {
   return from == RpePairsFrom::kReference ? "reference" : "estimate";

@@ -88,6 +88,9 @@ EvaluationResult Evaluate(const Trajectory& reference, const Trajectory& estimat
 /// {"rmse": .., "mean": .., "median": .., "std": .., "min": .., "max": .., "n": ..}, one line;
 /// non-finite numbers (empty statistics) are written as null.
 std::string ToJson(const ErrorStatistics& stats);
+
+/// A JSON string literal with quotes, backslashes and control characters escaped.
+std::string JsonString(const std::string& s);
 /// A pretty-printed JSON object: {"ape": {..}, "rpe": {..}, "rpe_delta_m", "rpe_pairs_from",
 /// "alignment": {"method", "scale", "rotation" (row-major 3x3), "translation"},
 /// "association": {"pairs", "reference_poses", "estimate_poses", "max_diff_s", "by_index"},
