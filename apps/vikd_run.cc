@@ -52,32 +52,6 @@ std::string DefaultModel() {
   return in_source;
 }
 
-ev::Trajectory ToTrajectory(const std::vector<vikd::PoseSample>& poses, const std::string& name) {
-  ev::Trajectory t;
-  t.name = name;
-  for (const auto& p : poses) {
-    ev::StampedPose s;
-    s.t_ns = p.t_ns;
-    s.p = p.p;
-    s.q = p.q;
-    t.poses.push_back(s);
-  }
-  return t;
-}
-
-ev::Trajectory GroundTruthTrajectory(const vikd::Sequence& seq) {
-  ev::Trajectory t;
-  t.name = seq.dir + "/groundtruth.csv";
-  for (const auto& g : seq.groundtruth) {
-    ev::StampedPose s;
-    s.t_ns = g.t_ns;
-    s.p = g.p_W;
-    s.q = g.q_W;
-    t.poses.push_back(s);
-  }
-  return t;
-}
-
 struct Quantiles {
   double median = 0, p95 = 0, max = 0;
 };
@@ -192,7 +166,7 @@ int main(int argc, char** argv) {
     fs::create_directories(seq_out);
     ev::Trajectory gt;
     if (seq.HasGroundTruth()) {
-      gt = GroundTruthTrajectory(seq);
+      gt = ev::TrajectoryFromGroundTruth(seq.groundtruth, seq.dir + "/groundtruth.csv");
       ev::WriteTumTrajectory(gt, (seq_out / "groundtruth.tum").string());
     }
     std::vector<std::string> plot_args;
@@ -218,11 +192,11 @@ int main(int argc, char** argv) {
         all_ok = false;
         continue;
       }
-      const ev::Trajectory est = ToTrajectory(result.final_G, name);
+      const ev::Trajectory est = ev::TrajectoryFromPoses(result.final_G, name);
       ev::WriteTumTrajectory(est, (out / "trajectory.tum").string());
-      ev::WriteTumTrajectory(ToTrajectory(result.online_G, name + " online"),
+      ev::WriteTumTrajectory(ev::TrajectoryFromPoses(result.online_G, name + " online"),
                              (out / "trajectory_online.tum").string());
-      ev::WriteTumTrajectory(ToTrajectory(result.high_rate_G, name + " high rate"),
+      ev::WriteTumTrajectory(ev::TrajectoryFromPoses(result.high_rate_G, name + " high rate"),
                              (out / "trajectory_imu_rate.tum").string());
       const Quantiles q = ComputeQuantiles(result.stats.update_ms);
       cell.ok = true;
@@ -253,7 +227,16 @@ int main(int argc, char** argv) {
          << ",\n  \"realtime_factor\": " << Num(cell.realtime_factor)
          << ",\n  \"update_ms\": {\"median\": " << Num(q.median) << ", \"p95\": " << Num(q.p95)
          << ", \"max\": " << Num(q.max) << ", \"n\": " << result.stats.update_ms.size()
-         << "},\n  \"nodes\": " << result.stats.nodes
+         << "},\n  \"timing\": {\"solve_ms_median\": "
+         << Num(ComputeQuantiles(result.stats.solve_ms).median) << ", \"marginalize_ms_median\": "
+         << Num(ComputeQuantiles(result.stats.marginalize_ms).median)
+         << ", \"ceres_preprocessor_s\": " << Num(result.stats.ceres_preprocessor_s)
+         << ", \"ceres_linear_solver_s\": " << Num(result.stats.ceres_linear_solver_s)
+         << ", \"ceres_jacobian_s\": " << Num(result.stats.ceres_jacobian_s)
+         << ", \"ceres_residual_s\": " << Num(result.stats.ceres_residual_s)
+         << ", \"ceres_minimizer_s\": " << Num(result.stats.ceres_minimizer_s)
+         << ", \"ceres_iterations\": " << result.stats.ceres_iterations << "}"
+         << ",\n  \"nodes\": " << result.stats.nodes
          << ",\n  \"reinitializations\": " << result.stats.reinitializations
          << ",\n  \"failed_solves\": " << result.stats.failed_solves
          << ",\n  \"leg_factors\": " << result.stats.leg_factors

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
@@ -86,6 +87,11 @@ bool EstimatorConfig::IsValid(std::string* why) const {
     if (why) *why = "displacement_rate_hz must be > 0";
     return false;
   }
+  if (!(imu_gyro_noise_scale > 0 && imu_accel_noise_scale > 0) ||
+      !std::isfinite(imu_gyro_noise_scale) || !std::isfinite(imu_accel_noise_scale)) {
+    if (why) *why = "imu_gyro_noise_scale and imu_accel_noise_scale must be finite and > 0";
+    return false;
+  }
   return true;
 }
 
@@ -148,18 +154,14 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
     if (config.smoother.init.mode == InitOptions::Mode::kStationary && n > 0) {
       lo.gyro_bias = w_mean / n;
     }
-    LegLogs logs;
-    logs.joint_names = &seq.joints.names;
-    logs.joints = &seq.joints.samples;
-    logs.contact_feet = &seq.contacts.feet;
-    logs.contacts = &seq.contacts.samples;
-    logs.imu = &seq.imu;
-    LegOdometryRun run = RunLegOdometry(robot, calib.imu.T_B_I, logs, lo);
+    LegOdometryRun run = RunLegOdometry(robot, calib.imu.T_B_I, LegLogsOf(seq), lo);
     leg_measurements = std::move(run.measurements);
     result.leg_stats = run.stats;
   }
 
   ImuNoiseParams imu_params = ImuParamsFrom(calib.imu);
+  imu_params.gyroscope_noise_density *= config.imu_gyro_noise_scale;
+  imu_params.accelerometer_noise_density *= config.imu_accel_noise_scale;
   FixedLagSmoother smoother(config.smoother, imu_params);
   for (auto& plugin : MakePlugins(config)) smoother.AddPlugin(std::move(plugin));
   if (!config.initial_guess.empty()) {

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <sstream>
+#include <unordered_map>
 
 #include "vikd/core/so3.h"
 #include "vikd/factors/imu_bias_random_walk_factor.h"
@@ -39,6 +40,12 @@ bool SolverOptions::IsValid(std::string* why) const {
   }
   if (!(max_time_s >= 0)) return Fail(why, "solver.max_time_s must be >= 0");
   if (num_threads < 1) return Fail(why, "solver.num_threads must be >= 1");
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(sparse_library)) {
+    return Fail(why, std::string("solver.sparse_library ") +
+                         ceres::SparseLinearAlgebraLibraryTypeToString(sparse_library) +
+                         " is not available in this Ceres build");
+  }
+  if (!(function_tolerance >= 0)) return Fail(why, "solver.function_tolerance must be >= 0");
   return true;
 }
 
@@ -340,8 +347,20 @@ void FixedLagSmoother::Update() {
   if (options_.solver.max_time_s > 0) so.max_solver_time_in_seconds = options_.solver.max_time_s;
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
+  so.sparse_linear_algebra_library_type = options_.solver.sparse_library;
+  so.jacobi_scaling = options_.solver.jacobi_scaling;
+  so.function_tolerance = options_.solver.function_tolerance;
+  if (options_.solver.time_ordering) so.linear_solver_ordering = TimeOrdering();
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem_->problem(), &summary);
+  const auto t_solved = std::chrono::steady_clock::now();
+  stats_.solve_ms.push_back(std::chrono::duration<double, std::milli>(t_solved - t0).count());
+  stats_.ceres_preprocessor_s += summary.preprocessor_time_in_seconds;
+  stats_.ceres_linear_solver_s += summary.linear_solver_time_in_seconds;
+  stats_.ceres_jacobian_s += summary.jacobian_evaluation_time_in_seconds;
+  stats_.ceres_residual_s += summary.residual_evaluation_time_in_seconds;
+  stats_.ceres_minimizer_s += summary.minimizer_time_in_seconds;
+  stats_.ceres_iterations += static_cast<int64_t>(summary.iterations.size());
   ++stats_.updates;
   std::string why;
   bool bad = false;
@@ -358,7 +377,11 @@ void FixedLagSmoother::Update() {
     last_good_ = nodes_.back().State();
     online_trajectory_.push_back(last_good_);
     RepropagateImu();
+    const auto t_marg = std::chrono::steady_clock::now();
     MarginalizeOld();
+    stats_.marginalize_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_marg)
+            .count());
   }
   // Restart the high-rate propagation from the new estimate with the samples after it.
   // The last sample at or before the node is the left end for interpolating at the node time.
@@ -377,6 +400,22 @@ void FixedLagSmoother::Update() {
   }
   stats_.update_ms.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+}
+
+std::shared_ptr<ceres::ParameterBlockOrdering> FixedLagSmoother::TimeOrdering() const {
+  // Blocks that belong to no node (plugin blocks such as landmarks) go first: they are
+  // eliminated before the banded node chain.
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  std::unordered_map<const double*, int> node_of;
+  for (int i = 0; i < nodes_.size(); ++i) {
+    const Node& n = nodes_.at(i);
+    for (const double* b : {n.pose, n.velocity, n.imu_bias, n.leg_bias}) node_of[b] = i + 1;
+  }
+  for (double* b : problem_->Blocks()) {
+    const auto it = node_of.find(b);
+    ordering->AddElementToGroup(b, it == node_of.end() ? 0 : it->second);
+  }
+  return ordering;
 }
 
 void FixedLagSmoother::RepropagateImu() {
@@ -448,6 +487,8 @@ void FixedLagSmoother::Finish() {
   if (options_.batch && nodes_.size() > 1) {
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    so.sparse_linear_algebra_library_type = options_.solver.sparse_library;
+    so.initial_trust_region_radius = options_.solver.initial_trust_region_radius;
     so.max_num_iterations = options_.batch_max_iterations;
     so.num_threads = options_.solver.num_threads;
     so.logging_type = ceres::SILENT;

@@ -76,7 +76,17 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                                               "first_estimate_jacobians",
                                               "displacement_rate_hz",
                                               "displacement_huber",
-                                              "linear_solver"};
+                                              "linear_solver",
+                                              "sparse_library",
+                                              "time_ordering",
+                                              "jacobi_scaling",
+                                              "function_tolerance",
+                                              "imu_gyro_noise_scale",
+                                              "imu_accel_noise_scale",
+                                              "leg_velocity_source",
+                                              "leg_model_noise_mps",
+                                              "leg_impact_noise_mps",
+                                              "init_leg_bias_sigma"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -108,6 +118,36 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
           "expected a Ceres linear solver name (e.g. SPARSE_NORMAL_CHOLESKY), got '" + ls + "'");
     }
   }
+  config->imu_gyro_noise_scale =
+      m.Optional<double>("imu_gyro_noise_scale", config->imu_gyro_noise_scale);
+  config->imu_accel_noise_scale =
+      m.Optional<double>("imu_accel_noise_scale", config->imu_accel_noise_scale);
+  s.init.leg_bias_sigma = m.Optional<double>("init_leg_bias_sigma", s.init.leg_bias_sigma);
+  LegOdometryOptions& lo = config->leg_odometry;
+  lo.model_noise_mps = m.Optional<double>("leg_model_noise_mps", lo.model_noise_mps);
+  lo.impact_noise_mps = m.Optional<double>("leg_impact_noise_mps", lo.impact_noise_mps);
+  if (m.Has("leg_velocity_source")) {
+    const std::string src = m.Required<std::string>("leg_velocity_source");
+    if (src == "joint_velocity") {
+      lo.source = LegOdometryOptions::VelocitySource::kJointVelocity;
+    } else if (src == "kinematic_difference") {
+      lo.source = LegOdometryOptions::VelocitySource::kKinematicDifference;
+    } else {
+      throw InputError(path, m.Line("leg_velocity_source"), "leg_velocity_source",
+                       "expected 'joint_velocity' or 'kinematic_difference', got '" + src + "'");
+    }
+  }
+  if (m.Has("sparse_library")) {
+    const std::string lib = m.Required<std::string>("sparse_library");
+    if (!ceres::StringToSparseLinearAlgebraLibraryType(lib, &s.solver.sparse_library)) {
+      throw InputError(path, m.Line("sparse_library"), "sparse_library",
+                       "expected SUITE_SPARSE, EIGEN_SPARSE or CX_SPARSE, got '" + lib + "'");
+    }
+  }
+  s.solver.time_ordering = m.Optional<bool>("time_ordering", s.solver.time_ordering);
+  s.solver.jacobi_scaling = m.Optional<bool>("jacobi_scaling", s.solver.jacobi_scaling);
+  s.solver.function_tolerance =
+      m.Optional<double>("function_tolerance", s.solver.function_tolerance);
   if (m.Has("init")) {
     const std::string mode = m.Required<std::string>("init");
     if (mode == "stationary") {
@@ -122,6 +162,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   // The model path is set later (command line), so only the options are validated here.
   std::string why;
   if (!config->smoother.IsValid(&why)) throw InputError(path, 0, "", why);
+  if (!config->leg_odometry.IsValid(&why)) throw InputError(path, 0, "", why);
   if (!(config->displacement_rate_hz > 0)) {
     throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
   }

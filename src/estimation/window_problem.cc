@@ -139,6 +139,13 @@ std::map<std::string, double> WindowProblem::CostByType() const {
   return out;
 }
 
+std::vector<double*> WindowProblem::Blocks() const {
+  std::vector<double*> out;
+  out.reserve(blocks_.size());
+  for (const auto& [b, info] : blocks_) out.push_back(const_cast<double*>(b));
+  return out;
+}
+
 int WindowProblem::AmbientSize(const double* block) const { return blocks_.at(block).ambient_size; }
 int WindowProblem::TangentSize(const double* block) const {
   const BlockInfo& b = blocks_.at(block);

@@ -182,6 +182,35 @@ StampedPose StampedPose::FromIsometry(Timestamp t_ns, const Eigen::Isometry3d& T
   return pose;
 }
 
+Trajectory TrajectoryFromPoses(const std::vector<PoseSample>& poses, const std::string& name) {
+  Trajectory t;
+  t.name = name;
+  t.poses.reserve(poses.size());
+  for (const PoseSample& p : poses) {
+    StampedPose s;
+    s.t_ns = p.t_ns;
+    s.p = p.p;
+    s.q = p.q;
+    t.poses.push_back(s);
+  }
+  return t;
+}
+
+Trajectory TrajectoryFromGroundTruth(const std::vector<GroundTruthState>& groundtruth,
+                                     const std::string& name) {
+  Trajectory t;
+  t.name = name;
+  t.poses.reserve(groundtruth.size());
+  for (const GroundTruthState& g : groundtruth) {
+    StampedPose s;
+    s.t_ns = g.t_ns;
+    s.p = g.p_W;
+    s.q = g.q_W;
+    t.poses.push_back(s);
+  }
+  return t;
+}
+
 std::vector<Eigen::Vector3d> Trajectory::Positions() const {
   std::vector<Eigen::Vector3d> positions;
   positions.reserve(poses.size());

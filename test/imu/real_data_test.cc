@@ -194,5 +194,68 @@ TEST(IcubPreintegration, IrregularSamplingAndRotationAngle) {
   EXPECT_LT(Quantile(angle_err, 1.0), 0.05);
 }
 
+// Position and velocity prediction over 1 s against Vicon, from the Vicon state at the window
+// start (IMU point via T_B_I, velocity by central differences), gyro bias from the first 0.5 s,
+// accelerometer bias zero. Separates standing windows from walking ones (Vicon speed) to show
+// how far the white-noise model of the calibration holds in motion.
+TEST(IcubPreintegration, PositionPredictionStandingVsWalking) {
+  VIKD_REQUIRE_SHARED("data/icub_walking/imu.csv");
+  const Sequence seq = ReadSequence(::vikd::testing::SharedPath("data/icub_walking"));
+  const Eigen::Isometry3d T_B_I = seq.calibration.imu.T_B_I;
+  ImuNoiseParams params;
+  params.gyroscope_noise_density = seq.calibration.imu.gyroscope_noise_density;
+  params.accelerometer_noise_density = seq.calibration.imu.accelerometer_noise_density;
+  Eigen::Vector3d b_g = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (const ImuSample& s : seq.imu) {
+    if (s.t_ns > seq.imu.front().t_ns + kSec / 2) break;
+    b_g += s.gyro;
+    ++n;
+  }
+  b_g /= n;
+  const auto& gt = seq.groundtruth;
+  auto imu_pose = [&](size_t k) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = gt[k].q_W.normalized().toRotationMatrix();
+    T.translation() = gt[k].p_W;
+    return Eigen::Isometry3d(T * T_B_I);
+  };
+  std::vector<double> err_stand, err_walk, nees_stand, nees_walk;
+  size_t j = 0;
+  for (size_t i = 5; i + 5 < gt.size(); i += 10) {
+    const Timestamp t_i = gt[i].t_ns;
+    if (t_i < seq.imu.front().t_ns) continue;
+    while (j < gt.size() && gt[j].t_ns < t_i + kSec) ++j;
+    if (j + 5 >= gt.size() || gt[j].t_ns > seq.imu.back().t_ns) break;
+    const Eigen::Isometry3d T_i = imu_pose(i), T_j = imu_pose(j);
+    const Eigen::Vector3d v_i = (imu_pose(i + 3).translation() - imu_pose(i - 3).translation()) /
+                                DeltaSeconds(gt[i - 3].t_ns, gt[i + 3].t_ns);
+    ImuPreintegrator pre(params, Eigen::Vector3d::Zero(), b_g);
+    pre.Integrate(seq.imu, t_i, gt[j].t_ns);
+    NavState s;
+    s.t_ns = t_i;
+    s.q_W_I = Eigen::Quaterniond(T_i.linear());
+    s.p_W_I = T_i.translation();
+    s.v_W_I = v_i;
+    s.b_g = b_g;
+    const NavState p = pre.Predict(s);
+    const double e = (p.p_W_I - T_j.translation()).norm();
+    const double travelled = (T_j.translation() - T_i.translation()).norm();
+    const Eigen::Matrix3d cov_p =
+        T_i.linear() * pre.covariance().block<3, 3>(6, 6) * T_i.linear().transpose();
+    const Eigen::Vector3d r = p.p_W_I - T_j.translation();
+    const double nees = r.dot(cov_p.ldlt().solve(r));
+    (travelled < 0.02 ? err_stand : err_walk).push_back(e);
+    (travelled < 0.02 ? nees_stand : nees_walk).push_back(nees);
+  }
+  ASSERT_GE(err_stand.size(), 10u);
+  ASSERT_GE(err_walk.size(), 10u);
+  std::printf(
+      "[ icub ] 1 s position prediction vs Vicon: standing %zu windows median %.3f m (NEES median "
+      "%.1f, 3 expected), walking %zu windows median %.3f m (NEES median %.1f)\n",
+      err_stand.size(), Quantile(err_stand, 0.5), Quantile(nees_stand, 0.5), err_walk.size(),
+      Quantile(err_walk, 0.5), Quantile(nees_walk, 0.5));
+}
+
 }  // namespace
 }  // namespace vikd

@@ -47,16 +47,6 @@ LegOdometryRunOptions OptionsFrom(const Calibration& calib,
   return o;
 }
 
-LegLogs LogsOf(const Sequence& seq) {
-  LegLogs logs;
-  logs.joint_names = &seq.joints.names;
-  logs.joints = &seq.joints.samples;
-  logs.contact_feet = &seq.contacts.feet;
-  logs.contacts = &seq.contacts.samples;
-  logs.imu = &seq.imu;
-  return logs;
-}
-
 // Ground-truth pose of B at t by interpolation (linear position, slerp rotation).
 bool GroundTruthAt(const std::vector<GroundTruthState>& gt, Timestamp t, Eigen::Vector3d* p,
                    Eigen::Quaterniond* q) {
@@ -107,7 +97,7 @@ TEST(IcubLegOdometryTest, StanceVelocityAgreesWithVicon) {
   const Sequence& seq = d.seq;
   const Eigen::Isometry3d& T_B_I = seq.calibration.imu.T_B_I;
   const LegOdometryRun run = RunLegOdometry(
-      d.robot, T_B_I, LogsOf(seq),
+      d.robot, T_B_I, LegLogsOf(seq),
       OptionsFrom(seq.calibration, LegOdometryOptions::VelocitySource::kJointVelocity));
   ASSERT_GT(run.measurements.size(), seq.joints.samples.size() * 9 / 10);
   // Velocity of B per measurement.
@@ -198,7 +188,7 @@ TEST(IcubLegOdometryTest, JointVelocityVersusKinematicDifference) {
     const auto source = s == 0 ? LegOdometryOptions::VelocitySource::kJointVelocity
                                : LegOdometryOptions::VelocitySource::kKinematicDifference;
     const LegOdometryRun run =
-        RunLegOdometry(d.robot, T_B_I, LogsOf(seq), OptionsFrom(seq.calibration, source));
+        RunLegOdometry(d.robot, T_B_I, LegLogsOf(seq), OptionsFrom(seq.calibration, source));
     for (const auto& [ta, tb] : bouts) {
       Eigen::Vector3d p_a, p_b;
       Eigen::Quaterniond q_a, q_b;

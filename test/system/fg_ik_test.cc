@@ -23,32 +23,6 @@ Sequence Simulate(sim::Scenario scenario, double duration_s, uint32_t seed) {
   return sim::Simulate(o).sequence;
 }
 
-ev::Trajectory ToTrajectory(const std::vector<PoseSample>& poses) {
-  ev::Trajectory t;
-  t.name = "estimate";
-  for (const auto& p : poses) {
-    ev::StampedPose s;
-    s.t_ns = p.t_ns;
-    s.p = p.p;
-    s.q = p.q;
-    t.poses.push_back(s);
-  }
-  return t;
-}
-
-ev::Trajectory GroundTruth(const Sequence& seq) {
-  ev::Trajectory t;
-  t.name = "groundtruth";
-  for (const auto& g : seq.groundtruth) {
-    ev::StampedPose s;
-    s.t_ns = g.t_ns;
-    s.p = g.p_W;
-    s.q = g.q_W;
-    t.poses.push_back(s);
-  }
-  return t;
-}
-
 EstimatorConfig FgIk() {
   EstimatorConfig c;
   std::string why;
@@ -58,7 +32,9 @@ EstimatorConfig FgIk() {
 
 double ApeRmse(const Sequence& seq, const RunResult& r) {
   ev::EvaluationOptions eo;
-  return ev::Evaluate(GroundTruth(seq), ToTrajectory(r.final_G), eo).ape.rmse;
+  return ev::Evaluate(ev::TrajectoryFromGroundTruth(seq.groundtruth, "groundtruth"),
+                      ev::TrajectoryFromPoses(r.final_G, "estimate"), eo)
+      .ape.rmse;
 }
 
 bool AllFinite(const RunResult& r) {
@@ -80,8 +56,8 @@ TEST(FgIk, FlatSequenceTracksGroundTruth) {
   RecordProperty("ape_rmse_m", std::to_string(ape));
   std::cout << "FG-IK flat 30 s: APE rmse " << ape << " m\n";
   // Proprioceptive drift on rigid ground over ~20 m: the paper's FG-IK has 0.36 m APE over
-  // minutes; 30 s of simulated flat walking stays well under that.
-  EXPECT_LT(ape, 0.25);
+  // minutes; 30 s of simulated flat walking stays well under that. Measured 0.074 m.
+  EXPECT_LT(ape, 0.15);
 }
 
 TEST(FgIk, SlipperySequenceTracksGroundTruth) {
@@ -91,7 +67,9 @@ TEST(FgIk, SlipperySequenceTracksGroundTruth) {
   const double ape = ApeRmse(seq, r);
   std::cout << "FG-IK slippery 30 s: APE rmse " << ape << " m, slip rejections "
             << r.leg_stats.leg_samples_rejected << "/" << r.leg_stats.leg_samples_evaluated << "\n";
-  EXPECT_LT(ape, 0.4);
+  // Measured 0.037 m; slips are rejected or down-weighted, so slippery ground must not be
+  // much worse than flat.
+  EXPECT_LT(ape, 0.15);
 }
 
 TEST(FgIk, SameInputGivesSameOutput) {
@@ -109,10 +87,11 @@ TEST(FgIk, SameInputGivesSameOutput) {
 // A fixed-lag smoother that re-linearizes everything but its frozen prior gains information in
 // the unobservable directions and drifts away from the batch solution (GTSAM's batch fixed-lag
 // smoother ended 2.4 m off on a graph of this shape, batch 0.47 m).
-// KNOWN WEAKNESS (docs/RESULTS.md): with the default 3 solver iterations vikd ends 2.1 m from the
-// batch optimum on this sequence (10 iterations: 0.59 m); first-estimate Jacobians alone do not
-// close the gap. The bounds below guard the measured state against regressions; the target of
-// the consistency issue (final < 0.3 m) is not met yet.
+// vikd's remedy is twofold: first-estimate Jacobians on the blocks the prior touches, and a
+// converged window at every update (one undamped Gauss-Newton step; a damped LM step crawls
+// along the weakly observable directions and leaves the window unconverged, which was the
+// dominant cause of a 2.1 m gap in an earlier version, docs/RESULTS.md).
+// Measured: RMS difference 0.22 m, final 0.016 m (GTSAM iSAM2 fixed-lag: 0.56 m from truth).
 TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   const Sequence seq = Simulate(sim::Scenario::kFlat, 120.0, 42);
   const int batch_iters = 100;
@@ -134,9 +113,10 @@ TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   const double ape_fl = ApeRmse(seq, fl), ape_batch = ApeRmse(seq, full);
   std::cout << "fixed-lag vs batch, 120 s: RMS position difference " << rms << " m, final "
             << final_diff << " m; APE fixed-lag " << ape_fl << " m, batch " << ape_batch << " m\n";
-  EXPECT_LT(rms, 1.5);
-  EXPECT_LT(final_diff, 3.0);
-  EXPECT_LT(ape_batch, 1.0);
+  EXPECT_LT(rms, 0.4);
+  EXPECT_LT(final_diff, 0.1);
+  EXPECT_LT(ape_batch, 0.6);
+  EXPECT_LT(ape_fl, ape_batch + 0.1);
 }
 
 }  // namespace

@@ -32,13 +32,7 @@ LegRun RunLegs(sim::Scenario scenario, double duration_s, uint32_t seed) {
   lo.contact.probability_threshold = c.contacts.threshold;
   lo.odometry.noise.joint_position = c.joints.position_noise;
   lo.odometry.noise.joint_velocity = c.joints.velocity_noise;
-  LegLogs logs;
-  logs.joint_names = &seq.joints.names;
-  logs.joints = &seq.joints.samples;
-  logs.contact_feet = &seq.contacts.feet;
-  logs.contacts = &seq.contacts.samples;
-  logs.imu = &seq.imu;
-  LegOdometryRun run = RunLegOdometry(robot, c.imu.T_B_I, logs, lo);
+  LegOdometryRun run = RunLegOdometry(robot, c.imu.T_B_I, LegLogsOf(seq), lo);
   return {std::move(seq), std::move(robot), std::move(run)};
 }
 
@@ -65,13 +59,18 @@ bool TrueVelocityInImu(const Sequence& seq, Timestamp t, Eigen::Vector3d* v_I) {
 TEST(LegOdometrySim, FlatStanceVelocityRms) {
   const LegRun r = RunLegs(sim::Scenario::kFlat, 30.0, 21);
   double sum_sq = 0.0;
+  Eigen::Vector3d sum_err = Eigen::Vector3d::Zero();
   int n = 0;
   for (const auto& m : r.run.measurements) {
     Eigen::Vector3d v_true;
     if (!TrueVelocityInImu(r.seq, m.t_ns, &v_true)) continue;
     sum_sq += (m.v_I - v_true).squaredNorm();
+    sum_err += m.v_I - v_true;
     ++n;
   }
+  const Eigen::Vector3d mean_err = sum_err / n;
+  std::cout << "flat 30 s: stance-leg velocity mean error (IMU frame) " << mean_err.transpose()
+            << " m/s\n";
   ASSERT_GT(n, 5000);
   const double rms = std::sqrt(sum_sq / n);
   std::cout << "flat 30 s: stance-leg velocity RMS error " << rms << " m/s over " << n

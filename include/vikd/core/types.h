@@ -83,4 +83,11 @@ struct NavState {
   Eigen::Vector3d b_v = Eigen::Vector3d::Zero();  // leg-odometry velocity bias
 };
 
+/// A stamped pose of some frame in W (estimator output in the ground-truth frame).
+struct PoseSample {
+  Timestamp t_ns = 0;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+};
+
 }  // namespace vikd

@@ -33,16 +33,14 @@ struct EstimatorConfig {
   double displacement_huber = 0.0;
   /// Covariance inflation for overlapping displacement windows; 0: the overlap count.
   double displacement_overlap_inflation = 0.0;
+  /// Multipliers of the calibration's IMU white-noise densities (gyro, accelerometer), for
+  /// recordings whose IMU is noisier in motion than at rest (vibration, impacts).
+  double imu_gyro_noise_scale = 1.0;
+  double imu_accel_noise_scale = 1.0;
   /// Optional initial values for the nodes (IMU frame, time order), matched by nearest time
   /// within 1 ms; used to start a batch reference run from a fixed-lag result.
   std::vector<NavState> initial_guess;
   bool IsValid(std::string* why) const;
-};
-
-struct PoseSample {
-  Timestamp t_ns = 0;
-  Eigen::Vector3d p = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
 };
 
 struct RunResult {

@@ -40,7 +40,16 @@ struct SmootherStats {
   int64_t reinitializations = 0;
   int64_t failed_solves = 0;
   int64_t imu_repropagations = 0;
-  std::vector<double> update_ms;    // wall time of each update (solve + marginalization)
+  std::vector<double> update_ms;       // wall time of each update (solve + marginalization)
+  std::vector<double> solve_ms;        // Ceres Solve part of each update
+  std::vector<double> marginalize_ms;  // marginalization part of each update
+  // Sums over all updates of Ceres' own timing breakdown [s].
+  double ceres_preprocessor_s = 0.0;
+  double ceres_linear_solver_s = 0.0;
+  double ceres_jacobian_s = 0.0;
+  double ceres_residual_s = 0.0;
+  double ceres_minimizer_s = 0.0;
+  int64_t ceres_iterations = 0;
   std::vector<std::string> events;  // human-readable warnings (divergence, resets)
 };
 
@@ -106,6 +115,7 @@ class FixedLagSmoother : public SmootherContext {
   void Reset(const NavState& state, const std::string& why);
   void MarginalizeOld();
   void RepropagateImu();
+  std::shared_ptr<ceres::ParameterBlockOrdering> TimeOrdering() const;
   void TrimBuffers();
 
   SmootherOptions options_;

@@ -15,14 +15,29 @@ struct SolverOptions {
   /// DENSE_SCHUR / ITERATIVE_SCHUR were 4-8x slower on this graph shape.
   ceres::LinearSolverType linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
   ceres::TrustRegionStrategyType trust_region = ceres::LEVENBERG_MARQUARDT;
-  /// Warm-started from the previous window: a few Gauss-Newton-like steps suffice.
-  int max_iterations = 3;
-  /// LM's default radius (1e4) damps weakly observable yaw/bias directions when only a few
-  /// iterations run; a large radius makes the first step a Gauss-Newton step.
-  double initial_trust_region_radius = 1e8;
+  /// Warm-started from the previous window, one Gauss-Newton step (see the radius below)
+  /// reaches what three reach: on flat 120 s the fixed-lag result moved by < 3 mm from 1 to 3
+  /// iterations, at 2/3 less time (docs/RESULTS.md). A rejected step leaves the window as it was
+  /// and the next update tries again.
+  int max_iterations = 1;
+  /// LM's initial trust-region radius. Ceres' default (1e4), and even 1e8, damps the weakly
+  /// observable directions (yaw, position along the drift, biases): each iteration then crawls
+  /// a few mm along them and the window needs 10+ iterations. At Ceres' largest radius (1e16) the
+  /// first step is the Gauss-Newton step and a warm-started window converges in one iteration
+  /// (docs/estimation.md, "Solver settings").
+  double initial_trust_region_radius = 1e16;
   /// Wall-clock budget per solve [s]; 0 = none.
   double max_time_s = 0.0;
   int num_threads = 1;
+  /// Sparse Cholesky backend for SPARSE_NORMAL_CHOLESKY.
+  ceres::SparseLinearAlgebraLibraryType sparse_library = ceres::SUITE_SPARSE;
+  /// Eliminate the window's blocks in time order instead of letting the library pick a
+  /// fill-reducing ordering (AMD) on every solve.
+  bool time_ordering = false;
+  /// Ceres' column scaling of the Jacobian.
+  bool jacobi_scaling = true;
+  /// Stop when one step decreases the cost by less than this fraction.
+  double function_tolerance = 1e-6;
   bool IsValid(std::string* why) const;
 };
 
@@ -44,7 +59,10 @@ struct InitOptions {
   double velocity_sigma_mps = 0.05;
   double accel_bias_sigma = 0.2;  // m/s²
   double gyro_bias_sigma = 0.01;  // rad/s (around the stationary mean when kStationary)
-  double leg_bias_sigma = 0.1;    // m/s
+  /// The leg velocity bias is unobservable along directions the body does not rotate in (z
+  /// on flat ground: v and b_v can shift together), so a loose prior lets z drift; see
+  /// docs/estimation.md "Leg velocity bias".
+  double leg_bias_sigma = 0.001;  // m/s
   bool IsValid(std::string* why) const;
 };
 
@@ -58,7 +76,7 @@ struct SmootherOptions {
   /// Use the leg-odometry factors (IK presets); off for IMU-only tests.
   bool use_leg_odometry = true;
   /// Leg-odometry velocity-bias random walk [m/s/√s] (Wisth et al.).
-  double leg_bias_random_walk = 0.02;
+  double leg_bias_random_walk = 1e-4;
   /// Added to every leg velocity covariance [m/s] (unmodelled foot compliance, timing).
   double leg_velocity_sigma_floor = 0.02;
   /// Robust loss (Huber, in whitened units) on the leg-odometry factors; 0 disables.

@@ -80,6 +80,8 @@ class WindowProblem {
   int NumFactorsOfType(const std::string& type) const;
   /// Σ ½‖r‖² (after robust losses) per factor type at the current estimate, for diagnostics.
   std::map<std::string, double> CostByType() const;
+  /// Every parameter block in the window (unordered).
+  std::vector<double*> Blocks() const;
 
   int AmbientSize(const double* block) const;
   int TangentSize(const double* block) const;

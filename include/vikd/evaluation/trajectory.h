@@ -48,6 +48,11 @@ struct Trajectory {
   std::vector<Eigen::Vector3d> Positions() const;
 };
 
+/// In-memory conversions (no validation; Evaluate validates).
+Trajectory TrajectoryFromPoses(const std::vector<PoseSample>& poses, const std::string& name);
+Trajectory TrajectoryFromGroundTruth(const std::vector<GroundTruthState>& groundtruth,
+                                     const std::string& name);
+
 /// Checks an in-memory trajectory: finite values, |‖q‖ − 1| ≤ kMaxQuaternionNormError, strictly
 /// increasing timestamps (when has_timestamps). Throws InputError naming trajectory.name and
 /// the pose index ("poses[17]").
