@@ -122,6 +122,8 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
     lo.odometry = config.leg_odometry;
     lo.odometry.noise.joint_position = calib.joints.position_noise;
     lo.odometry.noise.joint_velocity = calib.joints.velocity_noise;
+    lo.tracker.accelerometer_noise_density =
+        calib.imu.accelerometer_noise_density * config.imu_accel_noise_scale;
     lo.contact.touchdown_debounce_s = config.leg_touchdown_debounce_s;
     lo.contact.impact_window_s = config.leg_impact_window_s;
     if (seq.HasContacts()) {

@@ -10,7 +10,7 @@
 namespace vikd {
 
 bool LegOdometryRunOptions::IsValid(std::string* why) const {
-  if (!contact.IsValid(why) || !odometry.IsValid(why)) return false;
+  if (!contact.IsValid(why) || !odometry.IsValid(why) || !tracker.IsValid(why)) return false;
   if (!gyro_bias.allFinite()) {
     if (why) *why = "gyro_bias: expected finite values";
     return false;
@@ -64,6 +64,8 @@ LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& 
   Timestamp up_t_ns = 0;
   bool up_initialized = false;
   size_t up_index = 0;
+  ImuVelocityTracker tracker(options.tracker);
+  size_t tracker_index = 0;
 
   for (const JointState& sample : *logs.joints) {
     const Timestamp t = sample.t_ns;
@@ -124,9 +126,25 @@ LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& 
     run.sample_t_ns.push_back(t);
     run.contacts.push_back(legs);
     LegVelocityMeasurement m;
-    if (odometry.Process(sample, legs, omega_I, &m)) run.measurements.push_back(std::move(m));
+    VelocityPrior prior;
+    const VelocityPrior* prior_ptr = nullptr;
+    if (options.imu_slip_gate) {
+      while (tracker_index < imu.size() && imu[tracker_index].t_ns <= t) {
+        tracker.AddImu(imu[tracker_index++], options.gyro_bias);
+      }
+      if (tracker.HasPrediction()) {
+        prior.v_I = tracker.v_I();
+        prior.cov = tracker.VelocityCovariance();
+        prior_ptr = &prior;
+      }
+    }
+    if (odometry.Process(sample, legs, omega_I, &m, prior_ptr)) {
+      if (options.imu_slip_gate) tracker.Update(m.t_ns, m.v_I, m.cov);
+      run.measurements.push_back(std::move(m));
+    }
   }
   run.stats = odometry.stats();
+  run.imu_tracker_resets = tracker.resets();
   return run;
 }
 

@@ -44,6 +44,10 @@ LegOdometryRunOptions OptionsFrom(const Calibration& calib,
   // Per-sample gyro noise: density × √rate.
   const double sigma_w = calib.imu.gyroscope_noise_density * std::sqrt(calib.imu.rate_hz);
   o.odometry.noise.omega_cov = sigma_w * sigma_w * Eigen::Matrix3d::Identity();
+  // The IMU slip gate with the accelerometer density inflated 10x, as in
+  // data/config/icub_walking.yaml: at the density measured standing, the walking pelvis IMU's
+  // short-term velocity prediction rejects 5 % of good stance samples.
+  o.tracker.accelerometer_noise_density = 10.0 * calib.imu.accelerometer_noise_density;
   return o;
 }
 
@@ -187,8 +191,11 @@ TEST(IcubLegOdometryTest, JointVelocityVersusKinematicDifference) {
   for (int s = 0; s < 2; ++s) {
     const auto source = s == 0 ? LegOdometryOptions::VelocitySource::kJointVelocity
                                : LegOdometryOptions::VelocitySource::kKinematicDifference;
-    const LegOdometryRun run =
-        RunLegOdometry(d.robot, T_B_I, LegLogsOf(seq), OptionsFrom(seq.calibration, source));
+    // Raw velocity sources, as in the figures: no IMU slip gate, which would drop
+    // samples and lower the covered time.
+    LegOdometryRunOptions options = OptionsFrom(seq.calibration, source);
+    options.imu_slip_gate = false;
+    const LegOdometryRun run = RunLegOdometry(d.robot, T_B_I, LegLogsOf(seq), options);
     for (const auto& [ta, tb] : bouts) {
       Eigen::Vector3d p_a, p_b;
       Eigen::Quaterniond q_a, q_b;

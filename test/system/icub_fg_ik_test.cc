@@ -34,6 +34,7 @@ ev::Trajectory LegDeadReckoning(const Sequence& seq) {
   lo.contact.force_hysteresis_n = c.contacts.hysteresis_n;
   lo.odometry.noise.joint_position = c.joints.position_noise;
   lo.odometry.noise.joint_velocity = c.joints.velocity_noise;
+  lo.imu_slip_gate = false;  // plain leg odometry: the IMU only gives the rotation
   Eigen::Vector3d b_g = Eigen::Vector3d::Zero();
   int n = 0;
   for (const ImuSample& s : seq.imu) {

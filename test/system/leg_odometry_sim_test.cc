@@ -85,19 +85,29 @@ TEST(LegOdometrySim, SlipperyRejectionRates) {
   const LegRun r = RunLegs(sim::Scenario::kSlippery, 60.0, 22);
   const auto& feet = r.robot.FootNames();
   int64_t slip_eval = 0, slip_rejected = 0, hold_eval = 0, hold_rejected = 0;
+  int64_t fast_eval = 0, fast_rejected = 0;
   for (const auto& m : r.run.measurements) {
     for (const auto& leg : m.legs) {
       bool slipping = false;
+      double slip_speed = 0.0;
       for (const FootEvent& e : r.seq.events) {
         if (e.type == "slip" && e.foot == feet[leg.leg] && m.t_ns >= e.t_start_ns &&
             m.t_ns <= e.t_end_ns) {
           slipping = true;
+          // The simulator's slip profile: peak · sin²(π τ / T) (docs/simulator.md).
+          const double s = std::sin(M_PI * DeltaSeconds(e.t_start_ns, m.t_ns) /
+                                    DeltaSeconds(e.t_start_ns, e.t_end_ns));
+          slip_speed = e.magnitude * s * s;
           break;
         }
       }
       if (slipping) {
         ++slip_eval;
         slip_rejected += leg.rejected ? 1 : 0;
+        if (slip_speed >= 0.1) {
+          ++fast_eval;
+          fast_rejected += leg.rejected ? 1 : 0;
+        }
       } else {
         ++hold_eval;
         hold_rejected += leg.rejected ? 1 : 0;
@@ -107,14 +117,19 @@ TEST(LegOdometrySim, SlipperyRejectionRates) {
   ASSERT_GT(slip_eval, 100) << "the scenario should produce slips";
   const double tpr = static_cast<double>(slip_rejected) / slip_eval;
   const double fpr = static_cast<double>(hold_rejected) / hold_eval;
+  const double tpr_fast = static_cast<double>(fast_rejected) / fast_eval;
   std::cout << "slippery 60 s: slipping leg-samples rejected " << slip_rejected << "/" << slip_eval
             << " (" << tpr << "), holding leg-samples wrongly rejected " << hold_rejected << "/"
-            << hold_eval << " (" << fpr << ")\n";
-  // KNOWN GAP (docs/RESULTS.md): issue 5 asks that most slipping legs be rejected; on this
-  // sequence only ~6 % of the slipping leg-samples are (the simulated slips ramp up from zero
-  // speed, and the χ² gate misses the slow parts). The first bound guards the measured state
-  // against regressions; the second is the real requirement on false rejections.
-  EXPECT_GT(tpr, 0.03);
+            << hold_eval << " (" << fpr << "); slipping faster than 0.1 m/s rejected "
+            << fast_rejected << "/" << fast_eval << " (" << tpr_fast << ")\n";
+  // Each stance leg is gated against the IMU-predicted velocity (ImuVelocityTracker) and the
+  // other legs. Slips ramp up from zero speed (sin² profile), so their slow start and end stay
+  // within the legs' noise and cannot be told apart; the faster part must be rejected almost
+  // always. Measured: 63 % of all slipping leg-samples, 2.4 % false rejections. Leg-samples of
+  // joint samples whose legs were all rejected produce no measurement and are not counted
+  // here, so the rejection rates are lower bounds.
+  EXPECT_GT(tpr, 0.5);
+  EXPECT_GT(tpr_fast, 0.8);
   EXPECT_LT(fpr, 0.05);
 }
 

@@ -20,6 +20,7 @@
 
 #include "vikd/core/types.h"
 #include "vikd/legs/contact.h"
+#include "vikd/legs/imu_velocity_tracker.h"
 #include "vikd/legs/leg_odometry.h"
 #include "vikd/legs/robot_model.h"
 
@@ -40,6 +41,11 @@ struct LegOdometryRunOptions {
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();  // subtracted from the gyro [rad/s]
   double max_contact_age_s = 0.1;
   double up_time_constant_s = 0.5;
+  /// Gate every stance leg against an IMU-predicted velocity (ImuVelocityTracker) as well as
+  /// against the other legs: with two stance legs (trot, biped) leg-vs-leg disagreement cannot
+  /// say which leg slipped, the IMU reference can.
+  bool imu_slip_gate = true;
+  ImuVelocityTrackerOptions tracker;
   /// Optional base orientation for kTorque (e.g. from ground truth or an estimator).
   std::function<Eigen::Matrix3d(Timestamp)> R_W_B_at;
   bool IsValid(std::string* why) const;
@@ -51,6 +57,7 @@ struct LegOdometryRun {
   std::vector<Timestamp> sample_t_ns;             // joint samples processed
   std::vector<std::vector<LegContact>> contacts;  // [sample][leg]
   LegOdometryStats stats;
+  int imu_tracker_resets = 0;  // times the IMU reference restarted from the legs (1 = start only)
 };
 
 /// Throws InputError for missing logs or columns (naming the joint or foot); CHECK-fails on
