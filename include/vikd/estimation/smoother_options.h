@@ -29,8 +29,10 @@ struct SolverOptions {
   /// Wall-clock budget per solve [s]; 0 = none.
   double max_time_s = 0.0;
   int num_threads = 1;
-  /// Sparse Cholesky backend for SPARSE_NORMAL_CHOLESKY.
-  ceres::SparseLinearAlgebraLibraryType sparse_library = ceres::SUITE_SPARSE;
+  /// Sparse Cholesky backend for SPARSE_NORMAL_CHOLESKY. Eigen's simplicial LDLT was as fast
+  /// as CHOLMOD on the FG-IK window and 1.6x faster on the FG-IKD window (skip factors widen
+  /// the band), docs/RESULTS.md.
+  ceres::SparseLinearAlgebraLibraryType sparse_library = ceres::EIGEN_SPARSE;
   /// Eliminate the window's blocks in time order instead of letting the library pick a
   /// fill-reducing ordering (AMD) on every solve.
   bool time_ordering = false;
