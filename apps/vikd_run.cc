@@ -53,7 +53,7 @@ std::string DefaultModel() {
 }
 
 struct Quantiles {
-  double median = 0, p95 = 0, max = 0;
+  double median = 0, p90 = 0, p95 = 0, p99 = 0, max = 0;
 };
 
 Quantiles ComputeQuantiles(std::vector<double> v) {
@@ -64,7 +64,9 @@ Quantiles ComputeQuantiles(std::vector<double> v) {
     return v[std::min(v.size() - 1, static_cast<size_t>(f * (v.size() - 1) + 0.5))];
   };
   q.median = at(0.5);
+  q.p90 = at(0.9);
   q.p95 = at(0.95);
+  q.p99 = at(0.99);
   q.max = v.back();
   return q;
 }
@@ -225,7 +227,8 @@ int main(int argc, char** argv) {
       js << "  \"duration_s\": " << Num(result.duration_s)
          << ",\n  \"processing_s\": " << Num(result.processing_s)
          << ",\n  \"realtime_factor\": " << Num(cell.realtime_factor)
-         << ",\n  \"update_ms\": {\"median\": " << Num(q.median) << ", \"p95\": " << Num(q.p95)
+         << ",\n  \"update_ms\": {\"median\": " << Num(q.median) << ", \"p90\": " << Num(q.p90)
+         << ", \"p95\": " << Num(q.p95) << ", \"p99\": " << Num(q.p99)
          << ", \"max\": " << Num(q.max) << ", \"n\": " << result.stats.update_ms.size()
          << "},\n  \"timing\": {\"solve_ms_median\": "
          << Num(ComputeQuantiles(result.stats.solve_ms).median) << ", \"marginalize_ms_median\": "
