@@ -241,30 +241,43 @@ GaitPlan BuildGait(const ScenarioOptions& o, const MotionPlan& plan, const Scene
   for (double d : duty) duty_sum += d;
   out.mean_duty = duty_sum / duty.size();
 
-  // ---- Step frequency per knot: random targets, low-passed, raised where the hips are fast. ----
+  // ---- Step frequency per knot: rises with the hip speed, plus a slow random wander. ----
+  // f = f0 + gain·s + wander (clamped to the frequency range), low-passed with the cadence
+  // adaptation time constant; f0 is a per-sequence cadence at zero speed. Where the hips would
+  // still travel more than max_stance_stride_m during one stance, f is raised further.
   double hip_radius = 0.0;
   for (const LegInfo& leg : legs) hip_radius = std::max(hip_radius, leg.nominal_B.head<2>().norm());
+  std::vector<double> hip_speed(n);
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d& tw = plan.twist[k];
+    // Sideways strides are shorter than forward ones (hip abduction range): weight vy.
+    hip_speed[k] = std::hypot(tw.x(), 1.4 * tw.y()) + std::abs(tw.z()) * hip_radius;
+  }
   std::vector<double> freq(n);
   {
-    double target = rng->Uniform(g.min_step_frequency_hz, g.max_step_frequency_hz);
+    const double f0 = std::min(
+        g.min_step_frequency_hz + rng->Uniform(0.0, g.step_frequency_base_spread_hz),
+        g.max_step_frequency_hz);
+    auto target_at = [&](int k, double wander) {
+      return std::clamp(f0 + g.step_frequency_speed_gain * hip_speed[k] + wander,
+                        g.min_step_frequency_hz, g.max_step_frequency_hz);
+    };
+    double wander = rng->Uniform(-g.step_frequency_wander_hz, g.step_frequency_wander_hz);
     double next_change = -std::log(1.0 - rng->Uniform()) * g.frequency_change_s;
-    double f = target;
-    const double a = std::exp(-dt / 1.5);
+    double f = target_at(0, wander);
+    const double a = std::exp(-dt / g.frequency_time_constant_s);
     std::vector<double> needed(n);
     for (int k = 0; k < n; ++k) {
-      const Eigen::Vector3d& tw = plan.twist[k];
-      // Sideways strides are shorter than forward ones (hip abduction range): weight vy.
-      const double hip_speed = std::hypot(tw.x(), 1.4 * tw.y()) + std::abs(tw.z()) * hip_radius;
-      needed[k] = hip_speed * std::min(duty_hi, duty_center + 0.03) / g.max_stance_stride_m;
+      needed[k] = hip_speed[k] * std::min(duty_hi, duty_center + 0.03) / g.max_stance_stride_m;
     }
     const int half = static_cast<int>(std::round(1.0 / dt));
     for (int k = 0; k < n; ++k) {
       const double t = plan.KnotTime(k);
       if (t > next_change) {
-        target = rng->Uniform(g.min_step_frequency_hz, g.max_step_frequency_hz);
+        wander = rng->Uniform(-g.step_frequency_wander_hz, g.step_frequency_wander_hz);
         next_change = t - std::log(1.0 - rng->Uniform()) * g.frequency_change_s;
       }
-      f = a * f + (1.0 - a) * target;
+      f = a * f + (1.0 - a) * target_at(k, wander);
       double need = 0.0;
       for (int j = std::max(0, k - half); j <= std::min(n - 1, k + half); ++j) {
         need = std::max(need, needed[j]);
@@ -401,26 +414,67 @@ GaitPlan BuildGait(const ScenarioOptions& o, const MotionPlan& plan, const Scene
   const double tb = plan.t0 + 2.0 * dt;  // control point k sits at knot time k
   auto spline = [&](std::vector<double> v) { return QuinticBSpline(tb, dt, std::move(v)); };
 
-  // Oscillations at harmonics of the gait phase with slowly wandering amplitudes.
+  // Oscillations at harmonics of the gait phase with slowly wandering amplitudes that grow
+  // with the hip speed: r0 + (1 − r0)·min(s / s_ref, cap) (s_ref = reference speed).
+  std::vector<double> speed_factor(n);
+  for (int j = 0; j < n; ++j) {
+    speed_factor[j] =
+        g.oscillation_rest_fraction +
+        (1.0 - g.oscillation_rest_fraction) *
+            std::min(hip_speed[j] / g.oscillation_reference_speed_mps, g.oscillation_max_speed_factor);
+  }
   std::vector<BaseTrajectory::Oscillation> osc;
-  auto add = [&](BaseTrajectory::Channel ch, double harmonic, double lo, double hi) {
-    if (hi <= 0.0) return;
-    std::vector<double> amp = SlowParameter(n, dt, lo, hi, rng);
-    for (int j = 0; j < n; ++j) amp[j] *= act[j];
+  auto push = [&](BaseTrajectory::Channel ch, double harmonic, double phase0,
+                  std::vector<double> amp) {
     BaseTrajectory::Oscillation x;
     x.channel = ch;
     x.harmonic = harmonic;
-    x.phase0 = rng->Uniform(0.0, 2.0 * M_PI);
+    x.phase0 = phase0;
     x.amplitude = spline(std::move(amp));
     osc.push_back(std::move(x));
   };
-  add(BaseTrajectory::kZ, 2.0, g.min_bob_m, g.max_bob_m);
+  auto add_locked = [&](BaseTrajectory::Channel ch, double harmonic, double lo, double hi,
+                        double phase0) {
+    if (hi <= 0.0) return;
+    std::vector<double> amp = SlowParameter(n, dt, lo, hi, rng);
+    for (int j = 0; j < n; ++j) amp[j] *= act[j] * speed_factor[j];
+    push(ch, harmonic, phase0, std::move(amp));
+  };
+  auto add = [&](BaseTrajectory::Channel ch, double harmonic, double lo, double hi) {
+    if (hi <= 0.0) return;
+    std::vector<double> amp = SlowParameter(n, dt, lo, hi, rng);
+    for (int j = 0; j < n; ++j) amp[j] *= act[j] * speed_factor[j];
+    push(ch, harmonic, rng->Uniform(0.0, 2.0 * M_PI), std::move(amp));
+  };
+  // Vertical bob, phase-locked to the stances: lowest at mid-stance of the legs with phase
+  // offset 0 (φ = D/2), i.e. A·cos(4π(φ − D/2) + π), with a small per-sequence phase error.
+  const double lock_error = rng->Normal(0.3);
+  const double bob_phase0 = M_PI - 2.0 * M_PI * duty_center + lock_error;
+  add_locked(BaseTrajectory::kZ, 2.0, g.min_bob_m, g.max_bob_m, bob_phase0);
   add(BaseTrajectory::kRoll, 1.0, g.min_roll_sway_rad, g.max_roll_sway_rad);
   add(BaseTrajectory::kPitch, 2.0, g.min_pitch_sway_rad, g.max_pitch_sway_rad);
   add(BaseTrajectory::kPitch, 1.0, 0.0, 0.4 * g.max_pitch_sway_rad);
   add(BaseTrajectory::kYaw, 1.0, 0.0, g.max_yaw_sway_rad);
-  add(BaseTrajectory::kSurge, walk ? 4.0 : 2.0, 0.0, g.max_surge_m);
+  const double surge_harmonic = walk ? 4.0 : 2.0;
+  add(BaseTrajectory::kSurge, surge_harmonic, 0.0, g.max_surge_m);
   add(BaseTrajectory::kLateral, 1.0, 0.0, g.max_surge_m);
+  // Braking and propulsion along the velocity (heading frame): the body decelerates in the
+  // first half of each stance and accelerates in the second, so the fore-aft acceleration is
+  // ω·Δv·sin(θ) with θ = h·2π(φ − D/2) (0 at mid-stance) and Δv = ratio·v; as a position
+  // oscillation (Δv/ω)·cos(θ + π/2), phase-locked to the bob. Signed amplitudes (vx, vy).
+  if (g.max_stride_surge_ratio > 0.0) {
+    const std::vector<double> ratio =
+        SlowParameter(n, dt, g.min_stride_surge_ratio, g.max_stride_surge_ratio, rng);
+    const double phase0 = M_PI / 2.0 - surge_harmonic * M_PI * duty_center + lock_error;
+    std::vector<double> ax(n), ay(n);
+    for (int j = 0; j < n; ++j) {
+      const double omega = 2.0 * M_PI * surge_harmonic * std::max(freq[j], 0.1);
+      ax[j] = act[j] * ratio[j] * plan.twist[j].x() / omega;
+      ay[j] = act[j] * ratio[j] * plan.twist[j].y() / omega;
+    }
+    push(BaseTrajectory::kSurge, surge_harmonic, phase0, std::move(ax));
+    push(BaseTrajectory::kLateral, surge_harmonic, phase0, std::move(ay));
+  }
 
   out.base = BaseTrajectory(spline(cx), spline(cy), spline(cz), spline(cyaw), spline(croll),
                             spline(cpitch), spline(c), std::move(osc));

@@ -132,6 +132,20 @@ bool GaitOptions::IsValid(std::string* why) const {
       .Expect(max_step_frequency_hz <= 5.0, "max_step_frequency_hz", "expected at most 5 Hz",
               max_step_frequency_hz)
       .Positive("frequency_change_s", frequency_change_s)
+      .Positive("frequency_time_constant_s", frequency_time_constant_s)
+      .NonNegative("step_frequency_speed_gain", step_frequency_speed_gain)
+      .NonNegative("step_frequency_base_spread_hz", step_frequency_base_spread_hz)
+      .NonNegative("step_frequency_wander_hz", step_frequency_wander_hz)
+      .Positive("oscillation_reference_speed_mps", oscillation_reference_speed_mps)
+      .Probability("oscillation_rest_fraction", oscillation_rest_fraction)
+      .Expect(oscillation_max_speed_factor >= 1.0 && oscillation_max_speed_factor <= 5.0,
+              "oscillation_max_speed_factor", "expected a value in [1, 5]",
+              oscillation_max_speed_factor)
+      .NonNegative("min_stride_surge_ratio", min_stride_surge_ratio)
+      .Range("min_stride_surge_ratio", min_stride_surge_ratio, "max_stride_surge_ratio",
+             max_stride_surge_ratio)
+      .Expect(max_stride_surge_ratio <= 0.5, "max_stride_surge_ratio", "expected at most 0.5",
+              max_stride_surge_ratio)
       .Expect(trot_min_duty > 0.5 && trot_max_duty < 0.95, "trot duty",
               "expected 0.5 < trot_min_duty <= trot_max_duty < 0.95 (double support needed)",
               trot_min_duty)

@@ -35,6 +35,14 @@ bool ImuSimOptions::IsValid(std::string* why) const {
         {"vibration_gyro_ratio", vibration_gyro_ratio}}) {
     if (!NonNegative(v)) return Fail(why, std::string("imu.") + name, "expected a value >= 0", v);
   }
+  if (!Positive(vibration_reference_speed_mps)) {
+    return Fail(why, "imu.vibration_reference_speed_mps", "expected a speed > 0",
+                vibration_reference_speed_mps);
+  }
+  if (!(vibration_rest_fraction >= 0.0 && vibration_rest_fraction <= 1.0)) {
+    return Fail(why, "imu.vibration_rest_fraction", "expected a value in [0, 1]",
+                vibration_rest_fraction);
+  }
   if (!(max_gyro_bias >= min_gyro_bias)) {
     return Fail(why, "imu.max_gyro_bias", "expected >= min_gyro_bias", max_gyro_bias);
   }

@@ -467,6 +467,73 @@ TEST(SimulatorTest, GaitFrequencyAndSpeedVaryWithinTheirRanges) {
   EXPECT_NE(freqs[0], freqs[1]);
 }
 
+// The cadence and the vertical bounce grow with the speed (docs/simulator.md, "Speed
+// dependence"), as on a real robot, so that one second of IMU data carries speed information.
+TEST(SimulatorTest, CadenceAndBounceGrowWithSpeed) {
+  SimulatorOptions o = Options(Scenario::kFlat, 120.0, 5, false);
+  o.sensors.camera.enabled = false;
+  const SimulationResult r = Simulate(o);
+  const LegSchedule& lf = r.truth.gait.schedules[0];
+  double slow_f = 0.0, fast_f = 0.0;
+  int slow_n = 0, fast_n = 0;
+  std::vector<double> speeds, freqs;
+  for (size_t i = 1; i + 1 < lf.stances.size(); ++i) {
+    const double t0 = lf.stances[i].t_td, t1 = lf.stances[i + 1].t_td;
+    if (t0 < 3.0 || t1 > o.scenario.duration_s - 2.0) continue;
+    bool standing = false;
+    for (const StandWindow& w : r.truth.gait.stands) {
+      if (t1 > w.t_start - 1.0 && t0 < w.t_end + 1.0) standing = true;
+    }
+    if (standing) continue;
+    const BaseState a = r.truth.gait.base.Evaluate(t0), b = r.truth.gait.base.Evaluate(t1);
+    const double speed = (b.p_W_B - a.p_W_B).head<2>().norm() / (t1 - t0);
+    const double f = 1.0 / (t1 - t0);
+    speeds.push_back(speed);
+    freqs.push_back(f);
+    if (speed < 0.2) slow_f += f, ++slow_n;
+    if (speed > 0.6) fast_f += f, ++fast_n;
+  }
+  ASSERT_GT(slow_n, 5);
+  ASSERT_GT(fast_n, 5);
+  // Measured 0.25 Hz on seed 5 (slow cycles include turns, whose hip speed counts ωz·r_hip,
+  // and the 2.2 Hz cap compresses the fast end).
+  EXPECT_GT(fast_f / fast_n - slow_f / slow_n, 0.15) << "cadence should rise with speed";
+  // Correlation of cadence and speed over all moving cycles.
+  const double n = speeds.size();
+  double ms = 0, mf = 0;
+  for (size_t i = 0; i < speeds.size(); ++i) ms += speeds[i] / n, mf += freqs[i] / n;
+  double sxy = 0, sxx = 0, syy = 0;
+  for (size_t i = 0; i < speeds.size(); ++i) {
+    sxy += (speeds[i] - ms) * (freqs[i] - mf);
+    sxx += (speeds[i] - ms) * (speeds[i] - ms);
+    syy += (freqs[i] - mf) * (freqs[i] - mf);
+  }
+  EXPECT_GT(sxy / std::sqrt(sxx * syy), 0.6);
+  // Bounce: the peak-to-peak vertical acceleration over a cycle is larger when fast.
+  double slow_a = 0.0, fast_a = 0.0;
+  slow_n = fast_n = 0;
+  for (size_t i = 1; i + 1 < lf.stances.size(); ++i) {
+    const double t0 = lf.stances[i].t_td, t1 = lf.stances[i + 1].t_td;
+    if (t0 < 3.0 || t1 > o.scenario.duration_s - 2.0) continue;
+    bool standing = false;
+    for (const StandWindow& w : r.truth.gait.stands) {
+      if (t1 > w.t_start - 1.0 && t0 < w.t_end + 1.0) standing = true;
+    }
+    if (standing) continue;
+    double lo = 1e9, hi = -1e9;
+    for (double t = t0; t < t1; t += 0.005) {
+      const double az = r.truth.gait.base.Evaluate(t).a_W_B.z();
+      lo = std::min(lo, az);
+      hi = std::max(hi, az);
+    }
+    const BaseState a = r.truth.gait.base.Evaluate(t0), b = r.truth.gait.base.Evaluate(t1);
+    const double speed = (b.p_W_B - a.p_W_B).head<2>().norm() / (t1 - t0);
+    if (speed < 0.2) slow_a += hi - lo, ++slow_n;
+    if (speed > 0.6) fast_a += hi - lo, ++fast_n;
+  }
+  EXPECT_GT(fast_a / fast_n, 1.5 * slow_a / slow_n) << "bounce should grow with speed";
+}
+
 TEST(SimulatorTest, WalkGaitKeepsThreeFeetDown) {
   SimulatorOptions o = Options(Scenario::kFlat, 30.0, 4, false);
   o.scenario.gait.type = GaitType::kWalk;

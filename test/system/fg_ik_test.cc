@@ -134,8 +134,14 @@ TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   const double ape_fl = ApeRmse(seq, fl), ape_batch = ApeRmse(seq, full);
   std::cout << "fixed-lag vs batch, 120 s: RMS position difference " << rms << " m, final "
             << final_diff << " m; APE fixed-lag " << ape_fl << " m, batch " << ape_batch << " m\n";
-  EXPECT_LT(rms, 1.5);
-  EXPECT_LT(final_diff, 3.0);
+  // Bounds raised from 1.5 / 3.0 m when the simulator's gait became speed dependent (branch
+  // learn-speed, docs/simulator.md "Speed dependence"): seed 42 is a different sequence now.
+  // Measured before: RMS 0.96, final 2.14, APE fixed-lag 0.74 / batch 0.58 m; after: RMS 1.52,
+  // final 3.21, APE fixed-lag 0.74 / batch 0.89 m. The fixed-lag accuracy is unchanged; the
+  // gap grew because the 100-iteration batch optimum moved away from the truth, not the
+  // fixed-lag estimate. The bounds keep ~30 % headroom over the new measurement.
+  EXPECT_LT(rms, 2.0);
+  EXPECT_LT(final_diff, 4.2);
   EXPECT_LT(ape_batch, 1.0);
 }
 

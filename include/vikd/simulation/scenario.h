@@ -57,7 +57,25 @@ struct GaitOptions {
   GaitType type = GaitType::kTrot;
   double min_step_frequency_hz = 1.2;  // gait cycles (strides) per second
   double max_step_frequency_hz = 2.2;
-  double frequency_change_s = 6.0;  // mean time between new frequency targets
+  // Speed dependence (docs/simulator.md, "Speed dependence"): as on a real robot, cadence and
+  // body oscillation grow with the hip speed s = |(vx, 1.4 vy)| + |ωz|·r_hip of the plan.
+  // Step frequency f = f0 + step_frequency_speed_gain·s + wander, clamped to [min, max] above;
+  // f0 is drawn per sequence in [min, min + step_frequency_base_spread_hz].
+  double step_frequency_speed_gain = 0.8;      // [Hz per m/s]
+  double step_frequency_base_spread_hz = 0.3;  // per-sequence cadence at zero speed
+  double step_frequency_wander_hz = 0.15;      // random wander of f (±, new target every Exp)
+  double frequency_change_s = 6.0;  // mean time between new frequency-wander targets
+  double frequency_time_constant_s = 0.5;  // low-pass of the frequency (cadence adaptation)
+  // Oscillation amplitudes (bob, sway, surge): the ranges below hold at the reference speed;
+  // the amplitude is scaled by r0 + (1 − r0)·min(s / reference, max_speed_factor).
+  double oscillation_reference_speed_mps = 0.8;
+  double oscillation_rest_fraction = 0.3;  // r0: amplitude when stepping in place
+  double oscillation_max_speed_factor = 1.5;
+  // Braking/propulsion: a fore-aft (along the velocity) oscillation at the stance harmonic,
+  // phase-locked to the vertical bob (decelerating in the first half of each stance,
+  // accelerating in the second), whose speed fluctuation is this fraction of the speed.
+  double min_stride_surge_ratio = 0.04;
+  double max_stride_surge_ratio = 0.10;
   double trot_min_duty = 0.58;      // stance fraction of a cycle (trot)
   double trot_max_duty = 0.70;
   double walk_min_duty = 0.76;  // (walk)
@@ -67,14 +85,14 @@ struct GaitOptions {
   double phase_jitter_cycles = 0.012;  // per-step random touchdown/liftoff phase offsets
   double foothold_noise_m = 0.012;     // per-step random foothold offset (σ, horizontal)
   double max_stance_stride_m = 0.30;   // hip travel during one stance; raises the frequency
-  double min_bob_m = 0.003;            // vertical bob amplitude
+  double min_bob_m = 0.006;            // vertical bob amplitude (at the reference speed)
   double max_bob_m = 0.015;
-  double min_roll_sway_rad = 0.004;
+  double min_roll_sway_rad = 0.012;
   double max_roll_sway_rad = 0.03;
-  double min_pitch_sway_rad = 0.002;
+  double min_pitch_sway_rad = 0.008;
   double max_pitch_sway_rad = 0.02;
   double max_yaw_sway_rad = 0.01;
-  double max_surge_m = 0.008;             // fore-aft and lateral sway of the base
+  double max_surge_m = 0.004;  // random-phase fore-aft and lateral sway of the base
   double body_perturbation_m = 0.002;     // σ of band-limited random base motion
   double body_perturbation_rad = 0.004;   // σ of band-limited random base rotation
   double body_height_variation_m = 0.01;  // σ of the slow change of the standing height

@@ -34,6 +34,10 @@ struct ImuSimOptions {
   double vibration_min_decay_s = 0.015;
   double vibration_max_decay_s = 0.04;
   double vibration_gyro_ratio = 0.02;  // rad/s per m/s²
+  // Impacts are harder when walking faster: the drawn amplitude is scaled by
+  // r0 + (1 − r0)·min(v / reference, 1.5), v the horizontal base speed at touchdown.
+  double vibration_reference_speed_mps = 0.8;
+  double vibration_rest_fraction = 0.4;  // r0: scale when stepping in place
   bool IsValid(std::string* why) const;
 };
 
