@@ -31,14 +31,14 @@ torch_version: 1.13.0a0
 training:
   command: apps/train/train.py --data out/train_data/export --test_data out/train_data/export_test --val_fraction
     0.25 --out out/model_w16 --width 16 --epochs 200 --mse_epochs 10 --windows_per_epoch 10000 --val_stride_hz
-    5 --batch 64 --lr 1e-4 --seed 1 --threads 1 --yaw_aug_deg 10 --max_minutes 33 --quiet
+    5 --batch 64 --lr 1e-4 --seed 1 --threads 1 --yaw_aug_deg 10 --max_minutes 30 --quiet
   seed: 1
-  epochs_run: 168
+  epochs_run: 200
   epochs: 200
   mse_epochs: 10
-  best_epoch: 83
+  best_epoch: 132
   best_phase: nll
-  best_val_loss: -7.317173677573733
+  best_val_loss: -8.542177694303945
   optimizer: Adam lr 0.0001
   batch: 64
   windows_per_epoch: 10000
@@ -47,7 +47,7 @@ training:
   loss: MSE for 10 epochs, then sum_axes(u + huber(e/sigma, delta=1.35))
   augmentation: {gyro_bias_rad_s: 0.01, accel_bias_m_s2: 0.1, tilt_deg: 2.0, yaw_deg: 10.0}
   threads: 1
-  duration_s: 2001.3
+  duration_s: 1468.2
   sequences:
     train: [flat_120s_seed101, flat_120s_seed102, flat_120s_seed103, flat_120s_seed104, flat_120s_seed106,
       flat_120s_seed107, flat_120s_seed108, flat_120s_seed110, obstacle_120s_seed403, obstacle_120s_seed404,
@@ -61,29 +61,29 @@ training:
     test: [flat_120s_seed9101, flat_120s_seed9102, obstacle_120s_seed9401, obstacle_120s_seed9402, slippery_120s_seed9201,
       slippery_120s_seed9202, soft_120s_seed9301, soft_120s_seed9302]
   windows: {train: 76192, val: 19048, test: 19048}
-  train_mean_displacement_m: [0.3040176019590711, 0.0030779805454662283, 6.751716975210289e-05]
+  train_mean_displacement_m: [0.31133793932364096, 1.5813623261936367e-05, 8.23346945258778e-05]
 metrics:
   val:
     windows: 19048
-    rmse_m: {x: 0.2724511376552221, y: 0.12796323301467277, z: 0.014732862019789393}
-    rmse_norm_m: 0.3013656726246155
-    zero_motion_rmse_m: {x: 0.41229811113517284, y: 0.13616778087837142, z: 0.016103496071716173}
-    zero_motion_rmse_norm_m: 0.43450054036871316
-    constant_mean_rmse_m: {x: 0.28365866897610853, y: 0.13587281968629883, z: 0.016103637610800622}
-    constant_mean_rmse_norm_m: 0.31493331160596955
-    robust_nll: -7.314203359733926
-    mse: 0.09082126863648693
-    within_1sigma: {x: 0.5671461570768584, y: 0.7422826543469131, z: 0.6029504409911802}
-    median_sigma_m: {x: 0.1923205406527384, y: 0.0940079926610822, z: 0.01076104423163282}
+    rmse_m: {x: 0.16498386696803075, y: 0.06634752064558434, z: 0.015168204577232005}
+    rmse_norm_m: 0.17847056980252457
+    zero_motion_rmse_m: {x: 0.40600122096353713, y: 0.1360730610435124, z: 0.01702845870156081}
+    zero_motion_rmse_norm_m: 0.42853569019555976
+    constant_mean_rmse_m: {x: 0.2911773747618125, y: 0.13607106419391812, z: 0.017028532834043132}
+    constant_mean_rmse_norm_m: 0.3218533346332227
+    robust_nll: -8.532284857428651
+    mse: 0.03185174428563779
+    within_1sigma: {x: 0.5523414531709366, y: 0.6750839983200336, z: 0.6417471650566988}
+    median_sigma_m: {x: 0.08089192465121538, y: 0.05436831635828607, z: 0.008437318835259486}
   test:
     windows: 19048
-    rmse_m: {x: 0.24603521173659038, y: 0.11402383141571698, z: 0.015532708962005233}
-    rmse_norm_m: 0.2716174232126631
-    zero_motion_rmse_m: {x: 0.41689791126525366, y: 0.12110966520906574, z: 0.017180077703924056}
-    zero_motion_rmse_norm_m: 0.4344727546052769
-    constant_mean_rmse_m: {x: 0.2688541438199582, y: 0.12125194180205964, z: 0.017180084840067875}
-    constant_mean_rmse_norm_m: 0.2954314461174448
-    robust_nll: -7.331745928368121
-    mse: 0.07377602459268694
-    within_1sigma: {x: 0.5760709785804284, y: 0.7709995800083999, z: 0.5790634187316254}
-    median_sigma_m: {x: 0.20103037822590342, y: 0.09151916633315837, z: 0.010401572498357652}
+    rmse_m: {x: 0.15534575196593095, y: 0.07479150929507501, z: 0.014903193898967989}
+    rmse_norm_m: 0.17305541801655955
+    zero_motion_rmse_m: {x: 0.3987636233153381, y: 0.13402201967890276, z: 0.016201809073045265}
+    zero_motion_rmse_norm_m: 0.42099504469248694
+    constant_mean_rmse_m: {x: 0.2604963318059077, y: 0.13402162491163605, z: 0.016201663701568}
+    constant_mean_rmse_norm_m: 0.29339841297285013
+    robust_nll: -8.275258826621032
+    mse: 0.029948177704886163
+    within_1sigma: {x: 0.4730680386392272, y: 0.6142902141957161, z: 0.6245275094498111}
+    median_sigma_m: {x: 0.07414129044270953, y: 0.04754138816284602, z: 0.008483328737120899}
