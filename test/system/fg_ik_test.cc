@@ -56,7 +56,7 @@ TEST(FgIk, FlatSequenceTracksGroundTruth) {
   RecordProperty("ape_rmse_m", std::to_string(ape));
   std::cout << "FG-IK flat 30 s: APE rmse " << ape << " m\n";
   // Proprioceptive drift on rigid ground over ~20 m: the paper's FG-IK has 0.36 m APE over
-  // minutes; 30 s of simulated flat walking stays well under that. Measured 0.074 m.
+  // minutes; 30 s of simulated flat walking stays well under that. Measured 0.070 m.
   EXPECT_LT(ape, 0.15);
 }
 
@@ -67,7 +67,7 @@ TEST(FgIk, SlipperySequenceTracksGroundTruth) {
   const double ape = ApeRmse(seq, r);
   std::cout << "FG-IK slippery 30 s: APE rmse " << ape << " m, slip rejections "
             << r.leg_stats.leg_samples_rejected << "/" << r.leg_stats.leg_samples_evaluated << "\n";
-  // Measured 0.037 m; slips are rejected or down-weighted, so slippery ground must not be
+  // Measured 0.028 m; slips are rejected or down-weighted, so slippery ground must not be
   // much worse than flat.
   EXPECT_LT(ape, 0.15);
 }
@@ -91,7 +91,7 @@ TEST(FgIk, SameInputGivesSameOutput) {
 // converged window at every update (one undamped Gauss-Newton step; a damped LM step crawls
 // along the weakly observable directions and leaves the window unconverged, which was the
 // dominant cause of a 2.1 m gap in an earlier version, docs/RESULTS.md).
-// Measured: RMS difference 0.22 m, final 0.016 m (GTSAM iSAM2 fixed-lag: 0.56 m from truth).
+// Measured: RMS difference 0.15 m, final 0.001 m (GTSAM iSAM2 fixed-lag: 0.56 m from truth).
 TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   const Sequence seq = Simulate(sim::Scenario::kFlat, 120.0, 42);
   const int batch_iters = 100;

@@ -125,7 +125,8 @@ TEST(LegOdometrySim, SlipperyRejectionRates) {
   // Each stance leg is gated against the IMU-predicted velocity (ImuVelocityTracker) and the
   // other legs. Slips ramp up from zero speed (sin² profile), so their slow start and end stay
   // within the legs' noise and cannot be told apart; the faster part must be rejected almost
-  // always. Measured: 63 % of all slipping leg-samples, 2.4 % false rejections. Leg-samples of
+  // always. Measured: 59 % of all slipping leg-samples (96 % of those faster than 0.1 m/s),
+  // 2.3 % false rejections. Leg-samples of
   // joint samples whose legs were all rejected produce no measurement and are not counted
   // here, so the rejection rates are lower bounds.
   EXPECT_GT(tpr, 0.5);
