@@ -188,6 +188,12 @@ Eigen::Vector3d Stance::Displacement(double t, Eigen::Vector3d* velocity) const 
     const double x = (t - sink.t_start) / sink.duration;
     d.z() -= sink.depth * MinJerk(x);
     v.z() -= sink.depth * MinJerkDerivative(x) / sink.duration;
+    const double T = t_lo - t_td;
+    if (T > 0.0 && sink.shear.squaredNorm() > 0.0) {
+      const double u = std::min((t - t_td) / T, 1.0);
+      d.head<2>() += sink.shear * MinJerk(u);
+      if (u < 1.0) v.head<2>() += sink.shear * MinJerkDerivative(u) / T;
+    }
   }
   if (velocity != nullptr) *velocity = v;
   return d;
@@ -255,9 +261,9 @@ GaitPlan BuildGait(const ScenarioOptions& o, const MotionPlan& plan, const Scene
   }
   std::vector<double> freq(n);
   {
-    const double f0 = std::min(
-        g.min_step_frequency_hz + rng->Uniform(0.0, g.step_frequency_base_spread_hz),
-        g.max_step_frequency_hz);
+    const double f0 =
+        std::min(g.min_step_frequency_hz + rng->Uniform(0.0, g.step_frequency_base_spread_hz),
+                 g.max_step_frequency_hz);
     auto target_at = [&](int k, double wander) {
       return std::clamp(f0 + g.step_frequency_speed_gain * hip_speed[k] + wander,
                         g.min_step_frequency_hz, g.max_step_frequency_hz);
@@ -419,9 +425,9 @@ GaitPlan BuildGait(const ScenarioOptions& o, const MotionPlan& plan, const Scene
   std::vector<double> speed_factor(n);
   for (int j = 0; j < n; ++j) {
     speed_factor[j] =
-        g.oscillation_rest_fraction +
-        (1.0 - g.oscillation_rest_fraction) *
-            std::min(hip_speed[j] / g.oscillation_reference_speed_mps, g.oscillation_max_speed_factor);
+        g.oscillation_rest_fraction + (1.0 - g.oscillation_rest_fraction) *
+                                          std::min(hip_speed[j] / g.oscillation_reference_speed_mps,
+                                                   g.oscillation_max_speed_factor);
   }
   std::vector<BaseTrajectory::Oscillation> osc;
   auto push = [&](BaseTrajectory::Channel ch, double harmonic, double phase0,
@@ -540,6 +546,10 @@ GaitPlan BuildGait(const ScenarioOptions& o, const MotionPlan& plan, const Scene
             s.sink.t_start = s.t_td;
             s.sink.duration = T;
             s.sink.depth = rng->Uniform(to.min_sink_m, to.max_sink_m);
+            const Eigen::Vector3d v = base.Evaluate(s.t_td).v_W_B;
+            if (to.soft_shear_ratio > 0.0 && v.head<2>().norm() > 0.05) {
+              s.sink.shear = -to.soft_shear_ratio * s.sink.depth * v.head<2>().normalized();
+            }
           }
         }
       }

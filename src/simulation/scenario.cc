@@ -195,6 +195,8 @@ bool TerrainOptions::IsValid(std::string* why) const {
       .Expect(max_sink_m <= 0.1, "max_sink_m", "expected at most 0.1 m", max_sink_m)
       .Positive("min_sink_duration_s", min_sink_duration_s)
       .Range("min_sink_duration_s", min_sink_duration_s, "max_sink_duration_s", max_sink_duration_s)
+      .NonNegative("soft_shear_ratio", soft_shear_ratio)
+      .Expect(soft_shear_ratio <= 5.0, "soft_shear_ratio", "expected at most 5", soft_shear_ratio)
       .NonNegative("max_elevation_m", max_elevation_m)
       .Expect(max_elevation_m <= 0.5, "max_elevation_m", "expected at most 0.5 m", max_elevation_m)
       .Positive("max_step_rise_m", max_step_rise_m)

@@ -351,9 +351,9 @@ SimulationResult Simulate(const SimulatorOptions& options) {
       v.amplitude = rng_vib.Uniform(io.vibration_min_amplitude, io.vibration_max_amplitude);
       // Harder impacts at higher speed.
       const double speed = truth.gait.base.Evaluate(t0).v_W_B.head<2>().norm();
-      v.amplitude *= io.vibration_rest_fraction +
-                     (1.0 - io.vibration_rest_fraction) *
-                         std::min(speed / io.vibration_reference_speed_mps, 1.5);
+      v.amplitude *=
+          io.vibration_rest_fraction + (1.0 - io.vibration_rest_fraction) *
+                                           std::min(speed / io.vibration_reference_speed_mps, 1.5);
       v.decay = rng_vib.Uniform(io.vibration_min_decay_s, io.vibration_max_decay_s);
       v.phase = rng_vib.Uniform(0.0, 2.0 * M_PI);
       v.accel_dir_B = Eigen::Vector3d(rng_vib.Normal(0.3), rng_vib.Normal(0.3), 1.0).normalized();

@@ -312,7 +312,7 @@ void CheckPerturbations(Scenario scenario, const std::string& type) {
   const TerrainType patch_type = type == "slip" ? TerrainType::kSlippery : TerrainType::kSoft;
   for (const FootEvent& e : seq.events) EXPECT_EQ(e.type, type);
 
-  int checked_events = 0, rigid_stances = 0;
+  int checked_events = 0, rigid_stances = 0, sheared = 0;
   for (int leg = 0; leg < robot.NumLegs(); ++leg) {
     for (const auto& [a, b] : StanceRuns(r.truth.in_stance[leg])) {
       const Timestamp ta = seq.groundtruth[a].t_ns, tb = seq.groundtruth[b].t_ns;
@@ -358,12 +358,20 @@ void CheckPerturbations(Scenario scenario, const std::string& type) {
         EXPECT_GE(event->magnitude, to.min_sink_m);
         EXPECT_LE(event->magnitude, to.max_sink_m);
         EXPECT_NEAR(moved.z(), -event->magnitude, 1e-6);
-        EXPECT_LT(moved.head<2>().norm(), 1e-6);
+        // Soil shear: soft_shear_ratio x depth against the travel direction (or none at rest).
+        const double shear = stance->sink.shear.norm();
+        EXPECT_TRUE(shear < 1e-12 ||
+                    std::abs(shear - to.soft_shear_ratio * event->magnitude) < 1e-9);
+        EXPECT_LT((moved.head<2>() - stance->sink.shear).norm(), 1e-6);
+        sheared += shear > 0.0 ? 1 : 0;
       }
     }
   }
   EXPECT_EQ(checked_events, static_cast<int>(seq.events.size()));
   EXPECT_GT(rigid_stances, checked_events) << "the scenario mixes rigid and perturbed stretches";
+  if (type == "sink") {
+    EXPECT_GT(sheared, checked_events / 2) << "walking sinks also shear";
+  }
   // terrain.csv marks the patch stretches.
   double patch_time = 0.0;
   for (const TerrainInterval& ti : seq.terrain) {

@@ -35,7 +35,8 @@ struct SlipEvent {
 
 struct SinkEvent {
   double t_start = 0.0, duration = 0.0;
-  double depth = 0.0;  // [m]
+  double depth = 0.0;                               // [m]
+  Eigen::Vector2d shear = Eigen::Vector2d::Zero();  // horizontal soil shear at liftoff [m]
 };
 
 /// One stance of one leg and the swing that follows it.

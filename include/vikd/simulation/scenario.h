@@ -64,8 +64,8 @@ struct GaitOptions {
   double step_frequency_speed_gain = 0.8;      // [Hz per m/s]
   double step_frequency_base_spread_hz = 0.3;  // per-sequence cadence at zero speed
   double step_frequency_wander_hz = 0.15;      // random wander of f (±, new target every Exp)
-  double frequency_change_s = 6.0;  // mean time between new frequency-wander targets
-  double frequency_time_constant_s = 0.5;  // low-pass of the frequency (cadence adaptation)
+  double frequency_change_s = 6.0;             // mean time between new frequency-wander targets
+  double frequency_time_constant_s = 0.5;      // low-pass of the frequency (cadence adaptation)
   // Oscillation amplitudes (bob, sway, surge): the ranges below hold at the reference speed;
   // the amplitude is scaled by r0 + (1 − r0)·min(s / reference, max_speed_factor).
   double oscillation_reference_speed_mps = 0.8;
@@ -76,7 +76,7 @@ struct GaitOptions {
   // accelerating in the second), whose speed fluctuation is this fraction of the speed.
   double min_stride_surge_ratio = 0.04;
   double max_stride_surge_ratio = 0.10;
-  double trot_min_duty = 0.58;      // stance fraction of a cycle (trot)
+  double trot_min_duty = 0.58;  // stance fraction of a cycle (trot)
   double trot_max_duty = 0.70;
   double walk_min_duty = 0.76;  // (walk)
   double walk_max_duty = 0.85;
@@ -92,7 +92,7 @@ struct GaitOptions {
   double min_pitch_sway_rad = 0.008;
   double max_pitch_sway_rad = 0.02;
   double max_yaw_sway_rad = 0.01;
-  double max_surge_m = 0.004;  // random-phase fore-aft and lateral sway of the base
+  double max_surge_m = 0.004;             // random-phase fore-aft and lateral sway of the base
   double body_perturbation_m = 0.002;     // σ of band-limited random base motion
   double body_perturbation_rad = 0.004;   // σ of band-limited random base rotation
   double body_height_variation_m = 0.01;  // σ of the slow change of the standing height
@@ -120,6 +120,12 @@ struct TerrainOptions {
   double max_sink_m = 0.04;
   double min_sink_duration_s = 0.08;
   double max_sink_duration_s = 0.25;
+  // Soft: the loaded foot also shears the soil backwards over its stance (terramechanics'
+  // shear deformation under traction): a horizontal foot displacement of this ratio times the
+  // sink depth, opposite to the body's horizontal velocity, with a minimum-jerk profile over the
+  // stance. The body does not feel it, the leg kinematics do: this is how compliant ground
+  // biases leg odometry (the paper's soft-ground failure mode). 0 disables.
+  double soft_shear_ratio = 1.0;
   // Obstacle course.
   double max_elevation_m = 0.3;      // highest (or lowest) plateau
   double max_step_rise_m = 0.1;      // one stair
