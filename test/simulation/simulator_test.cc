@@ -841,6 +841,32 @@ TEST(SimulatorTest, RejectsBadOptionsAndRobots) {
   std::string why;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_THAT(why, ::testing::HasSubstr("outlier_fraction"));
+  // Speed-dependence options (docs/simulator.md "Speed dependence").
+  for (int which = 0; which < 4; ++which) {
+    o = Options(Scenario::kFlat, 10.0, 1, true);
+    const char* field = "";
+    switch (which) {
+      case 0:
+        o.scenario.gait.oscillation_rest_fraction = 1.5;
+        field = "oscillation_rest_fraction";
+        break;
+      case 1:
+        o.scenario.gait.min_stride_surge_ratio = 0.2;  // above max
+        field = "min_stride_surge_ratio";
+        break;
+      case 2:
+        o.scenario.gait.step_frequency_speed_gain = -1.0;
+        field = "step_frequency_speed_gain";
+        break;
+      default:
+        o.sensors.imu.vibration_rest_fraction = -0.1;
+        field = "vibration_rest_fraction";
+        break;
+    }
+    why.clear();
+    EXPECT_FALSE(o.IsValid(&why)) << field;
+    EXPECT_THAT(why, ::testing::HasSubstr(field));
+  }
   o = Options(Scenario::kFlat, 10.0, 1, true);
   o.urdf = "/nonexistent/robot.urdf";
   EXPECT_THROW(Simulate(o), InputError);
