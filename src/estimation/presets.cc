@@ -1,6 +1,7 @@
 #include "vikd/estimation/presets.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "vikd/core/error.h"
@@ -76,6 +77,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                                               "first_estimate_jacobians",
                                               "displacement_rate_hz",
                                               "displacement_huber",
+                                              "displacement_overlap_inflation",
                                               "linear_solver",
                                               "sparse_library",
                                               "time_ordering",
@@ -163,6 +165,13 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   std::string why;
   if (!config->smoother.IsValid(&why)) throw InputError(path, 0, "", why);
   if (!config->leg_odometry.IsValid(&why)) throw InputError(path, 0, "", why);
+  for (const char* key : {"imu_gyro_noise_scale", "imu_accel_noise_scale"}) {
+    const double v = std::string(key) == "imu_gyro_noise_scale" ? config->imu_gyro_noise_scale
+                                                                : config->imu_accel_noise_scale;
+    if (!(v > 0) || !std::isfinite(v)) {
+      throw InputError(path, m.Line(key), key, "expected a finite value > 0");
+    }
+  }
   if (!(config->displacement_rate_hz > 0)) {
     throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
   }

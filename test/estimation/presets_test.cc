@@ -1,0 +1,102 @@
+#include "vikd/estimation/presets.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "test_paths.h"
+#include "vikd/core/error.h"
+
+namespace vikd {
+namespace {
+
+std::string WriteYaml(const std::string& name, const std::string& text) {
+  const std::string path = testing::TempDir("presets") + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(Presets, UnknownPresetListsTheKnownOnes) {
+  EstimatorConfig c;
+  std::string why;
+  EXPECT_FALSE(MakePreset("FG-XYZ", &c, &why));
+  for (const std::string& k : KnownPresets()) EXPECT_NE(why.find(k), std::string::npos) << k;
+}
+
+TEST(Presets, EveryDocumentedConfigKeyIsAcceptedAndApplied) {
+  const std::string path = WriteYaml("all.yaml", R"(lag_s: 4
+node_rate_hz: 25
+leg_bias_random_walk: 0.001
+leg_velocity_sigma_floor: 0.03
+leg_huber_threshold: 1.5
+max_iterations: 2
+initial_trust_region_radius: 1.0e12
+max_time_s: 0.5
+num_threads: 1
+linear_solver: SPARSE_NORMAL_CHOLESKY
+init: groundtruth
+first_estimate_jacobians: false
+displacement_rate_hz: 10
+displacement_huber: 2
+displacement_overlap_inflation: 3
+sparse_library: SUITE_SPARSE
+time_ordering: true
+jacobi_scaling: false
+function_tolerance: 1.0e-5
+init_leg_bias_sigma: 0.01
+imu_gyro_noise_scale: 2
+imu_accel_noise_scale: 10
+leg_velocity_source: kinematic_difference
+leg_model_noise_mps: 0.02
+leg_impact_noise_mps: 0.1
+)");
+  EstimatorConfig c;
+  std::string why;
+  ASSERT_TRUE(MakePreset("FG-IK", &c, &why)) << why;
+  ApplyConfigYaml(path, &c);
+  EXPECT_EQ(c.smoother.lag_s, 4);
+  EXPECT_EQ(c.smoother.node_rate_hz, 25);
+  EXPECT_EQ(c.smoother.solver.max_iterations, 2);
+  EXPECT_EQ(c.smoother.init.mode, InitOptions::Mode::kGroundTruth);
+  EXPECT_FALSE(c.smoother.window.first_estimate_jacobians);
+  EXPECT_EQ(c.displacement_overlap_inflation, 3);
+  EXPECT_EQ(c.smoother.solver.sparse_library, ceres::SUITE_SPARSE);
+  EXPECT_TRUE(c.smoother.solver.time_ordering);
+  EXPECT_FALSE(c.smoother.solver.jacobi_scaling);
+  EXPECT_EQ(c.smoother.init.leg_bias_sigma, 0.01);
+  EXPECT_EQ(c.imu_accel_noise_scale, 10);
+  EXPECT_EQ(c.leg_odometry.source, LegOdometryOptions::VelocitySource::kKinematicDifference);
+  EXPECT_EQ(c.leg_odometry.impact_noise_mps, 0.1);
+}
+
+TEST(Presets, BadConfigValuesNameFileLineAndKey) {
+  EstimatorConfig c;
+  std::string why;
+  ASSERT_TRUE(MakePreset("FG-IK", &c, &why)) << why;
+  const std::string unknown = WriteYaml("unknown.yaml", "lag_s: 5\nnot_a_key: 1\n");
+  try {
+    ApplyConfigYaml(unknown, &c);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not_a_key"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(":2"), std::string::npos) << e.what();
+  }
+  for (const char* text : {"leg_velocity_source: fast\n", "sparse_library: MKL\n",
+                           "imu_accel_noise_scale: -1\n", "init: later\n"}) {
+    EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
+  }
+}
+
+TEST(Presets, ShippedConfigFilesLoad) {
+  for (const char* f : {"data/config/fg_ik_40hz.yaml", "data/config/icub_walking.yaml",
+                        "data/config/fg_ikd_0.1hz.yaml"}) {
+    EstimatorConfig c;
+    std::string why;
+    ASSERT_TRUE(MakePreset("FG-IKD", &c, &why)) << why;
+    EXPECT_NO_THROW(ApplyConfigYaml(testing::SourcePath(f), &c)) << f;
+  }
+}
+
+}  // namespace
+}  // namespace vikd
