@@ -165,13 +165,14 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   std::string why;
   if (!config->smoother.IsValid(&why)) throw InputError(path, 0, "", why);
   if (!config->leg_odometry.IsValid(&why)) throw InputError(path, 0, "", why);
-  for (const char* key : {"imu_gyro_noise_scale", "imu_accel_noise_scale"}) {
-    const double v = std::string(key) == "imu_gyro_noise_scale" ? config->imu_gyro_noise_scale
-                                                                : config->imu_accel_noise_scale;
+  auto check_scale = [&](const char* key, double v) {
     if (!(v > 0) || !std::isfinite(v)) {
       throw InputError(path, m.Line(key), key, "expected a finite value > 0");
     }
-  }
+  };
+  check_scale("imu_gyro_noise_scale", config->imu_gyro_noise_scale);
+  check_scale("imu_accel_noise_scale", config->imu_accel_noise_scale);
+
   if (!(config->displacement_rate_hz > 0)) {
     throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
   }
