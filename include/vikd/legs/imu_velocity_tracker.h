@@ -3,9 +3,8 @@
 //
 // A 6-state linear Kalman filter in the IMU frame I:
 //   x = [v_I, g_I]   (velocity of I in I [m/s], gravity in I [m/s²])
-//   v̇_I = ã − b_a + g_I − ω × v_I,   ġ_I = −ω × g_I + w_g
-// with ã the measured specific force, ω the bias-corrected rate, b_a an optional accelerometer
-// bias. Both equations are linear in x for given (ã, ω), so propagation is exact up to the
+//   v̇_I = ã + g_I − ω × v_I,   ġ_I = −ω × g_I + w_g
+// with ã the measured specific force and ω the bias-corrected rate. Both equations are linear in x for given (ã, ω), so propagation is exact up to the
 // first-order discretization over one IMU interval. g_I starts from the mean specific force of
 // the first samples (the robot is assumed still, as the smoother's stationary start is) and is
 // corrected by the fused leg velocities; w_g (gravity_random_walk) absorbs gyro drift and
