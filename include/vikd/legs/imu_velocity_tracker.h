@@ -4,11 +4,12 @@
 // A 6-state linear Kalman filter in the IMU frame I:
 //   x = [v_I, g_I]   (velocity of I in I [m/s], gravity in I [m/s²])
 //   v̇_I = ã + g_I − ω × v_I,   ġ_I = −ω × g_I + w_g
-// with ã the measured specific force and ω the bias-corrected rate. Both equations are linear in x for given (ã, ω), so propagation is exact up to the
-// first-order discretization over one IMU interval. g_I starts from the mean specific force of
-// the first samples (the robot is assumed still, as the smoother's stationary start is) and is
-// corrected by the fused leg velocities; w_g (gravity_random_walk) absorbs gyro drift and
-// accelerometer bias. Updates take the fused stance-leg velocity with its covariance.
+// with ã the measured specific force and ω the bias-corrected rate. Both equations are linear in x
+// for given (ã, ω), so propagation is exact up to the first-order discretization over one IMU
+// interval. g_I starts from the mean specific force of the first samples (the robot is assumed
+// still, as the smoother's stationary start is) and is corrected by the fused leg velocities; w_g
+// (gravity_random_walk) absorbs gyro drift and accelerometer bias. Updates take the fused
+// stance-leg velocity with its covariance.
 //
 // Why a filter rather than the previous fused velocity: a slip ramps up from zero speed, so a
 // one-sample-old reference already contains most of the slip; the filter's reference only
