@@ -6,6 +6,12 @@
 namespace vikd::evaluation {
 namespace {
 
+Eigen::Vector3d Mean(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points) sum += p;
+  return sum / static_cast<double>(points.size());
+}
+
 bool Reject(std::string* why, const std::string& what) {
   if (why) *why = what;
   return false;
@@ -65,14 +71,7 @@ bool UmeyamaAlignment(const std::vector<Eigen::Vector3d>& x, const std::vector<E
     return Reject(
         why, "Umeyama alignment needs at least 3 associated positions, got " + std::to_string(n));
   }
-  Eigen::Vector3d mean_x = Eigen::Vector3d::Zero();
-  Eigen::Vector3d mean_y = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < n; ++i) {
-    mean_x += x[i];
-    mean_y += y[i];
-  }
-  mean_x /= static_cast<double>(n);
-  mean_y /= static_cast<double>(n);
+  const Eigen::Vector3d mean_x = Mean(x), mean_y = Mean(y);
   double sigma_x = 0.0;                           // variance of x (Umeyama eq. 36)
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();  // Σ_xy (eq. 38)
   for (size_t i = 0; i < n; ++i) {
@@ -110,14 +109,7 @@ bool PosYawAlignment(const std::vector<Eigen::Vector3d>& x, const std::vector<Ei
     return Reject(
         why, "posyaw alignment needs at least 2 associated positions, got " + std::to_string(n));
   }
-  Eigen::Vector3d mean_x = Eigen::Vector3d::Zero();
-  Eigen::Vector3d mean_y = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < n; ++i) {
-    mean_x += x[i];
-    mean_y += y[i];
-  }
-  mean_x /= static_cast<double>(n);
-  mean_y /= static_cast<double>(n);
+  const Eigen::Vector3d mean_x = Mean(x), mean_y = Mean(y);
   // With centred points, Σ ỹᵀ Rz(ψ) x̃ = A cos ψ + B sin ψ + const, maximal at ψ = atan2(B, A).
   double A = 0.0;
   double B = 0.0;
