@@ -238,7 +238,15 @@ int main(int argc, char** argv) {
          << ", \"ceres_jacobian_s\": " << Num(result.stats.ceres_jacobian_s)
          << ", \"ceres_residual_s\": " << Num(result.stats.ceres_residual_s)
          << ", \"ceres_minimizer_s\": " << Num(result.stats.ceres_minimizer_s)
-         << ", \"ceres_iterations\": " << result.stats.ceres_iterations << "}"
+         << ", \"ceres_iterations\": " << result.stats.ceres_iterations
+         << ", \"gn_linearize_s\": " << Num(result.stats.gn_linearize_s)
+         << ", \"gn_analyze_s\": " << Num(result.stats.gn_analyze_s)
+         << ", \"gn_factorize_s\": " << Num(result.stats.gn_factorize_s)
+         << ", \"gn_step_s\": " << Num(result.stats.gn_step_s)
+         << ", \"gn_iterations\": " << result.stats.gn_iterations
+         << ", \"gn_rejected_steps\": " << result.stats.gn_rejected_steps
+         << ", \"gn_analyses\": " << result.stats.gn_analyses
+         << ", \"gauss_newton_fallbacks\": " << result.stats.gauss_newton_fallbacks << "}"
          << ",\n  \"nodes\": " << result.stats.nodes
          << ",\n  \"reinitializations\": " << result.stats.reinitializations
          << ",\n  \"failed_solves\": " << result.stats.failed_solves

@@ -21,6 +21,14 @@ MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> b
   CHECK_EQ(J0_.cols(), offset);
   CHECK_EQ(J0_.rows(), r0_.size());
   CHECK_GT(J0_.rows(), 0);
+  for (size_t k = 0; k < blocks_.size(); ++k) {
+    CHECK_LE(blocks_[k].tangent_size, 32);
+    uint32_t mask = 0;
+    for (int c = 0; c < blocks_[k].tangent_size; ++c) {
+      if (!J0_.col(tangent_offsets_[k] + c).isZero(0.0)) mask |= 1u << c;
+    }
+    used_masks_.push_back(mask);
+  }
   set_num_residuals(static_cast<int>(J0_.rows()));
 }
 

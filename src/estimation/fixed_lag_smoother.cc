@@ -46,7 +46,17 @@ bool SolverOptions::IsValid(std::string* why) const {
                          " is not available in this Ceres build");
   }
   if (!(function_tolerance >= 0)) return Fail(why, "solver.function_tolerance must be >= 0");
-  return true;
+  return ToGaussNewton().IsValid(why);
+}
+
+GaussNewtonOptions SolverOptions::ToGaussNewton() const {
+  GaussNewtonOptions o;
+  o.max_iterations = max_iterations;
+  o.min_relative_decrease = min_relative_decrease;
+  o.function_tolerance = function_tolerance;
+  o.max_time_s = max_time_s;
+  o.fill_reducing_ordering = fill_reducing_ordering;
+  return o;
 }
 
 bool InitOptions::IsValid(std::string* why) const {
@@ -84,6 +94,7 @@ FixedLagSmoother::FixedLagSmoother(const SmootherOptions& options, const ImuNois
       imu_params_(imu_params),
       problem_(std::make_unique<WindowProblem>(options.window)),
       marginalizer_(options.marginalization),
+      gauss_newton_(options.solver.ToGaussNewton()),
       propagator_(imu_params) {
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
@@ -338,35 +349,25 @@ void FixedLagSmoother::Update() {
     return;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  ceres::Solver::Options so;
-  so.linear_solver_type = options_.solver.linear_solver;
-  so.trust_region_strategy_type = options_.solver.trust_region;
-  so.max_num_iterations = options_.solver.max_iterations;
-  so.initial_trust_region_radius = options_.solver.initial_trust_region_radius;
-  so.num_threads = options_.solver.num_threads;
-  if (options_.solver.max_time_s > 0) so.max_solver_time_in_seconds = options_.solver.max_time_s;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-  so.sparse_linear_algebra_library_type = options_.solver.sparse_library;
-  so.jacobi_scaling = options_.solver.jacobi_scaling;
-  so.function_tolerance = options_.solver.function_tolerance;
-  if (options_.solver.time_ordering) so.linear_solver_ordering = TimeOrdering();
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem_->problem(), &summary);
+  std::string why;
+  bool solved = false;
+  if (options_.solver.backend == SolverBackend::kGaussNewton) {
+    solved = SolveWithGaussNewton(&why);
+    if (!solved) {
+      ++stats_.gauss_newton_fallbacks;
+      const std::string msg = "Gauss-Newton solve failed (" + why + "); solving with Ceres";
+      stats_.events.push_back(msg);
+      LOG(WARNING) << msg;
+    }
+  }
+  if (!solved) solved = SolveWithCeres(&why);
   const auto t_solved = std::chrono::steady_clock::now();
   stats_.solve_ms.push_back(std::chrono::duration<double, std::milli>(t_solved - t0).count());
-  stats_.ceres_preprocessor_s += summary.preprocessor_time_in_seconds;
-  stats_.ceres_linear_solver_s += summary.linear_solver_time_in_seconds;
-  stats_.ceres_jacobian_s += summary.jacobian_evaluation_time_in_seconds;
-  stats_.ceres_residual_s += summary.residual_evaluation_time_in_seconds;
-  stats_.ceres_minimizer_s += summary.minimizer_time_in_seconds;
-  stats_.ceres_iterations += static_cast<int64_t>(summary.iterations.size());
   ++stats_.updates;
-  std::string why;
   bool bad = false;
-  if (summary.termination_type == ceres::FAILURE) {
+  if (!solved) {
     ++stats_.failed_solves;
-    why = "solver failure: " + summary.message;
+    why = "solver failure: " + why;
     bad = true;
   } else {
     bad = Diverged(&why);
@@ -400,6 +401,61 @@ void FixedLagSmoother::Update() {
   }
   stats_.update_ms.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+}
+
+bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
+  GaussNewtonSummary summary;
+  const bool ok = gauss_newton_.Solve(*problem_, NodeBlockOrder(), &summary);
+  stats_.gn_linearize_s += summary.linearize_s;
+  stats_.gn_analyze_s += summary.analyze_s;
+  stats_.gn_factorize_s += summary.factorize_s;
+  stats_.gn_step_s += summary.step_s;
+  stats_.gn_iterations += summary.iterations;
+  stats_.gn_rejected_steps += summary.iterations - summary.accepted_steps;
+  stats_.gn_analyses = gauss_newton_.analyses();
+  if (!ok) *why = summary.message;
+  return ok;
+}
+
+bool FixedLagSmoother::SolveWithCeres(std::string* why) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = options_.solver.linear_solver;
+  so.trust_region_strategy_type = options_.solver.trust_region;
+  so.max_num_iterations = options_.solver.max_iterations;
+  so.initial_trust_region_radius = options_.solver.initial_trust_region_radius;
+  so.num_threads = options_.solver.num_threads;
+  if (options_.solver.max_time_s > 0) so.max_solver_time_in_seconds = options_.solver.max_time_s;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  so.sparse_linear_algebra_library_type = options_.solver.sparse_library;
+  so.jacobi_scaling = options_.solver.jacobi_scaling;
+  so.function_tolerance = options_.solver.function_tolerance;
+  if (options_.solver.time_ordering) so.linear_solver_ordering = TimeOrdering();
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem_->problem(), &summary);
+  stats_.ceres_preprocessor_s += summary.preprocessor_time_in_seconds;
+  stats_.ceres_linear_solver_s += summary.linear_solver_time_in_seconds;
+  stats_.ceres_jacobian_s += summary.jacobian_evaluation_time_in_seconds;
+  stats_.ceres_residual_s += summary.residual_evaluation_time_in_seconds;
+  stats_.ceres_minimizer_s += summary.minimizer_time_in_seconds;
+  stats_.ceres_iterations += static_cast<int64_t>(summary.iterations.size());
+  if (summary.termination_type == ceres::FAILURE) {
+    *why = summary.message;
+    return false;
+  }
+  return true;
+}
+
+std::vector<double*> FixedLagSmoother::NodeBlockOrder() const {
+  std::vector<double*> order;
+  order.reserve(static_cast<size_t>(nodes_.size()) * 4);
+  for (int i = 0; i < nodes_.size(); ++i) {
+    const Node& n = nodes_.at(i);
+    for (const double* b : {n.pose, n.velocity, n.imu_bias, n.leg_bias}) {
+      if (problem_->HasBlock(b)) order.push_back(const_cast<double*>(b));
+    }
+  }
+  return order;
 }
 
 std::shared_ptr<ceres::ParameterBlockOrdering> FixedLagSmoother::TimeOrdering() const {

@@ -7,12 +7,8 @@
 #include <set>
 #include <unordered_map>
 
-#include "vikd/core/pose_manifold.h"
-
 namespace vikd {
 namespace {
-
-using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 // Symmetric pseudo-inverse with a relative eigenvalue threshold.
 Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& A, double rel_threshold) {
@@ -83,41 +79,13 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
   const int n = n_m + n_k;
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-  PoseManifold pose_manifold;
+  FactorLinearization lin;
   for (FactorId id : factor_ids) {
     const WindowFactor& f = window.factor(id);
-    const int nr = f.cost->num_residuals();
+    if (!window.Linearize(f, &lin)) return false;
     const size_t nb = f.blocks.size();
-    std::vector<RowMatrix> J_amb(nb);
-    std::vector<double*> jac_ptrs(nb);
-    std::vector<const double*> params(nb);
-    for (size_t k = 0; k < nb; ++k) {
-      J_amb[k].resize(nr, window.AmbientSize(f.blocks[k]));
-      jac_ptrs[k] = J_amb[k].data();
-      params[k] = f.blocks[k];
-    }
-    Eigen::VectorXd r(nr);
-    if (!f.cost->Evaluate(params.data(), r.data(), jac_ptrs.data())) return false;
-    // Tangent-space Jacobians (stored Jacobian × PlusJacobian at the current estimate).
-    std::vector<Eigen::MatrixXd> J_tan(nb);
-    for (size_t k = 0; k < nb; ++k) {
-      if (window.Manifold(f.blocks[k]) == BlockManifold::kPose) {
-        Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
-        pose_manifold.PlusJacobian(f.blocks[k], P.data());
-        J_tan[k] = J_amb[k] * P;
-      } else {
-        J_tan[k] = J_amb[k];
-      }
-    }
-    if (f.loss != nullptr) {
-      // First-order (Triggs) correction, as Ceres applies to robustified residuals.
-      double rho[3];
-      f.loss->Evaluate(r.squaredNorm(), rho);
-      const double s = std::sqrt(std::max(rho[1], 0.0));
-      r *= s;
-      for (auto& J : J_tan) J *= s;
-    }
-    if (!r.allFinite()) return false;
+    const Eigen::VectorXd& r = lin.r;
+    const std::vector<FactorLinearization::RowMatrix>& J_tan = lin.J;
     for (size_t a = 0; a < nb; ++a) {
       const int oa = offset.at(f.blocks[a]);
       const int na = static_cast<int>(J_tan[a].cols());
@@ -142,9 +110,26 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     H_star = H.bottomRightCorner(n_k, n_k);
     g_star = g.tail(n_k);
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H_star + H_star.transpose()));
+  // Coordinates no marginalized factor reached have exactly zero rows in H* (and b*): leave
+  // them out of the eigendecomposition so that J0 keeps exact zero columns there. The solver
+  // then drops them from the window's sparsity (TangentSparsity), and the decomposition is
+  // smaller: on FG-IKD the rotations of the ~20 poses the skip factors reach.
+  std::vector<int> active;
+  for (int i = 0; i < n_k; ++i) {
+    if (!H_star.row(i).isZero(0.0) || g_star[i] != 0.0) active.push_back(i);
+  }
+  const int n_a = static_cast<int>(active.size());
+  result->dimension = n_k;
+  if (n_a == 0) return true;  // nothing is known about the kept blocks: no prior
+  Eigen::MatrixXd H_a(n_a, n_a);
+  Eigen::VectorXd g_a(n_a);
+  for (int i = 0; i < n_a; ++i) {
+    g_a[i] = g_star[active[i]];
+    for (int j = 0; j < n_a; ++j) H_a(i, j) = H_star(active[i], active[j]);
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H_a + H_a.transpose()));
   const Eigen::VectorXd& lambda = es.eigenvalues();
-  const double lmax = std::max(lambda.maxCoeff(), 0.0);
+  const double lmax = lambda.size() > 0 ? std::max(lambda.maxCoeff(), 0.0) : 0.0;
   std::vector<int> keep;
   for (int i = 0; i < lambda.size(); ++i) {
     if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
@@ -152,16 +137,15 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
       keep.push_back(i);
     }
   }
-  result->dimension = n_k;
   result->rank = static_cast<int>(keep.size());
   if (keep.empty()) return true;
-  Eigen::MatrixXd J0(keep.size(), n_k);
+  Eigen::MatrixXd J0 = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(keep.size()), n_k);
   Eigen::VectorXd r_cur(keep.size());
   for (size_t i = 0; i < keep.size(); ++i) {
     const double l = lambda[keep[i]];
     const Eigen::VectorXd v = es.eigenvectors().col(keep[i]);
-    J0.row(i) = std::sqrt(l) * v.transpose();
-    r_cur[i] = v.dot(g_star) / std::sqrt(l);
+    for (int a = 0; a < n_a; ++a) J0(static_cast<Eigen::Index>(i), active[a]) = std::sqrt(l) * v[a];
+    r_cur[i] = v.dot(g_a) / std::sqrt(l);
   }
 
   // Anchor at the first estimates x0 (FEJ); freeze them now for blocks that have none yet.

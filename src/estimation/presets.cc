@@ -88,7 +88,10 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                                               "leg_velocity_source",
                                               "leg_model_noise_mps",
                                               "leg_impact_noise_mps",
-                                              "init_leg_bias_sigma"};
+                                              "init_leg_bias_sigma",
+                                              "solver_backend",
+                                              "fill_reducing_ordering",
+                                              "min_relative_decrease"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -146,6 +149,21 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                        "expected SUITE_SPARSE, EIGEN_SPARSE or CX_SPARSE, got '" + lib + "'");
     }
   }
+  if (m.Has("solver_backend")) {
+    const std::string b = m.Required<std::string>("solver_backend");
+    if (b == "gauss_newton") {
+      s.solver.backend = SolverBackend::kGaussNewton;
+    } else if (b == "ceres") {
+      s.solver.backend = SolverBackend::kCeres;
+    } else {
+      throw InputError(path, m.Line("solver_backend"), "solver_backend",
+                       "expected 'gauss_newton' or 'ceres', got '" + b + "'");
+    }
+  }
+  s.solver.fill_reducing_ordering =
+      m.Optional<bool>("fill_reducing_ordering", s.solver.fill_reducing_ordering);
+  s.solver.min_relative_decrease =
+      m.Optional<double>("min_relative_decrease", s.solver.min_relative_decrease);
   s.solver.time_ordering = m.Optional<bool>("time_ordering", s.solver.time_ordering);
   s.solver.jacobi_scaling = m.Optional<bool>("jacobi_scaling", s.solver.jacobi_scaling);
   s.solver.function_tolerance =

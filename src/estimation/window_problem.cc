@@ -3,8 +3,10 @@
 #include <glog/logging.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "vikd/core/pose_manifold.h"
+#include "vikd/factors/tangent_sparsity.h"
 
 namespace vikd {
 
@@ -75,6 +77,7 @@ bool WindowProblem::HasBlock(const double* block) const { return blocks_.count(b
 
 void WindowProblem::SetBlockConstant(double* block, bool constant) {
   CHECK(HasBlock(block));
+  blocks_.at(block).constant = constant;
   if (constant) {
     problem_->SetParameterBlockConstant(block);
   } else {
@@ -97,6 +100,12 @@ FactorId WindowProblem::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
   f.cost = wrapped.get();
   f.loss = loss;
   f.blocks = blocks;
+  const auto* sparsity = dynamic_cast<const TangentSparsity*>(&f.cost->inner());
+  for (size_t k = 0; k < blocks.size(); ++k) {
+    const uint32_t all = AllTangentCoordinates(TangentSize(blocks[k]));
+    f.used_tangent_masks.push_back(
+        sparsity != nullptr ? (sparsity->UsedTangentMask(static_cast<int>(k)) & all) : all);
+  }
   f.residual_id = problem_->AddResidualBlock(wrapped.release(), loss, blocks);
   for (double* b : blocks) blocks_.at(b).factors.push_back(f.id);
   ApplyLinearizationPoint(f);
@@ -144,6 +153,83 @@ std::vector<double*> WindowProblem::Blocks() const {
   out.reserve(blocks_.size());
   for (const auto& [b, info] : blocks_) out.push_back(const_cast<double*>(b));
   return out;
+}
+
+bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) const {
+  const int nr = f.cost->num_residuals();
+  const size_t nb = f.blocks.size();
+  lin->r.resize(nr);
+  lin->J.resize(nb);
+  lin->J_ambient.resize(nb);
+  std::vector<double*>& jac_ptrs = lin->jacobian_ptrs;
+  std::vector<const double*>& params = lin->parameter_ptrs;
+  jac_ptrs.resize(nb);
+  params.resize(nb);
+  for (size_t k = 0; k < nb; ++k) {
+    lin->J_ambient[k].resize(nr, AmbientSize(f.blocks[k]));
+    jac_ptrs[k] = lin->J_ambient[k].data();
+    params[k] = f.blocks[k];
+  }
+  if (!f.cost->Evaluate(params.data(), lin->r.data(), jac_ptrs.data())) return false;
+  for (size_t k = 0; k < nb; ++k) {
+    if (Manifold(f.blocks[k]) == BlockManifold::kPose) {
+      Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
+      if (!pose_manifold_->PlusJacobian(f.blocks[k], P.data())) return false;
+      lin->J[k].noalias() = lin->J_ambient[k] * P;
+    } else {
+      lin->J[k] = lin->J_ambient[k];
+    }
+  }
+  const double sq_norm = lin->r.squaredNorm();
+  if (f.loss == nullptr) {
+    lin->cost = 0.5 * sq_norm;
+  } else {
+    // Ceres' Corrector (internal/ceres/corrector.cc): J ← √ρ' (I − α r rᵀ/‖r‖²) J and
+    // r ← √ρ'/(1 − α) r with α = 1 − √(1 + 2‖r‖²ρ''/ρ') when ρ'' > 0, else α = 0.
+    double rho[3];
+    f.loss->Evaluate(sq_norm, rho);
+    lin->cost = 0.5 * rho[0];
+    const double sqrt_rho1 = std::sqrt(std::max(rho[1], 0.0));
+    if (sq_norm == 0.0 || rho[2] <= 0.0 || rho[1] <= 0.0) {
+      for (auto& J : lin->J) J *= sqrt_rho1;
+      lin->r *= sqrt_rho1;
+    } else {
+      const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * sq_norm * rho[2] / rho[1]);
+      const double alpha_sq_norm = alpha / sq_norm;
+      for (auto& J : lin->J) {
+        const Eigen::RowVectorXd rTJ = lin->r.transpose() * J;
+        J = sqrt_rho1 * (J - alpha_sq_norm * lin->r * rTJ);
+      }
+      lin->r *= sqrt_rho1 / (1.0 - alpha);
+    }
+  }
+  if (!lin->r.allFinite() || !std::isfinite(lin->cost)) return false;
+  for (const auto& J : lin->J) {
+    if (!J.allFinite()) return false;
+  }
+  return true;
+}
+
+bool WindowProblem::TotalCost(double* cost) const {
+  double total = 0.0;
+  std::vector<double> r;
+  std::vector<const double*> params;
+  for (const auto& [id, f] : factors_) {
+    r.resize(static_cast<size_t>(f.cost->num_residuals()));
+    params.assign(f.blocks.begin(), f.blocks.end());
+    if (!f.cost->Evaluate(params.data(), r.data(), nullptr)) return false;
+    double sq = 0.0;
+    for (double v : r) sq += v * v;
+    if (f.loss != nullptr) {
+      double rho[3];
+      f.loss->Evaluate(sq, rho);
+      sq = rho[0];
+    }
+    total += 0.5 * sq;
+  }
+  if (!std::isfinite(total)) return false;
+  *cost = total;
+  return true;
 }
 
 int WindowProblem::AmbientSize(const double* block) const { return blocks_.at(block).ambient_size; }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
 #include "test_paths.h"
 #include "vikd/estimation/presets.h"
@@ -81,6 +82,45 @@ TEST(FgIk, SameInputGivesSameOutput) {
     ASSERT_EQ(a.final_I[i].t_ns, b.final_I[i].t_ns);
     ASSERT_EQ(a.final_I[i].p_W_I, b.final_I[i].p_W_I) << "node " << i;
     ASSERT_EQ(a.final_I[i].q_W_I.coeffs(), b.final_I[i].q_W_I.coeffs()) << "node " << i;
+  }
+}
+
+// The smoother's own Gauss-Newton solver takes the step of its Ceres setting (one LM iteration
+// at radius 1e16). The one difference: Ceres discards a step whose relative cost decrease is
+// below function_tolerance (it stops as converged before accepting), the Gauss-Newton solver
+// applies it. With that early exit off, whole runs agree to micrometres; with it on, to a
+// fraction of a millimetre, far below the estimation error.
+TEST(FgIk, GaussNewtonBackendMatchesCeres) {
+  const Sequence seq = Simulate(sim::Scenario::kSlippery, 20.0, 13);
+  EstimatorConfig gn = FgIk();
+  ASSERT_EQ(gn.smoother.solver.backend, SolverBackend::kGaussNewton);
+  const RunResult a = RunEstimator(seq, gn);
+  EXPECT_EQ(a.stats.gauss_newton_fallbacks, 0);
+  EXPECT_EQ(a.stats.reinitializations, 0);
+  EXPECT_GT(a.stats.gn_iterations, 300);
+  // Steady state reuses the analysis: one per window size while the window fills, then only
+  // when the pattern outgrows the cached one.
+  EXPECT_LT(a.stats.gn_analyses, 0.4 * a.stats.updates);
+  for (double function_tolerance : {0.0, 1e-6}) {
+    EstimatorConfig ceres = FgIk();
+    ceres.smoother.solver.backend = SolverBackend::kCeres;
+    ceres.smoother.solver.function_tolerance = function_tolerance;
+    const RunResult b = RunEstimator(seq, ceres);
+    ASSERT_EQ(a.final_I.size(), b.final_I.size());
+    ASSERT_GT(a.final_I.size(), 300u);
+    double max_dp = 0.0, max_dq = 0.0;
+    for (size_t i = 0; i < a.final_I.size(); ++i) {
+      ASSERT_EQ(a.final_I[i].t_ns, b.final_I[i].t_ns);
+      max_dp = std::max(max_dp, (a.final_I[i].p_W_I - b.final_I[i].p_W_I).norm());
+      max_dq = std::max(max_dq, a.final_I[i].q_W_I.angularDistance(b.final_I[i].q_W_I));
+    }
+    std::cout << "GN vs Ceres (function_tolerance " << function_tolerance
+              << "): max position difference " << max_dp << " m, rotation " << max_dq
+              << " rad; analyses " << a.stats.gn_analyses << " / " << a.stats.updates
+              << " updates\n";
+    const double bound = function_tolerance == 0.0 ? 1e-5 : 1e-3;
+    EXPECT_LT(max_dp, bound);
+    EXPECT_LT(max_dq, bound);
   }
 }
 

@@ -9,7 +9,8 @@
 // failed solve) is reported and the window re-initialized from the last good state.
 //
 // The class only orchestrates: bookkeeping (NodeWindow), problem (WindowProblem), solving
-// (ceres::Solve with SolverOptions) and marginalization (Marginalizer) are separate classes.
+// (GaussNewtonWindowSolver, or ceres::Solve) and marginalization (Marginalizer) are separate
+// classes.
 #pragma once
 
 #include <deque>
@@ -41,7 +42,7 @@ struct SmootherStats {
   int64_t failed_solves = 0;
   int64_t imu_repropagations = 0;
   std::vector<double> update_ms;       // wall time of each update (solve + marginalization)
-  std::vector<double> solve_ms;        // Ceres Solve part of each update
+  std::vector<double> solve_ms;        // solver part of each update
   std::vector<double> marginalize_ms;  // marginalization part of each update
   // Sums over all updates of Ceres' own timing breakdown [s].
   double ceres_preprocessor_s = 0.0;
@@ -50,7 +51,16 @@ struct SmootherStats {
   double ceres_residual_s = 0.0;
   double ceres_minimizer_s = 0.0;
   int64_t ceres_iterations = 0;
-  std::vector<std::string> events;  // human-readable warnings (divergence, resets)
+  // SolverBackend::kGaussNewton: sums [s] and counts over all updates.
+  double gn_linearize_s = 0.0;
+  double gn_analyze_s = 0.0;
+  double gn_factorize_s = 0.0;
+  double gn_step_s = 0.0;
+  int64_t gn_iterations = 0;
+  int64_t gn_rejected_steps = 0;
+  int64_t gn_analyses = 0;             // structure changes (ordering and symbolic analysis redone)
+  int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
+  std::vector<std::string> events;     // human-readable warnings (divergence, resets)
 };
 
 class FixedLagSmoother : public SmootherContext {
@@ -116,12 +126,17 @@ class FixedLagSmoother : public SmootherContext {
   void MarginalizeOld();
   void RepropagateImu();
   std::shared_ptr<ceres::ParameterBlockOrdering> TimeOrdering() const;
+  /// Node blocks in time order (the Gauss-Newton solver's base order).
+  std::vector<double*> NodeBlockOrder() const;
+  bool SolveWithCeres(std::string* why);
+  bool SolveWithGaussNewton(std::string* why);
   void TrimBuffers();
 
   SmootherOptions options_;
   ImuNoiseParams imu_params_;
   std::unique_ptr<WindowProblem> problem_;
   Marginalizer marginalizer_;
+  GaussNewtonWindowSolver gauss_newton_;
   NodeWindow nodes_;
   std::vector<std::unique_ptr<FactorPlugin>> plugins_;
   std::deque<ImuSample> imu_;

@@ -7,10 +7,26 @@
 
 #include "vikd/estimation/marginalizer.h"
 #include "vikd/estimation/window_problem.h"
+#include "vikd/estimation/window_solver.h"
 
 namespace vikd {
 
+enum class SolverBackend {
+  /// GaussNewtonWindowSolver: the same step as the Ceres setting below, with the ordering and
+  /// symbolic factorization cached between updates (window_solver.h).
+  kGaussNewton,
+  /// ceres::Solve on the persistent problem with the Ceres fields below.
+  kCeres,
+};
+
 struct SolverOptions {
+  /// kGaussNewton falls back to a Ceres solve for an update where it fails numerically
+  /// (counted in SmootherStats::gauss_newton_fallbacks).
+  SolverBackend backend = SolverBackend::kGaussNewton;
+  /// kGaussNewton: AMD ordering of the window's blocks (cached) instead of time order.
+  bool fill_reducing_ordering = true;
+  /// kGaussNewton: accept a step when actual / predicted decrease ≥ this (Ceres' default).
+  double min_relative_decrease = 1e-3;
   /// SPARSE_NORMAL_CHOLESKY (SuiteSparse) is the fastest on the banded window Hessian;
   /// DENSE_SCHUR / ITERATIVE_SCHUR were 4-8x slower on this graph shape.
   ceres::LinearSolverType linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -26,7 +42,7 @@ struct SolverOptions {
   /// first step is the Gauss-Newton step and a warm-started window converges in one iteration
   /// (docs/estimation.md, "Solver settings").
   double initial_trust_region_radius = 1e16;
-  /// Wall-clock budget per solve [s]; 0 = none.
+  /// Wall-clock budget per solve [s]; 0 = none. (kGaussNewton checks it between iterations.)
   double max_time_s = 0.0;
   int num_threads = 1;
   /// Sparse Cholesky backend for SPARSE_NORMAL_CHOLESKY. Eigen's simplicial LDLT was as fast
@@ -41,6 +57,8 @@ struct SolverOptions {
   /// Stop when one step decreases the cost by less than this fraction.
   double function_tolerance = 1e-6;
   bool IsValid(std::string* why) const;
+  /// The kGaussNewton solver's options (iterations, tolerances, time budget shared).
+  GaussNewtonOptions ToGaussNewton() const;
 };
 
 struct InitOptions {

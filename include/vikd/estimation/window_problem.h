@@ -49,6 +49,21 @@ struct WindowFactor {
   FejCostFunction* cost = nullptr;      // owned by the problem
   ceres::LossFunction* loss = nullptr;  // owned by the problem, may be null
   std::vector<double*> blocks;
+  /// Per block: tangent coordinates with possibly nonzero Jacobian columns (TangentSparsity of
+  /// the cost function; all coordinates when it does not implement it).
+  std::vector<uint32_t> used_tangent_masks;
+};
+
+/// Whitened linearization of one factor in tangent coordinates (see LinearizeFactor).
+struct FactorLinearization {
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::VectorXd r;         // robust-corrected residual
+  std::vector<RowMatrix> J;  // per block: num_residuals x tangent size, corrected
+  double cost = 0.0;         // ½ ρ(‖r_raw‖²), Ceres' cost of the factor
+  // Scratch: stored-coordinate Jacobians and the pointer arrays passed to Evaluate.
+  std::vector<RowMatrix> J_ambient;
+  std::vector<double*> jacobian_ptrs;
+  std::vector<const double*> parameter_ptrs;
 };
 
 struct WindowProblemOptions {
@@ -82,6 +97,18 @@ class WindowProblem {
   std::map<std::string, double> CostByType() const;
   /// Every parameter block in the window (unordered).
   std::vector<double*> Blocks() const;
+  /// All factors, in the order they were added (FactorId order).
+  const std::map<FactorId, WindowFactor>& factors() const { return factors_; }
+  bool IsConstant(const double* block) const { return blocks_.at(block).constant; }
+
+  /// Linearizes factor `f` at the current estimate, as Ceres does inside a solve: Jacobians
+  /// through each block's PlusJacobian (tangent coordinates), FEJ points respected, the robust
+  /// loss folded in with Ceres' corrector (√ρ' scaling plus the Triggs term when ρ'' > 0).
+  /// `lin` is reused between calls to avoid allocations. Returns false on evaluation failure
+  /// or non-finite output.
+  bool Linearize(const WindowFactor& f, FactorLinearization* lin) const;
+  /// Σ ½ρ(‖r‖²) over all factors at the current estimate (residuals only); false on failure.
+  bool TotalCost(double* cost) const;
 
   int AmbientSize(const double* block) const;
   int TangentSize(const double* block) const;
@@ -102,6 +129,7 @@ class WindowProblem {
     BlockManifold manifold = BlockManifold::kEuclidean;
     std::vector<FactorId> factors;
     Eigen::VectorXd x_lin;  // FEJ point, empty if none
+    bool constant = false;
   };
   void ApplyLinearizationPoint(WindowFactor& f);
 

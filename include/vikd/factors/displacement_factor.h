@@ -25,11 +25,12 @@
 
 #include <Eigen/Core>
 
+#include "vikd/factors/tangent_sparsity.h"
 #include "vikd/learning/displacement_measurement.h"
 
 namespace vikd {
 
-class DisplacementFactor : public ceres::SizedCostFunction<3, 7, 7> {
+class DisplacementFactor : public ceres::SizedCostFunction<3, 7, 7>, public TangentSparsity {
  public:
   /// `d_hat` in the heading frame of node i [m], `log_sigma` û [log m] (clamped by the network).
   DisplacementFactor(const Eigen::Vector3d& d_hat, const Eigen::Vector3d& log_sigma,
@@ -39,6 +40,11 @@ class DisplacementFactor : public ceres::SizedCostFunction<3, 7, 7> {
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+
+  /// pose_j enters through its position only.
+  uint32_t UsedTangentMask(int block) const override {
+    return block == 1 ? kPosePositionMask : AllTangentCoordinates(6);
+  }
 
   const Eigen::Vector3d& d_hat() const { return d_hat_; }
   const Eigen::Vector3d& log_sigma() const { return log_sigma_; }

@@ -20,16 +20,21 @@
 
 #include <Eigen/Core>
 
+#include "vikd/factors/tangent_sparsity.h"
 #include "vikd/legs/leg_preintegration.h"
 
 namespace vikd {
 
-class LegOdometryFactor : public ceres::SizedCostFunction<3, 7, 7, 3> {
+class LegOdometryFactor : public ceres::SizedCostFunction<3, 7, 7, 3>, public TangentSparsity {
  public:
   /// Throws InputError when the preintegrated covariance is not positive definite (e.g. no
   /// samples were added).
   explicit LegOdometryFactor(const LegOdometryPreintegration& preintegration);
 
+  /// pose_j enters through its position only (∂r/∂q_j = 0).
+  uint32_t UsedTangentMask(int block) const override {
+    return block == 1 ? kPosePositionMask : AllTangentCoordinates(block == 2 ? 3 : 6);
+  }
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 

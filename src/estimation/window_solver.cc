@@ -1,0 +1,413 @@
+#include "vikd/estimation/window_solver.h"
+
+#include <glog/logging.h>
+
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iterator>
+#include <unordered_map>
+
+#include "vikd/core/pose_manifold.h"
+#include "vikd/factors/tangent_sparsity.h"
+
+namespace vikd {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+bool GaussNewtonOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (max_iterations < 1) return fail("gauss_newton.max_iterations must be >= 1");
+  if (!(min_relative_decrease < 1)) {
+    return fail("gauss_newton.min_relative_decrease must be in [0, 1)");
+  }
+  if (!(function_tolerance >= 0)) return fail("gauss_newton.function_tolerance must be >= 0");
+  if (!(max_time_s >= 0)) return fail("gauss_newton.max_time_s must be >= 0");
+  return true;
+}
+
+// The Hessian is laid out in units: a pose block is two units (position, rotation), any
+// other block one. Factors that declare unused coordinates (TangentSparsity) couple only the
+// units they use. The structure of a window is the unit sizes, in base order (see Solve), and
+// the unit pairs that share a factor; equal structures share the ordering, the matrix layout
+// and the symbolic factorization.
+struct GaussNewtonWindowSolver::Impl {
+  struct Unit {
+    int block = 0;   // base block index
+    int offset = 0;  // first tangent coordinate within the block
+    int size = 0;
+  };
+  struct UnitRef {
+    int pos = 0;     // elimination position of the unit
+    int column = 0;  // first column within the factor's Jacobian of its block
+    int size = 0;
+    int block = 0;  // index of the block within the factor
+  };
+
+  // Key of the cached analysis.
+  std::vector<int> sizes;      // unit sizes, base order
+  std::vector<int64_t> pairs;  // i * nu + j, i < j, base unit indices, sorted
+  bool analyzed = false;
+  int64_t analyses = 0;
+
+  // Layout (valid while `analyzed`), indexed by elimination position unless noted.
+  std::vector<int> pos_of_base;   // base unit index -> position
+  std::vector<int> col_start;     // first scalar column of the unit at a position
+  std::vector<int> unit_size;     // size of the unit at a position
+  std::vector<int> height;        // stored rows per scalar column of a unit column
+  std::vector<int64_t> base;      // value index of the first entry of a unit column
+  std::vector<int> pair_offset;   // [row_pos * nu + col_pos] (row ≤ col): row offset in column
+  Eigen::SparseMatrix<double> H;  // upper unit pattern, full diagonal units
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>>
+      ldlt;
+  int dimension = 0;
+
+  // Per-solve scratch.
+  std::vector<double*> blocks;  // base order
+  std::vector<int> first_unit;  // per base block: its first base unit
+  std::vector<Unit> units;      // base order
+  std::unordered_map<const double*, int> index_of;
+  std::vector<UnitRef> refs;        // used units of every factor, factor order
+  std::vector<size_t> factor_refs;  // per factor: start in refs (plus one end entry)
+  Eigen::VectorXd g;
+  std::vector<double> backup;
+  FactorLinearization lin;
+
+  void Analyze(bool fill_reducing);
+};
+
+void GaussNewtonWindowSolver::Impl::Analyze(bool fill_reducing) {
+  const int nu = static_cast<int>(sizes.size());
+  // Elimination order of the units.
+  std::vector<int> base_at(nu);
+  for (int i = 0; i < nu; ++i) base_at[i] = i;
+  if (fill_reducing && nu > 2) {
+    std::vector<Eigen::Triplet<int>> t;
+    t.reserve(2 * pairs.size() + nu);
+    for (int i = 0; i < nu; ++i) t.emplace_back(i, i, 1);
+    for (int64_t p : pairs) {
+      const int i = static_cast<int>(p / nu), j = static_cast<int>(p % nu);
+      t.emplace_back(i, j, 1);
+      t.emplace_back(j, i, 1);
+    }
+    Eigen::SparseMatrix<int> pattern(nu, nu);
+    pattern.setFromTriplets(t.begin(), t.end());
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
+    Eigen::AMDOrdering<int> amd;
+    amd(pattern, perm);
+    // Eigen's orderings return P⁻¹ as SimplicialCholesky applies them (A → P A Pᵀ with
+    // P = perm⁻¹): perm.indices()[k] is the unit eliminated k-th.
+    for (int k = 0; k < nu; ++k) base_at[k] = perm.indices()[k];
+  }
+  pos_of_base.assign(nu, -1);
+  for (int k = 0; k < nu; ++k) pos_of_base[base_at[k]] = k;
+  unit_size.resize(nu);
+  col_start.resize(nu + 1);
+  col_start[0] = 0;
+  for (int k = 0; k < nu; ++k) {
+    unit_size[k] = sizes[base_at[k]];
+    col_start[k + 1] = col_start[k] + unit_size[k];
+  }
+  dimension = col_start[nu];
+
+  // Row units of each unit column (upper triangle incl. the diagonal), ascending.
+  std::vector<std::vector<int>> rows(nu);
+  for (int k = 0; k < nu; ++k) rows[k].push_back(k);
+  for (int64_t p : pairs) {
+    int a = pos_of_base[p / nu], b = pos_of_base[p % nu];
+    if (a > b) std::swap(a, b);
+    rows[b].push_back(a);
+  }
+  pair_offset.assign(static_cast<size_t>(nu) * nu, -1);
+  height.resize(nu);
+  base.resize(nu);
+  int64_t nnz = 0;
+  for (int c = 0; c < nu; ++c) {
+    std::vector<int>& r = rows[c];
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+    int h = 0;
+    for (int ru : r) {
+      pair_offset[static_cast<size_t>(ru) * nu + c] = h;
+      h += unit_size[ru];
+    }
+    height[c] = h;
+    base[c] = nnz;
+    nnz += static_cast<int64_t>(h) * unit_size[c];
+  }
+  // The CSC arrays directly: column j of unit c holds the rows of its row units in order.
+  H.resize(dimension, dimension);
+  H.resizeNonZeros(nnz);
+  int* outer = H.outerIndexPtr();
+  int* inner = H.innerIndexPtr();
+  for (int c = 0; c < nu; ++c) {
+    for (int j = 0; j < unit_size[c]; ++j) {
+      int64_t idx = base[c] + static_cast<int64_t>(j) * height[c];
+      outer[col_start[c] + j] = static_cast<int>(idx);
+      for (int ru : rows[c]) {
+        for (int i = 0; i < unit_size[ru]; ++i) inner[idx++] = col_start[ru] + i;
+      }
+    }
+  }
+  outer[dimension] = static_cast<int>(nnz);
+  std::fill(H.valuePtr(), H.valuePtr() + nnz, 0.0);
+  ldlt.analyzePattern(H);
+  analyzed = true;
+  ++analyses;
+}
+
+GaussNewtonWindowSolver::GaussNewtonWindowSolver(const GaussNewtonOptions& options)
+    : options_(options), impl_(std::make_unique<Impl>()) {
+  std::string why;
+  CHECK(options_.IsValid(&why)) << why;
+}
+
+GaussNewtonWindowSolver::~GaussNewtonWindowSolver() = default;
+
+int64_t GaussNewtonWindowSolver::analyses() const { return impl_->analyses; }
+
+bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<double*>& order,
+                                    GaussNewtonSummary* summary) {
+  CHECK(summary != nullptr);
+  *summary = GaussNewtonSummary();
+  Impl& s = *impl_;
+  const auto t_start = Clock::now();
+  const auto& factors = window.factors();
+
+  // Variable blocks with factors: unlisted ones first (first-seen in factor order), then `order`.
+  s.blocks.clear();
+  s.index_of.clear();
+  std::unordered_map<const double*, bool> listed;
+  listed.reserve(order.size() * 2);
+  for (double* b : order) listed.emplace(b, true);
+  std::unordered_map<const double*, bool> used;
+  used.reserve(order.size() * 2);
+  for (const auto& [id, f] : factors) {
+    for (double* b : f.blocks) {
+      if (window.IsConstant(b) || used.count(b)) continue;
+      used.emplace(b, true);
+      if (!listed.count(b)) {
+        s.index_of.emplace(b, static_cast<int>(s.blocks.size()));
+        s.blocks.push_back(b);
+      }
+    }
+  }
+  for (double* b : order) {
+    if (used.count(b) && !s.index_of.count(b)) {
+      s.index_of.emplace(b, static_cast<int>(s.blocks.size()));
+      s.blocks.push_back(b);
+    }
+  }
+  const int nb = static_cast<int>(s.blocks.size());
+  if (nb == 0) {
+    summary->success = true;
+    summary->message = "no variable blocks";
+    return true;
+  }
+  // Units.
+  s.units.clear();
+  s.first_unit.resize(nb);
+  std::vector<int> sizes;
+  for (int i = 0; i < nb; ++i) {
+    s.first_unit[i] = static_cast<int>(s.units.size());
+    if (window.Manifold(s.blocks[i]) == BlockManifold::kPose) {
+      s.units.push_back({i, 0, 3});
+      s.units.push_back({i, 3, 3});
+    } else {
+      CHECK_LE(window.TangentSize(s.blocks[i]), 32) << "block too large for the solver";
+      s.units.push_back({i, 0, window.TangentSize(s.blocks[i])});
+    }
+  }
+  const int nu = static_cast<int>(s.units.size());
+  sizes.reserve(nu);
+  for (const Impl::Unit& u : s.units) sizes.push_back(u.size);
+
+  // Used units of every factor (base unit indices for now) and the structure key.
+  s.refs.clear();
+  s.factor_refs.clear();
+  std::vector<int64_t> pairs;
+  for (const auto& [id, f] : factors) {
+    const size_t first = s.refs.size();
+    s.factor_refs.push_back(first);
+    for (size_t k = 0; k < f.blocks.size(); ++k) {
+      const auto it = s.index_of.find(f.blocks[k]);
+      if (it == s.index_of.end()) continue;
+      const int bi = it->second;
+      const int end_unit = bi + 1 < nb ? s.first_unit[bi + 1] : nu;
+      for (int u = s.first_unit[bi]; u < end_unit; ++u) {
+        const Impl::Unit& unit = s.units[u];
+        const uint32_t unit_mask = AllTangentCoordinates(unit.size) << unit.offset;
+        if ((f.used_tangent_masks[k] & unit_mask) == 0) continue;
+        s.refs.push_back({u, unit.offset, unit.size, static_cast<int>(k)});
+      }
+    }
+    for (size_t a = first; a < s.refs.size(); ++a) {
+      for (size_t c = a + 1; c < s.refs.size(); ++c) {
+        const int i = std::min(s.refs[a].pos, s.refs[c].pos);
+        const int j = std::max(s.refs[a].pos, s.refs[c].pos);
+        pairs.push_back(static_cast<int64_t>(i) * nu + j);
+      }
+    }
+  }
+  s.factor_refs.push_back(s.refs.size());
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  const auto t_key = Clock::now();
+  // A pattern contained in the cached one reuses it (the missing couplings are explicit zeros):
+  // a leg-odometry gap moving through the window then does not force a new analysis per update.
+  // Otherwise the new analysis covers the union with the cached pattern when that stays small,
+  // so alternating patterns converge to one superset.
+  const bool same_sizes = s.analyzed && sizes == s.sizes;
+  if (!same_sizes || !std::includes(s.pairs.begin(), s.pairs.end(), pairs.begin(), pairs.end())) {
+    if (same_sizes) {
+      std::vector<int64_t> merged;
+      std::set_union(s.pairs.begin(), s.pairs.end(), pairs.begin(), pairs.end(),
+                     std::back_inserter(merged));
+      if (merged.size() <= pairs.size() + pairs.size() / 4) pairs = std::move(merged);
+    }
+    s.sizes = std::move(sizes);
+    s.pairs = std::move(pairs);
+    s.Analyze(options_.fill_reducing_ordering);
+    summary->reanalyzed = true;
+  }
+  summary->analyze_s = Seconds(t_key, Clock::now());
+  summary->dimension = s.dimension;
+  for (Impl::UnitRef& r : s.refs) r.pos = s.pos_of_base[r.pos];
+
+  double* values = s.H.valuePtr();
+  const int64_t nnz = s.H.nonZeros();
+  PoseManifold pose_manifold;
+  double cost = 0.0;
+  bool have_linearization = false;
+  for (int iter = 0; iter < options_.max_iterations; ++iter) {
+    if (iter > 0 && options_.max_time_s > 0 &&
+        Seconds(t_start, Clock::now()) > options_.max_time_s) {
+      break;
+    }
+    // Linearize and assemble.
+    const auto t_lin = Clock::now();
+    std::fill(values, values + nnz, 0.0);
+    s.g.setZero(s.dimension);
+    double c = 0.0;
+    size_t fi = 0;
+    for (const auto& [id, f] : factors) {
+      const size_t r_begin = s.factor_refs[fi], r_end = s.factor_refs[fi + 1];
+      ++fi;
+      if (!window.Linearize(f, &s.lin)) {
+        summary->message = "factor '" + f.type + "' failed to evaluate or is not finite";
+        summary->success = iter > 0;  // earlier accepted steps stand
+        return summary->success;
+      }
+      c += s.lin.cost;
+      for (size_t a = r_begin; a < r_end; ++a) {
+        const Impl::UnitRef& ua = s.refs[a];
+        const auto Ja = s.lin.J[ua.block].middleCols(ua.column, ua.size);
+        s.g.segment(s.col_start[ua.pos], ua.size).noalias() += Ja.transpose() * s.lin.r;
+        for (size_t b = r_begin; b < r_end; ++b) {
+          const Impl::UnitRef& ub = s.refs[b];
+          if (ub.pos < ua.pos) continue;  // upper triangle: row position ≤ column position
+          const int off = s.pair_offset[static_cast<size_t>(ua.pos) * nu + ub.pos];
+          Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> blk(
+              values + s.base[ub.pos] + off, ua.size, ub.size,
+              Eigen::OuterStride<>(s.height[ub.pos]));
+          blk.noalias() += Ja.transpose() * s.lin.J[ub.block].middleCols(ub.column, ub.size);
+        }
+      }
+    }
+    cost = c;
+    if (!have_linearization) summary->initial_cost = cost;
+    have_linearization = true;
+    const auto t_fact = Clock::now();
+    summary->linearize_s += Seconds(t_lin, t_fact);
+
+    // Solve H δ = −g.
+    s.ldlt.factorize(s.H);
+    if (s.ldlt.info() != Eigen::Success || !(s.ldlt.vectorD().minCoeff() > 0.0)) {
+      summary->message = "window Hessian is not positive definite";
+      summary->success = iter > 0;
+      summary->final_cost = cost;
+      return summary->success;
+    }
+    const Eigen::VectorXd delta = s.ldlt.solve(-s.g);
+    summary->factorize_s += Seconds(t_fact, Clock::now());
+    summary->factor_nonzeros = s.ldlt.matrixL().nestedExpression().nonZeros();
+    const double model_decrease = -0.5 * s.g.dot(delta);
+    ++summary->iterations;
+    if (!delta.allFinite()) {
+      summary->message = "non-finite Gauss-Newton step";
+      summary->success = iter > 0;
+      summary->final_cost = cost;
+      return summary->success;
+    }
+    if (!(model_decrease > 0.0)) {
+      summary->message = "converged: the linear model predicts no decrease";
+      break;
+    }
+
+    // Apply the step, evaluate, accept or restore.
+    const auto t_step = Clock::now();
+    s.backup.clear();
+    for (double* b : s.blocks) {
+      const int n = window.AmbientSize(b);
+      s.backup.insert(s.backup.end(), b, b + n);
+    }
+    bool ok = true;
+    double d[32];
+    for (int i = 0; i < nb && ok; ++i) {
+      double* b = s.blocks[i];
+      const int end_unit = i + 1 < nb ? s.first_unit[i + 1] : nu;
+      for (int u = s.first_unit[i]; u < end_unit; ++u) {
+        const Impl::Unit& unit = s.units[u];
+        const double* src = delta.data() + s.col_start[s.pos_of_base[u]];
+        std::copy(src, src + unit.size, d + unit.offset);
+      }
+      if (window.Manifold(b) == BlockManifold::kPose) {
+        double x_new[7];
+        ok = pose_manifold.Plus(b, d, x_new);
+        std::copy(x_new, x_new + 7, b);
+      } else {
+        for (int k = 0; k < window.AmbientSize(b); ++k) b[k] += d[k];
+      }
+    }
+    double new_cost = 0.0;
+    ok = ok && window.TotalCost(&new_cost);
+    const double ratio = ok ? (cost - new_cost) / model_decrease : -1.0;
+    summary->step_s += Seconds(t_step, Clock::now());
+    if (!(ratio >= options_.min_relative_decrease)) {
+      size_t k = 0;
+      for (double* b : s.blocks) {
+        const int n = window.AmbientSize(b);
+        std::copy(s.backup.begin() + static_cast<std::ptrdiff_t>(k),
+                  s.backup.begin() + static_cast<std::ptrdiff_t>(k + n), b);
+        k += static_cast<size_t>(n);
+      }
+      summary->message =
+          "step rejected (actual / predicted decrease " + std::to_string(ratio) + ")";
+      break;
+    }
+    ++summary->accepted_steps;
+    const double decrease = cost - new_cost;
+    cost = new_cost;
+    if (decrease <= options_.function_tolerance * std::max(cost + decrease, 0.0)) {
+      summary->message = "converged: function tolerance";
+      break;
+    }
+  }
+  summary->final_cost = cost;
+  summary->success = true;
+  if (summary->message.empty()) summary->message = "iteration limit";
+  return true;
+}
+
+}  // namespace vikd
