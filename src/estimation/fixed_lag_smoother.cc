@@ -56,6 +56,7 @@ GaussNewtonOptions SolverOptions::ToGaussNewton() const {
   o.function_tolerance = function_tolerance;
   o.max_time_s = max_time_s;
   o.fill_reducing_ordering = fill_reducing_ordering;
+  o.factorization = factorization;
   return o;
 }
 
@@ -502,6 +503,8 @@ void FixedLagSmoother::MarginalizeOld() {
                      imu_links_.end());
     nodes_.PopFront();
     ++stats_.marginalized_nodes;
+    stats_.marginalization_fast_path = marginalizer_.fast_path_count();
+    stats_.marginalization_eigen_path = marginalizer_.eigen_path_count();
   }
 }
 

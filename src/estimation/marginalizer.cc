@@ -2,6 +2,7 @@
 
 #include <glog/logging.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <set>
@@ -31,6 +32,10 @@ bool MarginalizationOptions::IsValid(std::string* why) const {
   }
   if (!(absolute_eigenvalue_threshold >= 0)) {
     if (why) *why = "absolute_eigenvalue_threshold must be >= 0";
+    return false;
+  }
+  if (!(fast_path_min_rcond > relative_eigenvalue_threshold)) {
+    if (why) *why = "fast_path_min_rcond must be > relative_eigenvalue_threshold (> 1 disables)";
     return false;
   }
   return true;
@@ -84,17 +89,26 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     const WindowFactor& f = window.factor(id);
     if (!window.Linearize(f, &lin)) return false;
     const size_t nb = f.blocks.size();
-    const Eigen::VectorXd& r = lin.r;
-    const std::vector<FactorLinearization::RowMatrix>& J_tan = lin.J;
+    const auto r = lin.r();
     for (size_t a = 0; a < nb; ++a) {
       const int oa = offset.at(f.blocks[a]);
-      const int na = static_cast<int>(J_tan[a].cols());
-      g.segment(oa, na) += J_tan[a].transpose() * r;
-      for (size_t b = 0; b < nb; ++b) {
+      const auto Ja = lin.J(a);
+      g.segment(oa, Ja.cols()).noalias() += Ja.transpose() * r;
+      for (size_t b = a; b < nb; ++b) {
         const int ob = offset.at(f.blocks[b]);
-        H.block(oa, ob, na, J_tan[b].cols()) += J_tan[a].transpose() * J_tan[b];
+        const auto Jb = lin.J(b);
+        // Upper triangle only (diagonal blocks in full); mirrored once below.
+        if (oa <= ob) {
+          H.block(oa, ob, Ja.cols(), Jb.cols()).noalias() += Ja.transpose() * Jb;
+        } else {
+          H.block(ob, oa, Jb.cols(), Ja.cols()).noalias() += Jb.transpose() * Ja;
+        }
       }
     }
+  }
+  {
+    const Eigen::MatrixXd Ht = H.transpose();
+    H.triangularView<Eigen::StrictlyLower>() = Ht;
   }
   if (!H.allFinite()) return false;
 
@@ -127,25 +141,56 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     g_a[i] = g_star[active[i]];
     for (int j = 0; j < n_a; ++j) H_a(i, j) = H_star(active[i], active[j]);
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H_a + H_a.transpose()));
-  const Eigen::VectorXd& lambda = es.eigenvalues();
-  const double lmax = lambda.size() > 0 ? std::max(lambda.maxCoeff(), 0.0) : 0.0;
-  std::vector<int> keep;
-  for (int i = 0; i < lambda.size(); ++i) {
-    if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
-        lambda[i] > options_.absolute_eigenvalue_threshold) {
-      keep.push_back(i);
+  // Any square root J0 with J0ᵀJ0 = H* gives the same prior. Fast path: a pivoted LDLᵀ whose
+  // condition estimate proves every eigenvalue is kept by the thresholds below (with a wide
+  // margin for the estimate), so the eigendecomposition would drop nothing; then
+  // J0 = D^½ Lᵀ P and r_cur = D^-½ L⁻¹ P b*. Otherwise (near rank deficiency) the
+  // eigendecomposition decides what is kept.
+  Eigen::MatrixXd J0;
+  Eigen::VectorXd r_cur;
+  const Eigen::MatrixXd H_sym = 0.5 * (H_a + H_a.transpose());
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(H_sym);
+  const double l1 = H_sym.cwiseAbs().colwise().sum().maxCoeff();
+  const double rcond = ldlt.info() == Eigen::Success ? ldlt.rcond() : 0.0;
+  const bool fast = ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0 &&
+                    rcond > options_.fast_path_min_rcond &&
+                    rcond * l1 / n_a > options_.absolute_eigenvalue_threshold;
+  if (fast) {
+    result->rank = n_a;
+    const Eigen::VectorXd sqrt_d = ldlt.vectorD().cwiseSqrt();
+    // Eigen: A = Pᵀ L D Lᵀ P with P = transpositionsP(); `M * P.transpose()` forms M·P here.
+    Eigen::MatrixXd LtP =
+        Eigen::MatrixXd(ldlt.matrixL()).transpose() * ldlt.transpositionsP().transpose();
+    Eigen::MatrixXd J0_a = sqrt_d.asDiagonal() * LtP;
+    Eigen::VectorXd Pg = ldlt.transpositionsP() * g_a;
+    r_cur = ldlt.matrixL().solve(Pg).cwiseQuotient(sqrt_d);
+    J0 = Eigen::MatrixXd::Zero(n_a, n_k);
+    for (int a = 0; a < n_a; ++a) J0.col(active[a]) = J0_a.col(a);
+    ++fast_path_count_;
+  } else {
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H_sym);
+    const Eigen::VectorXd& lambda = es.eigenvalues();
+    const double lmax = lambda.size() > 0 ? std::max(lambda.maxCoeff(), 0.0) : 0.0;
+    std::vector<int> keep;
+    for (int i = 0; i < lambda.size(); ++i) {
+      if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
+          lambda[i] > options_.absolute_eigenvalue_threshold) {
+        keep.push_back(i);
+      }
     }
-  }
-  result->rank = static_cast<int>(keep.size());
-  if (keep.empty()) return true;
-  Eigen::MatrixXd J0 = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(keep.size()), n_k);
-  Eigen::VectorXd r_cur(keep.size());
-  for (size_t i = 0; i < keep.size(); ++i) {
-    const double l = lambda[keep[i]];
-    const Eigen::VectorXd v = es.eigenvectors().col(keep[i]);
-    for (int a = 0; a < n_a; ++a) J0(static_cast<Eigen::Index>(i), active[a]) = std::sqrt(l) * v[a];
-    r_cur[i] = v.dot(g_a) / std::sqrt(l);
+    result->rank = static_cast<int>(keep.size());
+    if (keep.empty()) return true;
+    J0 = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(keep.size()), n_k);
+    r_cur.resize(static_cast<Eigen::Index>(keep.size()));
+    for (size_t i = 0; i < keep.size(); ++i) {
+      const double l = lambda[keep[i]];
+      const Eigen::VectorXd v = es.eigenvectors().col(keep[i]);
+      for (int a = 0; a < n_a; ++a) {
+        J0(static_cast<Eigen::Index>(i), active[a]) = std::sqrt(l) * v[a];
+      }
+      r_cur[static_cast<Eigen::Index>(i)] = v.dot(g_a) / std::sqrt(l);
+    }
+    ++eigen_path_count_;
   }
 
   // Anchor at the first estimates x0 (FEJ); freeze them now for blocks that have none yet.

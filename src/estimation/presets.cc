@@ -91,7 +91,8 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                                               "init_leg_bias_sigma",
                                               "solver_backend",
                                               "fill_reducing_ordering",
-                                              "min_relative_decrease"};
+                                              "min_relative_decrease",
+                                              "factorization"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -158,6 +159,17 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
     } else {
       throw InputError(path, m.Line("solver_backend"), "solver_backend",
                        "expected 'gauss_newton' or 'ceres', got '" + b + "'");
+    }
+  }
+  if (m.Has("factorization")) {
+    const std::string f = m.Required<std::string>("factorization");
+    if (f == "supernodal") {
+      s.solver.factorization = GaussNewtonOptions::Factorization::kSupernodal;
+    } else if (f == "simplicial") {
+      s.solver.factorization = GaussNewtonOptions::Factorization::kSimplicial;
+    } else {
+      throw InputError(path, m.Line("factorization"), "factorization",
+                       "expected 'supernodal' or 'simplicial', got '" + f + "'");
     }
   }
   s.solver.fill_reducing_ordering =

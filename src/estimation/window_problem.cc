@@ -33,11 +33,14 @@ bool FejCostFunction::Evaluate(double const* const* parameters, double* residual
     return inner_->Evaluate(parameters, residuals, jacobians);
   }
   // Residual at the current estimate, Jacobians with the frozen blocks at their first estimate.
+  // Scratch is per thread (Ceres may evaluate in parallel) and reused (no allocation per call).
   if (!inner_->Evaluate(parameters, residuals, nullptr)) return false;
+  thread_local std::vector<const double*> lin;
+  thread_local std::vector<double> scratch;
   const size_t n = x_lin_.size();
-  std::vector<const double*> lin(n);
+  lin.resize(n);
   for (size_t k = 0; k < n; ++k) lin[k] = x_lin_[k].size() > 0 ? x_lin_[k].data() : parameters[k];
-  std::vector<double> scratch(static_cast<size_t>(num_residuals()));
+  scratch.resize(static_cast<size_t>(num_residuals()));
   return inner_->Evaluate(lin.data(), scratch.data(), jacobians);
 }
 
@@ -158,29 +161,55 @@ std::vector<double*> WindowProblem::Blocks() const {
 bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) const {
   const int nr = f.cost->num_residuals();
   const size_t nb = f.blocks.size();
-  lin->r.resize(nr);
-  lin->J.resize(nb);
-  lin->J_ambient.resize(nb);
-  std::vector<double*>& jac_ptrs = lin->jacobian_ptrs;
-  std::vector<const double*>& params = lin->parameter_ptrs;
-  jac_ptrs.resize(nb);
-  params.resize(nb);
+  lin->num_residuals_ = nr;
+  lin->r_.resize(static_cast<size_t>(nr));
+  lin->jacobian_ptrs_.resize(nb);
+  lin->parameter_ptrs_.resize(nb);
+  lin->tangent_ptr_.resize(nb);
+  lin->tangent_cols_.resize(nb);
+  size_t ambient_total = 0, tangent_total = 0;
   for (size_t k = 0; k < nb; ++k) {
-    lin->J_ambient[k].resize(nr, AmbientSize(f.blocks[k]));
-    jac_ptrs[k] = lin->J_ambient[k].data();
-    params[k] = f.blocks[k];
+    ambient_total += static_cast<size_t>(nr * AmbientSize(f.blocks[k]));
+    if (Manifold(f.blocks[k]) == BlockManifold::kPose) tangent_total += static_cast<size_t>(nr * 6);
   }
-  if (!f.cost->Evaluate(params.data(), lin->r.data(), jac_ptrs.data())) return false;
+  lin->ambient_.resize(ambient_total);
+  lin->tangent_.resize(tangent_total);
+  size_t a_off = 0, t_off = 0;
+  for (size_t k = 0; k < nb; ++k) {
+    lin->jacobian_ptrs_[k] = lin->ambient_.data() + a_off;
+    lin->parameter_ptrs_[k] = f.blocks[k];
+    a_off += static_cast<size_t>(nr * AmbientSize(f.blocks[k]));
+  }
+  double* r = lin->r_.data();
+  if (!f.cost->Evaluate(lin->parameter_ptrs_.data(), r, lin->jacobian_ptrs_.data())) return false;
+  // Tangent Jacobians: J · PlusJacobian. For a pose PlusJacobian = diag(I₃, Q(q)), Q 4×3, so
+  // the position columns are the stored ones and the rotation columns are J_q · Q.
+  using Pose7 = Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>;
+  using Pose6 = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>;
   for (size_t k = 0; k < nb; ++k) {
     if (Manifold(f.blocks[k]) == BlockManifold::kPose) {
       Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
       if (!pose_manifold_->PlusJacobian(f.blocks[k], P.data())) return false;
-      lin->J[k].noalias() = lin->J_ambient[k] * P;
+      const Eigen::Matrix<double, 4, 3> Q = P.bottomRightCorner<4, 3>();
+      double* t = lin->tangent_.data() + t_off;
+      t_off += static_cast<size_t>(nr * 6);
+      Eigen::Map<const Pose7> Ja(lin->jacobian_ptrs_[k], nr, 7);
+      Eigen::Map<Pose6> Jt(t, nr, 6);
+      Jt.leftCols<3>() = Ja.leftCols<3>();
+      Jt.rightCols<3>() = Ja.rightCols<4>().lazyProduct(Q);
+      lin->tangent_ptr_[k] = t;
+      lin->tangent_cols_[k] = 6;
     } else {
-      lin->J[k] = lin->J_ambient[k];
+      lin->tangent_ptr_[k] = lin->jacobian_ptrs_[k];
+      lin->tangent_cols_[k] = AmbientSize(f.blocks[k]);
     }
   }
-  const double sq_norm = lin->r.squaredNorm();
+  Eigen::Map<Eigen::VectorXd> rv(r, nr);
+  auto J = [&](size_t k) {
+    return Eigen::Map<FactorLinearization::RowMatrix>(lin->tangent_ptr_[k], nr,
+                                                      lin->tangent_cols_[k]);
+  };
+  const double sq_norm = rv.squaredNorm();
   if (f.loss == nullptr) {
     lin->cost = 0.5 * sq_norm;
   } else {
@@ -191,21 +220,22 @@ bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) c
     lin->cost = 0.5 * rho[0];
     const double sqrt_rho1 = std::sqrt(std::max(rho[1], 0.0));
     if (sq_norm == 0.0 || rho[2] <= 0.0 || rho[1] <= 0.0) {
-      for (auto& J : lin->J) J *= sqrt_rho1;
-      lin->r *= sqrt_rho1;
+      for (size_t k = 0; k < nb; ++k) J(k) *= sqrt_rho1;
+      rv *= sqrt_rho1;
     } else {
       const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * sq_norm * rho[2] / rho[1]);
       const double alpha_sq_norm = alpha / sq_norm;
-      for (auto& J : lin->J) {
-        const Eigen::RowVectorXd rTJ = lin->r.transpose() * J;
-        J = sqrt_rho1 * (J - alpha_sq_norm * lin->r * rTJ);
+      for (size_t k = 0; k < nb; ++k) {
+        auto Jk = J(k);
+        const Eigen::RowVectorXd rTJ = rv.transpose() * Jk;
+        Jk = sqrt_rho1 * (Jk - alpha_sq_norm * rv * rTJ);
       }
-      lin->r *= sqrt_rho1 / (1.0 - alpha);
+      rv *= sqrt_rho1 / (1.0 - alpha);
     }
   }
-  if (!lin->r.allFinite() || !std::isfinite(lin->cost)) return false;
-  for (const auto& J : lin->J) {
-    if (!J.allFinite()) return false;
+  if (!rv.allFinite() || !std::isfinite(lin->cost)) return false;
+  for (size_t k = 0; k < nb; ++k) {
+    if (!J(k).allFinite()) return false;
   }
   return true;
 }

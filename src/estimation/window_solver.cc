@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include "vikd/core/pose_manifold.h"
+#include "vikd/estimation/supernodal_cholesky.h"
 #include "vikd/factors/tangent_sparsity.h"
 
 namespace vikd {
@@ -29,8 +30,8 @@ bool GaussNewtonOptions::IsValid(std::string* why) const {
     return false;
   };
   if (max_iterations < 1) return fail("gauss_newton.max_iterations must be >= 1");
-  if (!(min_relative_decrease < 1)) {
-    return fail("gauss_newton.min_relative_decrease must be in [0, 1)");
+  if (!(min_relative_decrease < 1) || std::isnan(min_relative_decrease)) {
+    return fail("gauss_newton.min_relative_decrease must be < 1 (negative: accept every step)");
   }
   if (!(function_tolerance >= 0)) return fail("gauss_newton.function_tolerance must be >= 0");
   if (!(max_time_s >= 0)) return fail("gauss_newton.max_time_s must be >= 0");
@@ -71,6 +72,8 @@ struct GaussNewtonWindowSolver::Impl {
   Eigen::SparseMatrix<double> H;  // upper unit pattern, full diagonal units
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>>
       ldlt;
+  SupernodalCholesky supernodal;
+  bool use_supernodal = true;
   int dimension = 0;
 
   // Per-solve scratch.
@@ -85,6 +88,9 @@ struct GaussNewtonWindowSolver::Impl {
   FactorLinearization lin;
 
   void Analyze(bool fill_reducing);
+  bool Factorize();
+  void Solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* x);
+  int64_t FactorNonzeros() const;
 };
 
 void GaussNewtonWindowSolver::Impl::Analyze(bool fill_reducing) {
@@ -162,15 +168,40 @@ void GaussNewtonWindowSolver::Impl::Analyze(bool fill_reducing) {
   }
   outer[dimension] = static_cast<int>(nnz);
   std::fill(H.valuePtr(), H.valuePtr() + nnz, 0.0);
-  ldlt.analyzePattern(H);
+  if (use_supernodal) {
+    supernodal.Analyze(H);
+  } else {
+    ldlt.analyzePattern(H);
+  }
   analyzed = true;
   ++analyses;
+}
+
+bool GaussNewtonWindowSolver::Impl::Factorize() {
+  if (use_supernodal) return supernodal.Factorize(H);
+  ldlt.factorize(H);
+  return ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0;
+}
+
+void GaussNewtonWindowSolver::Impl::Solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* x) {
+  if (use_supernodal) {
+    *x = rhs;
+    supernodal.SolveInPlace(x);
+  } else {
+    *x = ldlt.solve(rhs);
+  }
+}
+
+int64_t GaussNewtonWindowSolver::Impl::FactorNonzeros() const {
+  return use_supernodal ? supernodal.factor_nonzeros()
+                        : ldlt.matrixL().nestedExpression().nonZeros() + H.rows();
 }
 
 GaussNewtonWindowSolver::GaussNewtonWindowSolver(const GaussNewtonOptions& options)
     : options_(options), impl_(std::make_unique<Impl>()) {
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
+  impl_->use_supernodal = options_.factorization == GaussNewtonOptions::Factorization::kSupernodal;
 }
 
 GaussNewtonWindowSolver::~GaussNewtonWindowSolver() = default;
@@ -221,12 +252,14 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
   std::vector<int> sizes;
   for (int i = 0; i < nb; ++i) {
     s.first_unit[i] = static_cast<int>(s.units.size());
-    if (window.Manifold(s.blocks[i]) == BlockManifold::kPose) {
-      s.units.push_back({i, 0, 3});
-      s.units.push_back({i, 3, 3});
+    // Units of 3 (a pose: position and rotation; an IMU bias: accelerometer and gyroscope),
+    // which the assembly handles with fixed-size kernels; other sizes are one unit.
+    const int n = window.TangentSize(s.blocks[i]);
+    CHECK_LE(n, 32) << "block too large for the solver";
+    if (n % 3 == 0) {
+      for (int off = 0; off < n; off += 3) s.units.push_back({i, off, 3});
     } else {
-      CHECK_LE(window.TangentSize(s.blocks[i]), 32) << "block too large for the solver";
-      s.units.push_back({i, 0, window.TangentSize(s.blocks[i])});
+      s.units.push_back({i, 0, n});
     }
   }
   const int nu = static_cast<int>(s.units.size());
@@ -310,18 +343,32 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
         return summary->success;
       }
       c += s.lin.cost;
+      const int nr = s.lin.num_residuals();
+      const auto r = s.lin.r();
+      using J3 = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>, 0,
+                            Eigen::OuterStride<>>;
+      using H3 = Eigen::Map<Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
       for (size_t a = r_begin; a < r_end; ++a) {
         const Impl::UnitRef& ua = s.refs[a];
-        const auto Ja = s.lin.J[ua.block].middleCols(ua.column, ua.size);
-        s.g.segment(s.col_start[ua.pos], ua.size).noalias() += Ja.transpose() * s.lin.r;
+        const auto Ja = s.lin.J(ua.block).middleCols(ua.column, ua.size);
+        s.g.segment(s.col_start[ua.pos], ua.size).noalias() += Ja.transpose() * r;
         for (size_t b = r_begin; b < r_end; ++b) {
           const Impl::UnitRef& ub = s.refs[b];
           if (ub.pos < ua.pos) continue;  // upper triangle: row position ≤ column position
           const int off = s.pair_offset[static_cast<size_t>(ua.pos) * nu + ub.pos];
-          Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> blk(
-              values + s.base[ub.pos] + off, ua.size, ub.size,
-              Eigen::OuterStride<>(s.height[ub.pos]));
-          blk.noalias() += Ja.transpose() * s.lin.J[ub.block].middleCols(ub.column, ub.size);
+          double* dst = values + s.base[ub.pos] + off;
+          if (ua.size == 3 && ub.size == 3) {
+            const J3 A(s.lin.data(ua.block) + ua.column, nr, 3,
+                       Eigen::OuterStride<>(s.lin.cols(ua.block)));
+            const J3 B(s.lin.data(ub.block) + ub.column, nr, 3,
+                       Eigen::OuterStride<>(s.lin.cols(ub.block)));
+            H3(dst, 3, 3, Eigen::OuterStride<>(s.height[ub.pos])).noalias() +=
+                A.transpose().lazyProduct(B);
+          } else {
+            Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> blk(
+                dst, ua.size, ub.size, Eigen::OuterStride<>(s.height[ub.pos]));
+            blk.noalias() += Ja.transpose() * s.lin.J(ub.block).middleCols(ub.column, ub.size);
+          }
         }
       }
     }
@@ -332,16 +379,16 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     summary->linearize_s += Seconds(t_lin, t_fact);
 
     // Solve H δ = −g.
-    s.ldlt.factorize(s.H);
-    if (s.ldlt.info() != Eigen::Success || !(s.ldlt.vectorD().minCoeff() > 0.0)) {
+    if (!s.Factorize()) {
       summary->message = "window Hessian is not positive definite";
       summary->success = iter > 0;
       summary->final_cost = cost;
       return summary->success;
     }
-    const Eigen::VectorXd delta = s.ldlt.solve(-s.g);
+    Eigen::VectorXd delta;
+    s.Solve(-s.g, &delta);
     summary->factorize_s += Seconds(t_fact, Clock::now());
-    summary->factor_nonzeros = s.ldlt.matrixL().nestedExpression().nonZeros();
+    summary->factor_nonzeros = s.FactorNonzeros();
     const double model_decrease = -0.5 * s.g.dot(delta);
     ++summary->iterations;
     if (!delta.allFinite()) {

@@ -50,6 +50,10 @@ imu_accel_noise_scale: 10
 leg_velocity_source: kinematic_difference
 leg_model_noise_mps: 0.02
 leg_impact_noise_mps: 0.1
+solver_backend: ceres
+fill_reducing_ordering: false
+min_relative_decrease: 0.01
+factorization: simplicial
 )");
   EstimatorConfig c;
   std::string why;
@@ -68,6 +72,10 @@ leg_impact_noise_mps: 0.1
   EXPECT_EQ(c.imu_accel_noise_scale, 10);
   EXPECT_EQ(c.leg_odometry.source, LegOdometryOptions::VelocitySource::kKinematicDifference);
   EXPECT_EQ(c.leg_odometry.impact_noise_mps, 0.1);
+  EXPECT_EQ(c.smoother.solver.backend, SolverBackend::kCeres);
+  EXPECT_FALSE(c.smoother.solver.fill_reducing_ordering);
+  EXPECT_EQ(c.smoother.solver.min_relative_decrease, 0.01);
+  EXPECT_EQ(c.smoother.solver.factorization, GaussNewtonOptions::Factorization::kSimplicial);
 }
 
 TEST(Presets, BadConfigValuesNameFileLineAndKey) {
@@ -82,8 +90,10 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
     EXPECT_NE(std::string(e.what()).find("not_a_key"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find(":2"), std::string::npos) << e.what();
   }
-  for (const char* text : {"leg_velocity_source: fast\n", "sparse_library: MKL\n",
-                           "imu_accel_noise_scale: -1\n", "init: later\n"}) {
+  for (const char* text :
+       {"leg_velocity_source: fast\n", "sparse_library: MKL\n", "imu_accel_noise_scale: -1\n",
+        "init: later\n", "solver_backend: gtsam\n", "factorization: qr\n",
+        "min_relative_decrease: 1.5\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

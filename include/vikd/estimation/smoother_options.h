@@ -26,7 +26,10 @@ struct SolverOptions {
   /// kGaussNewton: AMD ordering of the window's blocks (cached) instead of time order.
   bool fill_reducing_ordering = true;
   /// kGaussNewton: accept a step when actual / predicted decrease ≥ this (Ceres' default).
+  /// A negative value accepts every step.
   double min_relative_decrease = 1e-3;
+  /// kGaussNewton: sparse factorization of the window Hessian.
+  GaussNewtonOptions::Factorization factorization = GaussNewtonOptions::Factorization::kSupernodal;
   /// SPARSE_NORMAL_CHOLESKY (SuiteSparse) is the fastest on the banded window Hessian;
   /// DENSE_SCHUR / ITERATIVE_SCHUR were 4-8x slower on this graph shape.
   ceres::LinearSolverType linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;

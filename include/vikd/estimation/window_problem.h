@@ -54,16 +54,38 @@ struct WindowFactor {
   std::vector<uint32_t> used_tangent_masks;
 };
 
-/// Whitened linearization of one factor in tangent coordinates (see LinearizeFactor).
-struct FactorLinearization {
+/// Whitened linearization of one factor in tangent coordinates (WindowProblem::Linearize).
+/// Storage is flat and reused between calls, so that linearizing a window allocates nothing
+/// once the buffers have grown to the largest factor.
+class FactorLinearization {
+ public:
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  Eigen::VectorXd r;         // robust-corrected residual
-  std::vector<RowMatrix> J;  // per block: num_residuals x tangent size, corrected
-  double cost = 0.0;         // ½ ρ(‖r_raw‖²), Ceres' cost of the factor
-  // Scratch: stored-coordinate Jacobians and the pointer arrays passed to Evaluate.
-  std::vector<RowMatrix> J_ambient;
-  std::vector<double*> jacobian_ptrs;
-  std::vector<const double*> parameter_ptrs;
+  using ConstRowMap = Eigen::Map<const RowMatrix>;
+
+  int num_residuals() const { return num_residuals_; }
+  /// Robust-corrected residual.
+  Eigen::Map<const Eigen::VectorXd> r() const {
+    return Eigen::Map<const Eigen::VectorXd>(r_.data(), num_residuals_);
+  }
+  /// Corrected Jacobian of block k: num_residuals × tangent size, row-major.
+  ConstRowMap J(size_t k) const {
+    return ConstRowMap(tangent_ptr_[k], num_residuals_, tangent_cols_[k]);
+  }
+  /// Row stride of J(k) (its number of columns).
+  int cols(size_t k) const { return tangent_cols_[k]; }
+  const double* data(size_t k) const { return tangent_ptr_[k]; }
+  double cost = 0.0;  // ½ ρ(‖r_raw‖²), Ceres' cost of the factor
+
+ private:
+  friend class WindowProblem;
+  int num_residuals_ = 0;
+  std::vector<double> r_;
+  std::vector<double> ambient_;  // stored-coordinate Jacobians (Euclidean blocks: also tangent)
+  std::vector<double> tangent_;  // tangent Jacobians of manifold blocks
+  std::vector<double*> tangent_ptr_;
+  std::vector<int> tangent_cols_;
+  std::vector<double*> jacobian_ptrs_;
+  std::vector<const double*> parameter_ptrs_;
 };
 
 struct WindowProblemOptions {

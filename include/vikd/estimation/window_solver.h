@@ -33,6 +33,7 @@ struct GaussNewtonOptions {
   /// Gauss-Newton iterations per Solve; each costs one linearization and one factorization.
   int max_iterations = 1;
   /// Accept a step when actual / predicted cost decrease ≥ this (Ceres' min_relative_decrease).
+  /// Negative: accept every step (the cost is still evaluated for the summary).
   double min_relative_decrease = 1e-3;
   /// Stop iterating when a step decreases the cost by less than this fraction.
   double function_tolerance = 1e-6;
@@ -42,6 +43,11 @@ struct GaussNewtonOptions {
   /// passed to Solve (false). A time-ordered FG-IK window is banded, so both are near optimal
   /// there; the skip factors of FG-IKD make AMD the better choice (docs/RESULTS.md).
   bool fill_reducing_ordering = true;
+  enum class Factorization {
+    kSupernodal,  // SupernodalCholesky: dense kernels on supernodes (default, faster)
+    kSimplicial,  // Eigen's SimplicialLDLT (reference)
+  };
+  Factorization factorization = Factorization::kSupernodal;
   bool IsValid(std::string* why) const;
 };
 
@@ -52,7 +58,7 @@ struct GaussNewtonSummary {
   int accepted_steps = 0;
   bool reanalyzed = false;      // structure changed: ordering, layout and symbolic analysis redone
   int dimension = 0;            // tangent dimension of the variable blocks
-  int64_t factor_nonzeros = 0;  // strictly lower nonzeros of L
+  int64_t factor_nonzeros = 0;  // nonzeros of L (lower triangle incl. the diagonal)
   double initial_cost = 0.0;
   double final_cost = 0.0;
   // Wall time of the parts [s].
