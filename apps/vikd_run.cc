@@ -246,9 +246,7 @@ int main(int argc, char** argv) {
          << ", \"gn_iterations\": " << result.stats.gn_iterations
          << ", \"gn_rejected_steps\": " << result.stats.gn_rejected_steps
          << ", \"gn_analyses\": " << result.stats.gn_analyses
-         << ", \"gauss_newton_fallbacks\": " << result.stats.gauss_newton_fallbacks
-         << ", \"marginalization_fast_path\": " << result.stats.marginalization_fast_path
-         << ", \"marginalization_eigen_path\": " << result.stats.marginalization_eigen_path << "}"
+         << ", \"gauss_newton_fallbacks\": " << result.stats.gauss_newton_fallbacks << "}"
          << ",\n  \"nodes\": " << result.stats.nodes
          << ",\n  \"reinitializations\": " << result.stats.reinitializations
          << ",\n  \"failed_solves\": " << result.stats.failed_solves

@@ -503,8 +503,6 @@ void FixedLagSmoother::MarginalizeOld() {
                      imu_links_.end());
     nodes_.PopFront();
     ++stats_.marginalized_nodes;
-    stats_.marginalization_fast_path = marginalizer_.fast_path_count();
-    stats_.marginalization_eigen_path = marginalizer_.eigen_path_count();
   }
 }
 

@@ -2,7 +2,6 @@
 
 #include <glog/logging.h>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <set>
@@ -32,10 +31,6 @@ bool MarginalizationOptions::IsValid(std::string* why) const {
   }
   if (!(absolute_eigenvalue_threshold >= 0)) {
     if (why) *why = "absolute_eigenvalue_threshold must be >= 0";
-    return false;
-  }
-  if (!(fast_path_min_rcond > relative_eigenvalue_threshold)) {
-    if (why) *why = "fast_path_min_rcond must be > relative_eigenvalue_threshold (> 1 disables)";
     return false;
   }
   return true;
@@ -141,56 +136,26 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     g_a[i] = g_star[active[i]];
     for (int j = 0; j < n_a; ++j) H_a(i, j) = H_star(active[i], active[j]);
   }
-  // Any square root J0 with J0ᵀJ0 = H* gives the same prior. Fast path: a pivoted LDLᵀ whose
-  // condition estimate proves every eigenvalue is kept by the thresholds below (with a wide
-  // margin for the estimate), so the eigendecomposition would drop nothing; then
-  // J0 = D^½ Lᵀ P and r_cur = D^-½ L⁻¹ P b*. Otherwise (near rank deficiency) the
-  // eigendecomposition decides what is kept.
-  Eigen::MatrixXd J0;
-  Eigen::VectorXd r_cur;
-  const Eigen::MatrixXd H_sym = 0.5 * (H_a + H_a.transpose());
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(H_sym);
-  const double l1 = H_sym.cwiseAbs().colwise().sum().maxCoeff();
-  const double rcond = ldlt.info() == Eigen::Success ? ldlt.rcond() : 0.0;
-  const bool fast = ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0 &&
-                    rcond > options_.fast_path_min_rcond &&
-                    rcond * l1 / n_a > options_.absolute_eigenvalue_threshold;
-  if (fast) {
-    result->rank = n_a;
-    const Eigen::VectorXd sqrt_d = ldlt.vectorD().cwiseSqrt();
-    // Eigen: A = Pᵀ L D Lᵀ P with P = transpositionsP(); `M * P.transpose()` forms M·P here.
-    Eigen::MatrixXd LtP =
-        Eigen::MatrixXd(ldlt.matrixL()).transpose() * ldlt.transpositionsP().transpose();
-    Eigen::MatrixXd J0_a = sqrt_d.asDiagonal() * LtP;
-    Eigen::VectorXd Pg = ldlt.transpositionsP() * g_a;
-    r_cur = ldlt.matrixL().solve(Pg).cwiseQuotient(sqrt_d);
-    J0 = Eigen::MatrixXd::Zero(n_a, n_k);
-    for (int a = 0; a < n_a; ++a) J0.col(active[a]) = J0_a.col(a);
-    ++fast_path_count_;
-  } else {
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H_sym);
-    const Eigen::VectorXd& lambda = es.eigenvalues();
-    const double lmax = lambda.size() > 0 ? std::max(lambda.maxCoeff(), 0.0) : 0.0;
-    std::vector<int> keep;
-    for (int i = 0; i < lambda.size(); ++i) {
-      if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
-          lambda[i] > options_.absolute_eigenvalue_threshold) {
-        keep.push_back(i);
-      }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H_a + H_a.transpose()));
+  const Eigen::VectorXd& lambda = es.eigenvalues();
+  const double lmax = std::max(lambda.maxCoeff(), 0.0);
+  std::vector<int> keep;
+  for (int i = 0; i < lambda.size(); ++i) {
+    if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
+        lambda[i] > options_.absolute_eigenvalue_threshold) {
+      keep.push_back(i);
     }
-    result->rank = static_cast<int>(keep.size());
-    if (keep.empty()) return true;
-    J0 = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(keep.size()), n_k);
-    r_cur.resize(static_cast<Eigen::Index>(keep.size()));
-    for (size_t i = 0; i < keep.size(); ++i) {
-      const double l = lambda[keep[i]];
-      const Eigen::VectorXd v = es.eigenvectors().col(keep[i]);
-      for (int a = 0; a < n_a; ++a) {
-        J0(static_cast<Eigen::Index>(i), active[a]) = std::sqrt(l) * v[a];
-      }
-      r_cur[static_cast<Eigen::Index>(i)] = v.dot(g_a) / std::sqrt(l);
-    }
-    ++eigen_path_count_;
+  }
+  result->rank = static_cast<int>(keep.size());
+  if (keep.empty()) return true;
+  const auto n_keep = static_cast<Eigen::Index>(keep.size());
+  Eigen::MatrixXd J0 = Eigen::MatrixXd::Zero(n_keep, n_k);
+  Eigen::VectorXd r_cur(n_keep);
+  for (Eigen::Index i = 0; i < n_keep; ++i) {
+    const double l = lambda[keep[static_cast<size_t>(i)]];
+    const Eigen::VectorXd v = es.eigenvectors().col(keep[static_cast<size_t>(i)]);
+    for (int a = 0; a < n_a; ++a) J0(i, active[a]) = std::sqrt(l) * v[a];
+    r_cur[i] = v.dot(g_a) / std::sqrt(l);
   }
 
   // Anchor at the first estimates x0 (FEJ); freeze them now for blocks that have none yet.

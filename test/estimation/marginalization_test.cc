@@ -5,6 +5,7 @@
 #include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <deque>
 #include <random>
 
@@ -12,6 +13,8 @@
 #include "vikd/core/so3.h"
 #include "vikd/estimation/marginalizer.h"
 #include "vikd/estimation/window_problem.h"
+#include "vikd/factors/displacement_factor.h"
+#include "vikd/factors/marginalization_prior_factor.h"
 
 namespace vikd {
 namespace {
@@ -214,6 +217,39 @@ TEST(Marginalization, PriorJacobianMatchesNumericThroughManifold) {
   Eigen::VectorXd r(9);
   ASSERT_TRUE(prior.Evaluate(at_x0, r.data(), nullptr));
   EXPECT_LT((r - r0).norm(), 1e-14);
+}
+
+// Coordinates no marginalized factor reaches keep exactly zero prior columns, and the prior
+// reports them through TangentSparsity: marginalizing pose a out of {prior(a), displacement
+// (a, b)} leaves information on b's position only.
+TEST(Marginalization, UnreachedCoordinatesGetExactZeroColumns) {
+  using Pose = Eigen::Matrix<double, 7, 1>;
+  Pose a, b;
+  a << 0, 0, 0, 0, 0, 0, 1;
+  b << 1, 0.2, 0, 0, 0, std::sin(0.1), std::cos(0.1);
+  WindowProblem window;
+  window.AddBlock(a.data(), 7, BlockManifold::kPose);
+  window.AddBlock(b.data(), 7, BlockManifold::kPose);
+  PriorBlock pa;
+  pa.ambient_size = 7;
+  pa.tangent_size = 6;
+  pa.manifold = BlockManifold::kPose;
+  pa.x0 = a;
+  window.AddFactor(std::make_unique<MarginalizationPriorFactor>(
+                       std::vector<PriorBlock>{pa}, 10.0 * Eigen::MatrixXd::Identity(6, 6),
+                       Eigen::VectorXd::Zero(6)),
+                   nullptr, {a.data()}, "prior");
+  window.AddFactor(std::make_unique<DisplacementFactor>(Eigen::Vector3d(1.0, 0.1, 0.0),
+                                                        Eigen::Vector3d(-2.0, -2.0, -2.0)),
+                   nullptr, {a.data(), b.data()}, "displacement");
+  Marginalizer marginalizer;
+  MarginalizationResult result;
+  ASSERT_TRUE(marginalizer.Compute(window, {a.data()}, &result));
+  ASSERT_NE(result.prior, nullptr);
+  EXPECT_EQ(result.rank, 3);
+  EXPECT_EQ(result.dimension, 6);
+  EXPECT_TRUE(result.prior->J0().rightCols<3>().isZero(0.0));
+  EXPECT_EQ(result.prior->UsedTangentMask(0), kPosePositionMask);
 }
 
 TEST(Marginalization, RankRevealingDropsUnobservableDirections) {

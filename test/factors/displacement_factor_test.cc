@@ -116,6 +116,24 @@ TEST(DisplacementFactor, AmbientJacobianOffTheUnitSphere) {
   }
 }
 
+// The TangentSparsity mask: pose_j's quaternion columns are exactly zero at every state.
+TEST(DisplacementFactor, TangentMaskMatchesTheZeroJacobianColumns) {
+  std::mt19937 rng(13);
+  const DisplacementFactor factor(Eigen::Vector3d(0.3, -0.1, 0.05),
+                                  Eigen::Vector3d(-1.0, -2.0, -3.0));
+  EXPECT_EQ(factor.UsedTangentMask(0), AllTangentCoordinates(6));
+  EXPECT_EQ(factor.UsedTangentMask(1), kPosePositionMask);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Pose xi = RandomPose(rng, 1.2), xj = RandomPose(rng, 1.2);
+    Eigen::Vector3d r;
+    Eigen::Matrix<double, 3, 7, Eigen::RowMajor> Ji, Jj;
+    ASSERT_TRUE(Evaluate(factor, xi, xj, &r, &Ji, &Jj));
+    EXPECT_TRUE(Jj.rightCols<4>().isZero(0.0));
+    EXPECT_FALSE(Jj.leftCols<3>().isZero(0.0));
+    EXPECT_FALSE(Ji.rightCols<4>().isZero(0.0));
+  }
+}
+
 // Ground truth: the measurement built from the true poses gives a zero residual, whatever the
 // roll and pitch (only yaw enters H_i).
 TEST(DisplacementFactor, ZeroResidualAtGroundTruth) {

@@ -13,6 +13,7 @@
 #include "vikd/core/error.h"
 #include "vikd/core/pose_manifold.h"
 #include "vikd/core/so3.h"
+#include "vikd/factors/tangent_sparsity.h"
 #include "vikd/legs/leg_odometry.h"
 
 namespace vikd {
@@ -104,6 +105,30 @@ TEST(LegOdometryFactorTest, AmbientJacobianMatchesCentralDifferences) {
             << "block " << b << " col " << c << " row " << row;
       }
     }
+  }
+}
+
+// The TangentSparsity mask is a promise: the coordinates it leaves out (pose_j's rotation)
+// have exactly zero Jacobian columns at every state; the ones it keeps are not all zero.
+TEST(LegOdometryFactorTest, TangentMaskMatchesTheZeroJacobianColumns) {
+  std::mt19937 rng(103);
+  for (int trial = 0; trial < 20; ++trial) {
+    const LegOdometryFactor factor(RandomPreintegration(&rng));
+    State s = RandomState(&rng);
+    double r[3], J0[21], J1[21], J2[9];
+    double* jac[3] = {J0, J1, J2};
+    ASSERT_TRUE(factor.Evaluate(s.Blocks().data(), r, jac));
+    EXPECT_EQ(factor.UsedTangentMask(1), kPosePositionMask);
+    EXPECT_EQ(factor.UsedTangentMask(0), AllTangentCoordinates(6));
+    EXPECT_EQ(factor.UsedTangentMask(2), AllTangentCoordinates(3));
+    for (int row = 0; row < 3; ++row) {
+      for (int c = 3; c < 7; ++c) EXPECT_EQ(J1[row * 7 + c], 0.0);  // q_j columns
+    }
+    double pos_norm = 0.0;
+    for (int row = 0; row < 3; ++row) {
+      for (int c = 0; c < 3; ++c) pos_norm += std::abs(J1[row * 7 + c]);
+    }
+    EXPECT_GT(pos_norm, 0.0);
   }
 }
 

@@ -60,9 +60,6 @@ struct SmootherStats {
   int64_t gn_rejected_steps = 0;
   int64_t gn_analyses = 0;             // structure changes (ordering and symbolic analysis redone)
   int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
-  // Priors built by the marginalizer's LDLᵀ fast path / by its eigendecomposition.
-  int64_t marginalization_fast_path = 0;
-  int64_t marginalization_eigen_path = 0;
   std::vector<std::string> events;  // human-readable warnings (divergence, resets)
 };
 

@@ -11,7 +11,6 @@
 // at x0 (FEJ).
 #pragma once
 
-#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,11 +26,6 @@ struct MarginalizationOptions {
   double relative_eigenvalue_threshold = 1e-12;
   /// Absolute floor on kept eigenvalues (information units of the tangent coordinates).
   double absolute_eigenvalue_threshold = 1e-14;
-  /// Fast path: when a pivoted LDLᵀ of H* has a reciprocal condition estimate above this, every
-  /// eigenvalue clears the thresholds above (1e-6 leaves six orders of magnitude for the
-  /// estimate's error and the dimension), and J0 comes from the LDLᵀ instead of an
-  /// eigendecomposition: the same prior (J0ᵀJ0 = H*) at a fraction of the cost. > 1 disables.
-  double fast_path_min_rcond = 1e-6;
   bool IsValid(std::string* why) const;
 };
 
@@ -56,14 +50,8 @@ class Marginalizer {
   bool MarginalizeAndReplace(WindowProblem& window, const std::vector<double*>& leaving,
                              int* prior_rank = nullptr) const;
 
-  /// How many priors came from the LDLᵀ fast path and from the eigendecomposition.
-  int64_t fast_path_count() const { return fast_path_count_; }
-  int64_t eigen_path_count() const { return eigen_path_count_; }
-
  private:
   MarginalizationOptions options_;
-  mutable int64_t fast_path_count_ = 0;
-  mutable int64_t eigen_path_count_ = 0;
 };
 
 }  // namespace vikd
