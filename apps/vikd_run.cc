@@ -239,6 +239,7 @@ int main(int argc, char** argv) {
          << ", \"ceres_residual_s\": " << Num(result.stats.ceres_residual_s)
          << ", \"ceres_minimizer_s\": " << Num(result.stats.ceres_minimizer_s)
          << ", \"ceres_iterations\": " << result.stats.ceres_iterations
+         << ", \"gn_layout_s\": " << Num(result.stats.gn_layout_s)
          << ", \"gn_linearize_s\": " << Num(result.stats.gn_linearize_s)
          << ", \"gn_analyze_s\": " << Num(result.stats.gn_analyze_s)
          << ", \"gn_factorize_s\": " << Num(result.stats.gn_factorize_s)

@@ -1,37 +1,54 @@
 #!/usr/bin/env bash
 # Smoother benchmark of docs/RESULTS.md: FG-IK at 20 and 40 Hz nodes and FG-IKD at 20 Hz on the
 # 120 s simulated flat sequence (seed 42), single thread, with the runner's own timing and the
-# peak memory from /usr/bin/time. Prints one table; per-run metrics stay in $OUT.
+# peak memory from /usr/bin/time; FG-IK and FG-IKD also with the Ceres backend for the ratio.
+# Every run is repeated VIKD_BENCH_REPEATS times (default 3), interleaved, and the table shows
+# the run with the median real-time factor of each configuration (this machine is noisy).
+# Per-run metrics stay in $OUT.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${VIKD_BUILD_DIR:-build}
 OUT=${VIKD_BENCH_OUT:-out/bench}
+REPEATS=${VIKD_BENCH_REPEATS:-3}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$BUILD_DIR" -j"$(nproc)" --target vikd_run vikd_simulate >/dev/null
 SEQ="$OUT/flat_120s_seed42"
 if [ ! -f "$SEQ/imu.csv" ]; then
   "$BUILD_DIR"/apps/vikd_simulate --scenario=flat --duration_s=120 --seed=42 --out="$SEQ" >/dev/null
 fi
+mkdir -p "$OUT"
+echo "solver_backend: ceres" >"$OUT/ceres_backend.yaml"
 run() {  # name preset [config]
   local name=$1 preset=$2 cfg=${3:-}
   local args=(--sequence="$SEQ" --estimators="$preset" --out="$OUT/$name" --plots=false)
   [ -n "$cfg" ] && args+=(--config="$cfg")
   /usr/bin/time -v "$BUILD_DIR"/apps/vikd_run "${args[@]}" >/dev/null 2>"$OUT/$name.time"
 }
-mkdir -p "$OUT"
-run fg_ik_20hz FG-IK
-run fg_ik_40hz FG-IK data/config/fg_ik_40hz.yaml
-run fg_ikd_20hz FG-IKD
-/usr/bin/python3 - "$OUT" <<'PY'
-import json, re, sys, glob
-out = sys.argv[1]
+for r in $(seq 1 "$REPEATS"); do
+  run "fg_ik_20hz.$r" FG-IK
+  run "fg_ik_40hz.$r" FG-IK data/config/fg_ik_40hz.yaml
+  run "fg_ikd_20hz.$r" FG-IKD
+  run "fg_ik_20hz_ceres.$r" FG-IK "$OUT/ceres_backend.yaml"
+  run "fg_ikd_20hz_ceres.$r" FG-IKD "$OUT/ceres_backend.yaml"
+done
+/usr/bin/python3 - "$OUT" "$REPEATS" <<'PY'
+import glob, json, re, statistics, sys
+out, repeats = sys.argv[1], int(sys.argv[2])
+names = ["fg_ik_20hz", "fg_ik_40hz", "fg_ikd_20hz", "fg_ik_20hz_ceres", "fg_ikd_20hz_ceres"]
+print(f"median of {repeats} interleaved runs (by real-time factor); RTF range in brackets")
 print("| run | nodes | update ms p50 / p90 / p99 / max | solve ms p50 | marg. ms p50 | RTF | peak RSS [MB] | APE [m] |")
 print("|---|---|---|---|---|---|---|---|")
-for name in ["fg_ik_20hz", "fg_ik_40hz", "fg_ikd_20hz"]:
-    m = json.load(open(glob.glob(f"{out}/{name}/*/*/metrics.json")[0]))
-    rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", open(f"{out}/{name}.time").read()).group(1))
+for name in names:
+    runs = []
+    for r in range(1, repeats + 1):
+        m = json.load(open(glob.glob(f"{out}/{name}.{r}/*/*/metrics.json")[0]))
+        rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)",
+                            open(f"{out}/{name}.{r}.time").read()).group(1))
+        runs.append((m["realtime_factor"], m, rss))
+    runs.sort(key=lambda x: x[0])
+    rtf, m, rss = runs[len(runs) // 2]
     u, t = m["update_ms"], m["timing"]
     print(f"| {name} | {m['nodes']} | {u['median']:.2f} / {u['p90']:.2f} / {u['p99']:.2f} / {u['max']:.2f} | "
-          f"{t['solve_ms_median']:.2f} | {t['marginalize_ms_median']:.2f} | {m['realtime_factor']:.1f} | "
-          f"{rss / 1024:.0f} | {m['ape']['rmse']:.3f} |")
+          f"{t['solve_ms_median']:.2f} | {t['marginalize_ms_median']:.2f} | {rtf:.1f} "
+          f"[{runs[0][0]:.1f}–{runs[-1][0]:.1f}] | {rss / 1024:.0f} | {m['ape']['rmse']:.3f} |")
 PY

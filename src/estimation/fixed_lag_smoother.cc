@@ -407,6 +407,7 @@ void FixedLagSmoother::Update() {
 bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
   GaussNewtonSummary summary;
   const bool ok = gauss_newton_.Solve(*problem_, NodeBlockOrder(), &summary);
+  stats_.gn_layout_s += summary.layout_s;
   stats_.gn_linearize_s += summary.linearize_s;
   stats_.gn_analyze_s += summary.analyze_s;
   stats_.gn_factorize_s += summary.factorize_s;

@@ -64,6 +64,19 @@ void WindowProblem::AddBlock(double* block, int ambient_size, BlockManifold mani
   BlockInfo info;
   info.ambient_size = ambient_size;
   info.manifold = manifold;
+  if (free_slots_.empty()) {
+    info.slot = static_cast<int>(slots_.size());
+    slots_.emplace_back();
+  } else {
+    info.slot = free_slots_.back();
+    free_slots_.pop_back();
+  }
+  BlockSlot& slot = slots_[static_cast<size_t>(info.slot)];
+  slot.block = block;
+  slot.ambient_size = ambient_size;
+  slot.tangent_size = manifold == BlockManifold::kPose ? 6 : ambient_size;
+  slot.manifold = manifold;
+  slot.constant = false;
   blocks_.emplace(block, std::move(info));
 }
 
@@ -73,6 +86,8 @@ void WindowProblem::RemoveBlock(double* block) {
   const std::vector<FactorId> ids = it->second.factors;
   for (FactorId id : ids) RemoveFactor(id);
   problem_->RemoveParameterBlock(block);
+  slots_[static_cast<size_t>(it->second.slot)] = BlockSlot();
+  free_slots_.push_back(it->second.slot);
   blocks_.erase(block);
 }
 
@@ -81,6 +96,7 @@ bool WindowProblem::HasBlock(const double* block) const { return blocks_.count(b
 void WindowProblem::SetBlockConstant(double* block, bool constant) {
   CHECK(HasBlock(block));
   blocks_.at(block).constant = constant;
+  slots_[static_cast<size_t>(blocks_.at(block).slot)].constant = constant;
   if (constant) {
     problem_->SetParameterBlockConstant(block);
   } else {
@@ -103,6 +119,7 @@ FactorId WindowProblem::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
   f.cost = wrapped.get();
   f.loss = loss;
   f.blocks = blocks;
+  for (double* b : blocks) f.block_slots.push_back(blocks_.at(b).slot);
   const auto* sparsity = dynamic_cast<const TangentSparsity*>(&f.cost->inner());
   for (size_t k = 0; k < blocks.size(); ++k) {
     const uint32_t all = AllTangentCoordinates(TangentSize(blocks[k]));
@@ -167,10 +184,13 @@ bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) c
   lin->parameter_ptrs_.resize(nb);
   lin->tangent_ptr_.resize(nb);
   lin->tangent_cols_.resize(nb);
+  auto slot = [&](size_t k) -> const BlockSlot& {
+    return slots_[static_cast<size_t>(f.block_slots[k])];
+  };
   size_t ambient_total = 0, tangent_total = 0;
   for (size_t k = 0; k < nb; ++k) {
-    ambient_total += static_cast<size_t>(nr * AmbientSize(f.blocks[k]));
-    if (Manifold(f.blocks[k]) == BlockManifold::kPose) tangent_total += static_cast<size_t>(nr * 6);
+    ambient_total += static_cast<size_t>(nr * slot(k).ambient_size);
+    if (slot(k).manifold == BlockManifold::kPose) tangent_total += static_cast<size_t>(nr * 6);
   }
   lin->ambient_.resize(ambient_total);
   lin->tangent_.resize(tangent_total);
@@ -178,7 +198,7 @@ bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) c
   for (size_t k = 0; k < nb; ++k) {
     lin->jacobian_ptrs_[k] = lin->ambient_.data() + a_off;
     lin->parameter_ptrs_[k] = f.blocks[k];
-    a_off += static_cast<size_t>(nr * AmbientSize(f.blocks[k]));
+    a_off += static_cast<size_t>(nr * slot(k).ambient_size);
   }
   double* r = lin->r_.data();
   if (!f.cost->Evaluate(lin->parameter_ptrs_.data(), r, lin->jacobian_ptrs_.data())) return false;
@@ -187,7 +207,7 @@ bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) c
   using Pose7 = Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>;
   using Pose6 = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>;
   for (size_t k = 0; k < nb; ++k) {
-    if (Manifold(f.blocks[k]) == BlockManifold::kPose) {
+    if (slot(k).manifold == BlockManifold::kPose) {
       Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
       if (!pose_manifold_->PlusJacobian(f.blocks[k], P.data())) return false;
       const Eigen::Matrix<double, 4, 3> Q = P.bottomRightCorner<4, 3>();
@@ -201,7 +221,7 @@ bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) c
       lin->tangent_cols_[k] = 6;
     } else {
       lin->tangent_ptr_[k] = lin->jacobian_ptrs_[k];
-      lin->tangent_cols_[k] = AmbientSize(f.blocks[k]);
+      lin->tangent_cols_[k] = slot(k).ambient_size;
     }
   }
   Eigen::Map<Eigen::VectorXd> rv(r, nr);

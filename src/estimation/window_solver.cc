@@ -77,10 +77,11 @@ struct GaussNewtonWindowSolver::Impl {
   int dimension = 0;
 
   // Per-solve scratch.
-  std::vector<double*> blocks;  // base order
-  std::vector<int> first_unit;  // per base block: its first base unit
-  std::vector<Unit> units;      // base order
-  std::unordered_map<const double*, int> index_of;
+  std::vector<int> blocks;         // base order: block slots
+  std::vector<int> first_unit;     // per base block: its first base unit (plus an end entry)
+  std::vector<Unit> units;         // base order
+  std::vector<int> index_of_slot;  // block slot -> base index (negative: not in the system)
+  std::vector<int> new_sizes;
   std::vector<UnitRef> refs;        // used units of every factor, factor order
   std::vector<size_t> factor_refs;  // per factor: start in refs (plus one end entry)
   Eigen::VectorXd g;
@@ -216,28 +217,35 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
   const auto t_start = Clock::now();
   const auto& factors = window.factors();
 
-  // Variable blocks with factors: unlisted ones first (first-seen in factor order), then `order`.
+  // Variable blocks with factors: unlisted ones first (first-seen in factor order), then
+  // `order`. Per-block scratch is indexed by the window's block slots (no pointer hashing).
+  const std::vector<BlockSlot>& slots = window.slots();
+  constexpr int kUnseen = -1, kListed = -2, kListedUsed = -3;
+  std::vector<int>& index_of = s.index_of_slot;
+  index_of.assign(slots.size(), kUnseen);
+  for (double* b : order) {
+    if (window.HasBlock(b)) index_of[static_cast<size_t>(window.SlotOf(b))] = kListed;
+  }
   s.blocks.clear();
-  s.index_of.clear();
-  std::unordered_map<const double*, bool> listed;
-  listed.reserve(order.size() * 2);
-  for (double* b : order) listed.emplace(b, true);
-  std::unordered_map<const double*, bool> used;
-  used.reserve(order.size() * 2);
   for (const auto& [id, f] : factors) {
-    for (double* b : f.blocks) {
-      if (window.IsConstant(b) || used.count(b)) continue;
-      used.emplace(b, true);
-      if (!listed.count(b)) {
-        s.index_of.emplace(b, static_cast<int>(s.blocks.size()));
-        s.blocks.push_back(b);
+    for (int slot : f.block_slots) {
+      int& t = index_of[static_cast<size_t>(slot)];
+      if (slots[static_cast<size_t>(slot)].constant || t >= 0 || t == kListedUsed) continue;
+      if (t == kListed) {
+        t = kListedUsed;
+      } else {
+        t = static_cast<int>(s.blocks.size());
+        s.blocks.push_back(slot);
       }
     }
   }
   for (double* b : order) {
-    if (used.count(b) && !s.index_of.count(b)) {
-      s.index_of.emplace(b, static_cast<int>(s.blocks.size()));
-      s.blocks.push_back(b);
+    if (!window.HasBlock(b)) continue;
+    const int slot = window.SlotOf(b);
+    int& t = index_of[static_cast<size_t>(slot)];
+    if (t == kListedUsed) {
+      t = static_cast<int>(s.blocks.size());
+      s.blocks.push_back(slot);
     }
   }
   const int nb = static_cast<int>(s.blocks.size());
@@ -248,13 +256,14 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
   }
   // Units.
   s.units.clear();
-  s.first_unit.resize(nb);
-  std::vector<int> sizes;
+  s.first_unit.resize(nb + 1);
+  std::vector<int>& sizes = s.new_sizes;
+  sizes.clear();
   for (int i = 0; i < nb; ++i) {
     s.first_unit[i] = static_cast<int>(s.units.size());
     // Units of 3 (a pose: position and rotation; an IMU bias: accelerometer and gyroscope),
     // which the assembly handles with fixed-size kernels; other sizes are one unit.
-    const int n = window.TangentSize(s.blocks[i]);
+    const int n = slots[static_cast<size_t>(s.blocks[i])].tangent_size;
     CHECK_LE(n, 32) << "block too large for the solver";
     if (n % 3 == 0) {
       for (int off = 0; off < n; off += 3) s.units.push_back({i, off, 3});
@@ -263,58 +272,71 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     }
   }
   const int nu = static_cast<int>(s.units.size());
-  sizes.reserve(nu);
+  s.first_unit[nb] = nu;
   for (const Impl::Unit& u : s.units) sizes.push_back(u.size);
 
-  // Used units of every factor (base unit indices for now) and the structure key.
+  // Used units of every factor (base unit indices for now), and whether the cached pattern
+  // contains all their couplings.
   s.refs.clear();
   s.factor_refs.clear();
-  std::vector<int64_t> pairs;
+  const bool same_sizes = s.analyzed && sizes == s.sizes;
+  bool contained = same_sizes;
   for (const auto& [id, f] : factors) {
     const size_t first = s.refs.size();
     s.factor_refs.push_back(first);
     for (size_t k = 0; k < f.blocks.size(); ++k) {
-      const auto it = s.index_of.find(f.blocks[k]);
-      if (it == s.index_of.end()) continue;
-      const int bi = it->second;
-      const int end_unit = bi + 1 < nb ? s.first_unit[bi + 1] : nu;
-      for (int u = s.first_unit[bi]; u < end_unit; ++u) {
+      const int bi = index_of[static_cast<size_t>(f.block_slots[k])];
+      if (bi < 0) continue;
+      for (int u = s.first_unit[bi]; u < s.first_unit[bi + 1]; ++u) {
         const Impl::Unit& unit = s.units[u];
         const uint32_t unit_mask = AllTangentCoordinates(unit.size) << unit.offset;
         if ((f.used_tangent_masks[k] & unit_mask) == 0) continue;
         s.refs.push_back({u, unit.offset, unit.size, static_cast<int>(k)});
       }
     }
-    for (size_t a = first; a < s.refs.size(); ++a) {
+    for (size_t a = first; contained && a < s.refs.size(); ++a) {
       for (size_t c = a + 1; c < s.refs.size(); ++c) {
-        const int i = std::min(s.refs[a].pos, s.refs[c].pos);
-        const int j = std::max(s.refs[a].pos, s.refs[c].pos);
-        pairs.push_back(static_cast<int64_t>(i) * nu + j);
+        const int pa = s.pos_of_base[s.refs[a].pos], pc = s.pos_of_base[s.refs[c].pos];
+        const size_t key = static_cast<size_t>(std::min(pa, pc)) * nu + std::max(pa, pc);
+        if (s.pair_offset[key] < 0) {
+          contained = false;
+          break;
+        }
       }
     }
   }
   s.factor_refs.push_back(s.refs.size());
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   const auto t_key = Clock::now();
   // A pattern contained in the cached one reuses it (the missing couplings are explicit zeros):
   // a leg-odometry gap moving through the window then does not force a new analysis per update.
   // Otherwise the new analysis covers the union with the cached pattern when that stays small,
   // so alternating patterns converge to one superset.
-  const bool same_sizes = s.analyzed && sizes == s.sizes;
-  if (!same_sizes || !std::includes(s.pairs.begin(), s.pairs.end(), pairs.begin(), pairs.end())) {
+  if (!contained) {
+    std::vector<int64_t> pairs;
+    for (size_t fi = 0; fi + 1 < s.factor_refs.size(); ++fi) {
+      for (size_t a = s.factor_refs[fi]; a < s.factor_refs[fi + 1]; ++a) {
+        for (size_t c = a + 1; c < s.factor_refs[fi + 1]; ++c) {
+          const int i = std::min(s.refs[a].pos, s.refs[c].pos);
+          const int j = std::max(s.refs[a].pos, s.refs[c].pos);
+          pairs.push_back(static_cast<int64_t>(i) * nu + j);
+        }
+      }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
     if (same_sizes) {
       std::vector<int64_t> merged;
       std::set_union(s.pairs.begin(), s.pairs.end(), pairs.begin(), pairs.end(),
                      std::back_inserter(merged));
       if (merged.size() <= pairs.size() + pairs.size() / 4) pairs = std::move(merged);
     }
-    s.sizes = std::move(sizes);
+    s.sizes = sizes;
     s.pairs = std::move(pairs);
     s.Analyze(options_.fill_reducing_ordering);
     summary->reanalyzed = true;
   }
   summary->analyze_s = Seconds(t_key, Clock::now());
+  summary->layout_s = Seconds(t_start, t_key);
   summary->dimension = s.dimension;
   for (Impl::UnitRef& r : s.refs) r.pos = s.pos_of_base[r.pos];
 
@@ -405,26 +427,25 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     // Apply the step, evaluate, accept or restore.
     const auto t_step = Clock::now();
     s.backup.clear();
-    for (double* b : s.blocks) {
-      const int n = window.AmbientSize(b);
-      s.backup.insert(s.backup.end(), b, b + n);
+    for (int slot : s.blocks) {
+      const BlockSlot& bs = slots[static_cast<size_t>(slot)];
+      s.backup.insert(s.backup.end(), bs.block, bs.block + bs.ambient_size);
     }
     bool ok = true;
     double d[32];
     for (int i = 0; i < nb && ok; ++i) {
-      double* b = s.blocks[i];
-      const int end_unit = i + 1 < nb ? s.first_unit[i + 1] : nu;
-      for (int u = s.first_unit[i]; u < end_unit; ++u) {
+      const BlockSlot& bs = slots[static_cast<size_t>(s.blocks[i])];
+      for (int u = s.first_unit[i]; u < s.first_unit[i + 1]; ++u) {
         const Impl::Unit& unit = s.units[u];
         const double* src = delta.data() + s.col_start[s.pos_of_base[u]];
         std::copy(src, src + unit.size, d + unit.offset);
       }
-      if (window.Manifold(b) == BlockManifold::kPose) {
+      if (bs.manifold == BlockManifold::kPose) {
         double x_new[7];
-        ok = pose_manifold.Plus(b, d, x_new);
-        std::copy(x_new, x_new + 7, b);
+        ok = pose_manifold.Plus(bs.block, d, x_new);
+        std::copy(x_new, x_new + 7, bs.block);
       } else {
-        for (int k = 0; k < window.AmbientSize(b); ++k) b[k] += d[k];
+        for (int k = 0; k < bs.ambient_size; ++k) bs.block[k] += d[k];
       }
     }
     double new_cost = 0.0;
@@ -433,11 +454,11 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     summary->step_s += Seconds(t_step, Clock::now());
     if (!(ratio >= options_.min_relative_decrease)) {
       size_t k = 0;
-      for (double* b : s.blocks) {
-        const int n = window.AmbientSize(b);
+      for (int slot : s.blocks) {
+        const BlockSlot& bs = slots[static_cast<size_t>(slot)];
         std::copy(s.backup.begin() + static_cast<std::ptrdiff_t>(k),
-                  s.backup.begin() + static_cast<std::ptrdiff_t>(k + n), b);
-        k += static_cast<size_t>(n);
+                  s.backup.begin() + static_cast<std::ptrdiff_t>(k + bs.ambient_size), bs.block);
+        k += static_cast<size_t>(bs.ambient_size);
       }
       summary->message =
           "step rejected (actual / predicted decrease " + std::to_string(ratio) + ")";

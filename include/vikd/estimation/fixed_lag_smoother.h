@@ -52,6 +52,7 @@ struct SmootherStats {
   double ceres_minimizer_s = 0.0;
   int64_t ceres_iterations = 0;
   // SolverBackend::kGaussNewton: sums [s] and counts over all updates.
+  double gn_layout_s = 0.0;
   double gn_linearize_s = 0.0;
   double gn_analyze_s = 0.0;
   double gn_factorize_s = 0.0;
@@ -60,7 +61,7 @@ struct SmootherStats {
   int64_t gn_rejected_steps = 0;
   int64_t gn_analyses = 0;             // structure changes (ordering and symbolic analysis redone)
   int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
-  std::vector<std::string> events;  // human-readable warnings (divergence, resets)
+  std::vector<std::string> events;     // human-readable warnings (divergence, resets)
 };
 
 class FixedLagSmoother : public SmootherContext {

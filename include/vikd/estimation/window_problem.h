@@ -42,6 +42,16 @@ class FejCostFunction : public ceres::CostFunction {
   int num_frozen_ = 0;
 };
 
+/// A parameter block as solvers see it. Slots are small integers reused after removal, so a
+/// solver can index per-block scratch by slot instead of hashing pointers.
+struct BlockSlot {
+  double* block = nullptr;  // null: free slot
+  int ambient_size = 0;
+  int tangent_size = 0;
+  BlockManifold manifold = BlockManifold::kEuclidean;
+  bool constant = false;
+};
+
 struct WindowFactor {
   FactorId id = -1;
   std::string type;  // "imu", "leg_odometry", "prior", "displacement", ...
@@ -49,6 +59,7 @@ struct WindowFactor {
   FejCostFunction* cost = nullptr;      // owned by the problem
   ceres::LossFunction* loss = nullptr;  // owned by the problem, may be null
   std::vector<double*> blocks;
+  std::vector<int> block_slots;  // slot of each block (BlockSlot)
   /// Per block: tangent coordinates with possibly nonzero Jacobian columns (TangentSparsity of
   /// the cost function; all coordinates when it does not implement it).
   std::vector<uint32_t> used_tangent_masks;
@@ -122,6 +133,9 @@ class WindowProblem {
   /// All factors, in the order they were added (FactorId order).
   const std::map<FactorId, WindowFactor>& factors() const { return factors_; }
   bool IsConstant(const double* block) const { return blocks_.at(block).constant; }
+  /// Block slots, indexed by slot (free slots have block == nullptr), and a block's slot.
+  const std::vector<BlockSlot>& slots() const { return slots_; }
+  int SlotOf(const double* block) const { return blocks_.at(block).slot; }
 
   /// Linearizes factor `f` at the current estimate, as Ceres does inside a solve: Jacobians
   /// through each block's PlusJacobian (tangent coordinates), FEJ points respected, the robust
@@ -152,6 +166,7 @@ class WindowProblem {
     std::vector<FactorId> factors;
     Eigen::VectorXd x_lin;  // FEJ point, empty if none
     bool constant = false;
+    int slot = -1;
   };
   void ApplyLinearizationPoint(WindowFactor& f);
 
@@ -160,6 +175,8 @@ class WindowProblem {
   std::unique_ptr<ceres::Manifold> pose_manifold_;
   std::unordered_map<const double*, BlockInfo> blocks_;
   std::map<FactorId, WindowFactor> factors_;
+  std::vector<BlockSlot> slots_;
+  std::vector<int> free_slots_;
   FactorId next_id_ = 0;
 };
 

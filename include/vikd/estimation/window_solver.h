@@ -62,6 +62,7 @@ struct GaussNewtonSummary {
   double initial_cost = 0.0;
   double final_cost = 0.0;
   // Wall time of the parts [s].
+  double layout_s = 0.0;     // blocks, units and the structure key (every solve)
   double linearize_s = 0.0;  // factor evaluation and assembly of H and g
   double analyze_s = 0.0;    // ordering, layout and symbolic factorization (when reanalyzed)
   double factorize_s = 0.0;  // numeric factorization and triangular solves
