@@ -247,7 +247,8 @@ int main(int argc, char** argv) {
          << ", \"gn_iterations\": " << result.stats.gn_iterations
          << ", \"gn_rejected_steps\": " << result.stats.gn_rejected_steps
          << ", \"gn_analyses\": " << result.stats.gn_analyses
-         << ", \"gauss_newton_fallbacks\": " << result.stats.gauss_newton_fallbacks << "}"
+         << ", \"gauss_newton_fallbacks\": " << result.stats.gauss_newton_fallbacks
+         << ", \"marginalization_cholesky\": " << result.stats.marginalization_cholesky << "}"
          << ",\n  \"nodes\": " << result.stats.nodes
          << ",\n  \"reinitializations\": " << result.stats.reinitializations
          << ",\n  \"failed_solves\": " << result.stats.failed_solves

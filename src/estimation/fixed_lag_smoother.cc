@@ -490,7 +490,8 @@ void FixedLagSmoother::MarginalizeOld() {
     final_trajectory_.push_back(old.State());
     std::vector<double*> leaving{old.pose, old.velocity, old.imu_bias};
     if (options_.use_leg_odometry) leaving.push_back(old.leg_bias);
-    if (!marginalizer_.MarginalizeAndReplace(*problem_, leaving)) {
+    bool cholesky = false;
+    if (!marginalizer_.MarginalizeAndReplace(*problem_, leaving, nullptr, &cholesky)) {
       // Numerical failure: drop the node without a prior rather than corrupt the window.
       const std::string msg = "marginalization failed; node dropped without a prior";
       stats_.events.push_back(msg);
@@ -504,6 +505,7 @@ void FixedLagSmoother::MarginalizeOld() {
                      imu_links_.end());
     nodes_.PopFront();
     ++stats_.marginalized_nodes;
+    if (cholesky) ++stats_.marginalization_cholesky;
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <glog/logging.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <set>
@@ -33,6 +34,30 @@ bool MarginalizationOptions::IsValid(std::string* why) const {
     if (why) *why = "absolute_eigenvalue_threshold must be >= 0";
     return false;
   }
+  return true;
+}
+
+bool Marginalizer::CholeskySquareRoot(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
+                                      const std::vector<int>& active, int n_k, Eigen::MatrixXd* J0,
+                                      Eigen::VectorXd* r) const {
+  if (!options_.cholesky_fast_path) return false;
+  const Eigen::LLT<Eigen::MatrixXd> llt(H);
+  if (llt.info() != Eigen::Success) return false;
+  const int n = static_cast<int>(H.rows());
+  const Eigen::MatrixXd L_inv =
+      llt.matrixL().solve(Eigen::MatrixXd::Identity(n, n));  // lower triangular
+  // λ_min ≥ 1 / trace(H⁻¹) = 1 / ‖L⁻¹‖²_F, λ_max ≤ max_i Σ_j |H_ij| (Gershgorin).
+  const double lambda_lower = 1.0 / L_inv.squaredNorm();
+  const double lambda_upper = H.cwiseAbs().rowwise().sum().maxCoeff();
+  if (!(lambda_lower > options_.relative_eigenvalue_threshold * lambda_upper &&
+        lambda_lower > options_.absolute_eigenvalue_threshold)) {
+    return false;
+  }
+  // J0 = Lᵀ: J0ᵀ J0 = L Lᵀ = H; r = L⁻¹ g: J0ᵀ r = g.
+  const Eigen::MatrixXd Lt = llt.matrixU();
+  *J0 = Eigen::MatrixXd::Zero(n, n_k);
+  for (int a = 0; a < n; ++a) J0->col(active[a]) = Lt.col(a);
+  *r = L_inv * g;
   return true;
 }
 
@@ -136,27 +161,36 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     g_a[i] = g_star[active[i]];
     for (int j = 0; j < n_a; ++j) H_a(i, j) = H_star(active[i], active[j]);
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H_a + H_a.transpose()));
-  const Eigen::VectorXd& lambda = es.eigenvalues();
-  const double lmax = std::max(lambda.maxCoeff(), 0.0);
-  std::vector<int> keep;
-  for (int i = 0; i < lambda.size(); ++i) {
-    if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
-        lambda[i] > options_.absolute_eigenvalue_threshold) {
-      keep.push_back(i);
+  const Eigen::MatrixXd H_sym = 0.5 * (H_a + H_a.transpose());
+  Eigen::MatrixXd J0;
+  Eigen::VectorXd r_cur;
+  result->cholesky_square_root = CholeskySquareRoot(H_sym, g_a, active, n_k, &J0, &r_cur);
+  if (!result->cholesky_square_root) {
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H_sym);
+    const Eigen::VectorXd& lambda = es.eigenvalues();
+    const double lmax = std::max(lambda.maxCoeff(), 0.0);
+    std::vector<int> keep;
+    for (int i = 0; i < lambda.size(); ++i) {
+      if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
+          lambda[i] > options_.absolute_eigenvalue_threshold) {
+        keep.push_back(i);
+      }
+    }
+    if (keep.empty()) {
+      result->rank = 0;
+      return true;
+    }
+    const auto n_keep = static_cast<Eigen::Index>(keep.size());
+    J0 = Eigen::MatrixXd::Zero(n_keep, n_k);
+    r_cur.resize(n_keep);
+    for (Eigen::Index i = 0; i < n_keep; ++i) {
+      const double l = lambda[keep[static_cast<size_t>(i)]];
+      const Eigen::VectorXd v = es.eigenvectors().col(keep[static_cast<size_t>(i)]);
+      for (int a = 0; a < n_a; ++a) J0(i, active[a]) = std::sqrt(l) * v[a];
+      r_cur[i] = v.dot(g_a) / std::sqrt(l);
     }
   }
-  result->rank = static_cast<int>(keep.size());
-  if (keep.empty()) return true;
-  const auto n_keep = static_cast<Eigen::Index>(keep.size());
-  Eigen::MatrixXd J0 = Eigen::MatrixXd::Zero(n_keep, n_k);
-  Eigen::VectorXd r_cur(n_keep);
-  for (Eigen::Index i = 0; i < n_keep; ++i) {
-    const double l = lambda[keep[static_cast<size_t>(i)]];
-    const Eigen::VectorXd v = es.eigenvectors().col(keep[static_cast<size_t>(i)]);
-    for (int a = 0; a < n_a; ++a) J0(i, active[a]) = std::sqrt(l) * v[a];
-    r_cur[i] = v.dot(g_a) / std::sqrt(l);
-  }
+  result->rank = static_cast<int>(J0.rows());
 
   // Anchor at the first estimates x0 (FEJ); freeze them now for blocks that have none yet.
   std::vector<PriorBlock> blocks;
@@ -182,7 +216,7 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
 }
 
 bool Marginalizer::MarginalizeAndReplace(WindowProblem& window, const std::vector<double*>& leaving,
-                                         int* prior_rank) const {
+                                         int* prior_rank, bool* cholesky_square_root) const {
   MarginalizationResult result;
   if (!Compute(window, leaving, &result)) return false;
   for (double* b : leaving) window.RemoveBlock(b);
@@ -190,6 +224,7 @@ bool Marginalizer::MarginalizeAndReplace(WindowProblem& window, const std::vecto
     window.AddFactor(std::move(result.prior), nullptr, result.kept_blocks, "prior");
   }
   if (prior_rank != nullptr) *prior_rank = result.rank;
+  if (cholesky_square_root != nullptr) *cholesky_square_root = result.cholesky_square_root;
   return true;
 }
 

@@ -252,6 +252,70 @@ TEST(Marginalization, UnreachedCoordinatesGetExactZeroColumns) {
   EXPECT_EQ(result.prior->UsedTangentMask(0), kPosePositionMask);
 }
 
+// The Cholesky fast path and the eigendecomposition give the same Gaussian prior (J0 is only
+// defined up to an orthogonal factor): same J0ᵀJ0 and J0ᵀr0, on an ill-conditioned full-rank
+// case (the fast path must prove full rank and be taken) and a rank-deficient one (it must
+// decline, leaving the rank to the eigendecomposition).
+TEST(Marginalization, CholeskyFastPathGivesTheEigendecompositionPrior) {
+  for (const bool deficient : {false, true}) {
+    using Pose = Eigen::Matrix<double, 7, 1>;
+    Pose a, b, c;
+    a << 0, 0, 0, 0, 0, 0, 1;
+    b << 1, 0.2, 0, 0, 0, std::sin(0.1), std::cos(0.1);
+    c << 2, 0.1, 0.1, 0, std::sin(0.05), 0, std::cos(0.05);
+    auto build = [&](WindowProblem& w) {
+      for (Pose* x : {&a, &b, &c}) w.AddBlock(x->data(), 7, BlockManifold::kPose);
+      if (!deficient) {
+        PriorBlock pa;
+        pa.ambient_size = 7;
+        pa.tangent_size = 6;
+        pa.manifold = BlockManifold::kPose;
+        pa.x0 = a;
+        // Strong on rotation, weak (1e-4 of it) on position: ill-conditioned but full rank.
+        Eigen::VectorXd d(6);
+        d << 1e-2, 1e-2, 1e-2, 1e2, 1e2, 1e2;
+        w.AddFactor(std::make_unique<MarginalizationPriorFactor>(std::vector<PriorBlock>{pa},
+                                                                 Eigen::MatrixXd(d.asDiagonal()),
+                                                                 Eigen::VectorXd::Constant(6, 0.1)),
+                    nullptr, {a.data()}, "prior");
+      }
+      // Without a prior on a, its position and heading are free: marginalizing it leaves only
+      // part of (p_b, p_c) determined (rank < 6).
+      w.AddFactor(std::make_unique<DisplacementFactor>(Eigen::Vector3d(1.0, 0.1, 0.0),
+                                                       Eigen::Vector3d(-2.0, -2.0, -2.0)),
+                  nullptr, {a.data(), b.data()}, "displacement");
+      w.AddFactor(std::make_unique<DisplacementFactor>(Eigen::Vector3d(2.0, 0.0, 0.1),
+                                                       Eigen::Vector3d(-1.0, -1.0, -1.0)),
+                  nullptr, {a.data(), c.data()}, "displacement");
+    };
+    Eigen::MatrixXd info[2];
+    Eigen::VectorXd grad[2];
+    int rank[2];
+    for (int fast = 0; fast < 2; ++fast) {
+      WindowProblem w;
+      build(w);
+      MarginalizationOptions o;
+      o.cholesky_fast_path = fast == 1;
+      MarginalizationResult result;
+      ASSERT_TRUE(Marginalizer(o).Compute(w, {a.data()}, &result));
+      ASSERT_NE(result.prior, nullptr);
+      info[fast] = result.prior->J0().transpose() * result.prior->J0();
+      grad[fast] = result.prior->J0().transpose() * result.prior->r0();
+      rank[fast] = result.rank;
+      EXPECT_EQ(result.cholesky_square_root, fast == 1 && !deficient) << "deficient " << deficient;
+    }
+    EXPECT_EQ(rank[0], rank[1]) << "deficient " << deficient;
+    if (deficient) {
+      EXPECT_LT(rank[0], 6);
+      EXPECT_GT(rank[0], 0);
+    } else {
+      EXPECT_EQ(rank[0], 6);
+    }
+    EXPECT_LT((info[0] - info[1]).norm(), 1e-9 * info[0].norm()) << "deficient " << deficient;
+    EXPECT_LT((grad[0] - grad[1]).norm(), 1e-9 * (1.0 + grad[0].norm()));
+  }
+}
+
 TEST(Marginalization, RankRevealingDropsUnobservableDirections) {
   // Two scalar-pair nodes joined only by a relative factor: after removing x_a, nothing is known
   // about x_b's absolute value, so the prior must be empty (rank 0).

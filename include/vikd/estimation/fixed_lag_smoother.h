@@ -61,7 +61,8 @@ struct SmootherStats {
   int64_t gn_rejected_steps = 0;
   int64_t gn_analyses = 0;             // structure changes (ordering and symbolic analysis redone)
   int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
-  std::vector<std::string> events;     // human-readable warnings (divergence, resets)
+  int64_t marginalization_cholesky = 0;  // priors from the Cholesky fast path (Marginalizer)
+  std::vector<std::string> events;       // human-readable warnings (divergence, resets)
 };
 
 class FixedLagSmoother : public SmootherContext {

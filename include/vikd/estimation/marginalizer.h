@@ -26,6 +26,12 @@ struct MarginalizationOptions {
   double relative_eigenvalue_threshold = 1e-12;
   /// Absolute floor on kept eigenvalues (information units of the tangent coordinates).
   double absolute_eigenvalue_threshold = 1e-14;
+  /// Skip the eigendecomposition when a Cholesky factor of H* proves that it would keep every
+  /// direction (λ_min ≥ 1/‖L⁻¹‖²_F and λ_max ≤ the largest absolute row sum clear both
+  /// thresholds); the prior is then J0 = Lᵀ, the same Gaussian (J0ᵀJ0 = H*, J0ᵀr = b*) at about a
+  /// quarter of the cost. The windows here are full rank but ill-conditioned (λ_min/λ_max ≈ 1e-9),
+  /// well inside the 1e-12 threshold.
+  bool cholesky_fast_path = true;
   bool IsValid(std::string* why) const;
 };
 
@@ -35,6 +41,7 @@ struct MarginalizationResult {
   int rank = 0;
   int dimension = 0;
   std::vector<FactorId> removed_factors;  // factors that were linearized into the prior
+  bool cholesky_square_root = false;      // the fast path built J0 (no eigendecomposition)
 };
 
 class Marginalizer {
@@ -48,9 +55,12 @@ class Marginalizer {
 
   /// Compute, then removes the leaving blocks (and their factors) and adds the prior.
   bool MarginalizeAndReplace(WindowProblem& window, const std::vector<double*>& leaving,
-                             int* prior_rank = nullptr) const;
+                             int* prior_rank = nullptr, bool* cholesky_square_root = nullptr) const;
 
  private:
+  bool CholeskySquareRoot(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
+                          const std::vector<int>& active, int n_k, Eigen::MatrixXd* J0,
+                          Eigen::VectorXd* r) const;
   MarginalizationOptions options_;
 };
 
