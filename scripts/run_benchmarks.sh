@@ -4,7 +4,7 @@
 # peak memory from /usr/bin/time; FG-IK and FG-IKD also with the Ceres backend for the ratio.
 # Every run is repeated VIKD_BENCH_REPEATS times (default 3), interleaved, and the table shows
 # the run with the median real-time factor of each configuration (this machine is noisy).
-# Per-run metrics stay in $OUT.
+# Per-run metrics stay in $OUT; VIKD_BENCH_TABLE_ONLY=1 prints the table of the last runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${VIKD_BUILD_DIR:-build}
@@ -25,6 +25,7 @@ run() {  # name preset [config]
   /usr/bin/time -v "$BUILD_DIR"/apps/vikd_run "${args[@]}" >/dev/null 2>"$OUT/$name.time"
 }
 for r in $(seq 1 "$REPEATS"); do
+  [ "${VIKD_BENCH_TABLE_ONLY:-0}" = 1 ] && break
   run "fg_ik_20hz.$r" FG-IK
   run "fg_ik_40hz.$r" FG-IK data/config/fg_ik_40hz.yaml
   run "fg_ikd_20hz.$r" FG-IKD

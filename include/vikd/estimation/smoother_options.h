@@ -20,8 +20,9 @@ enum class SolverBackend {
 };
 
 struct SolverOptions {
-  /// kGaussNewton falls back to a Ceres solve for an update where it fails numerically
-  /// (counted in SmootherStats::gauss_newton_fallbacks).
+  /// kGaussNewton runs FG-IK and FG-IKD 2.2x faster than kCeres with the same estimates
+  /// (docs/RESULTS.md "Speed"). It falls back to a Ceres solve for an update where it fails
+  /// numerically (counted in SmootherStats::gauss_newton_fallbacks).
   SolverBackend backend = SolverBackend::kGaussNewton;
   /// kGaussNewton: AMD ordering of the window's blocks (cached) instead of time order.
   bool fill_reducing_ordering = true;
@@ -30,7 +31,9 @@ struct SolverOptions {
   double min_relative_decrease = 1e-3;
   /// kGaussNewton: sparse factorization of the window Hessian.
   GaussNewtonOptions::Factorization factorization = GaussNewtonOptions::Factorization::kSupernodal;
-  /// SPARSE_NORMAL_CHOLESKY (SuiteSparse) is the fastest on the banded window Hessian;
+  // The Ceres fields below apply to kCeres (and to the fallback). max_iterations, max_time_s
+  // and function_tolerance apply to both backends.
+  /// SPARSE_NORMAL_CHOLESKY is the fastest Ceres solver on the banded window Hessian;
   /// DENSE_SCHUR / ITERATIVE_SCHUR were 4-8x slower on this graph shape.
   ceres::LinearSolverType linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
   ceres::TrustRegionStrategyType trust_region = ceres::LEVENBERG_MARQUARDT;
@@ -57,7 +60,8 @@ struct SolverOptions {
   bool time_ordering = false;
   /// Ceres' column scaling of the Jacobian.
   bool jacobi_scaling = true;
-  /// Stop when one step decreases the cost by less than this fraction.
+  /// Stop when one step decreases the cost by less than this fraction. (Ceres also discards
+  /// that last step; the Gauss-Newton solver keeps it, docs/estimation.md.)
   double function_tolerance = 1e-6;
   bool IsValid(std::string* why) const;
   /// The kGaussNewton solver's options (iterations, tolerances, time budget shared).
