@@ -3,12 +3,33 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "vikd/core/error.h"
 #include "vikd/estimation/displacement_plugin.h"
 #include "vikd/io/yaml_utils.h"
 
 namespace vikd {
+namespace {
+
+// An optional key whose value is one of a fixed set of names.
+template <typename T>
+void ApplyChoice(const YamlMap& m, const std::string& path, const std::string& key,
+                 const std::vector<std::pair<std::string, T>>& choices, T* out) {
+  if (!m.Has(key)) return;
+  const std::string value = m.Required<std::string>(key);
+  std::string expected;
+  for (const auto& [name, v] : choices) {
+    if (name == value) {
+      *out = v;
+      return;
+    }
+    expected += (expected.empty() ? "'" : ", '") + name + "'";
+  }
+  throw InputError(path, m.Line(key), key, "expected one of " + expected + ", got '" + value + "'");
+}
+
+}  // namespace
 
 const std::vector<std::string>& KnownPresets() {
   static const std::vector<std::string> kPresets{"FG-IK",  "FG-IKD",  "FG-VIK", "FG-VIKD",
@@ -132,17 +153,11 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   LegOdometryOptions& lo = config->leg_odometry;
   lo.model_noise_mps = m.Optional<double>("leg_model_noise_mps", lo.model_noise_mps);
   lo.impact_noise_mps = m.Optional<double>("leg_impact_noise_mps", lo.impact_noise_mps);
-  if (m.Has("leg_velocity_source")) {
-    const std::string src = m.Required<std::string>("leg_velocity_source");
-    if (src == "joint_velocity") {
-      lo.source = LegOdometryOptions::VelocitySource::kJointVelocity;
-    } else if (src == "kinematic_difference") {
-      lo.source = LegOdometryOptions::VelocitySource::kKinematicDifference;
-    } else {
-      throw InputError(path, m.Line("leg_velocity_source"), "leg_velocity_source",
-                       "expected 'joint_velocity' or 'kinematic_difference', got '" + src + "'");
-    }
-  }
+  ApplyChoice<LegOdometryOptions::VelocitySource>(
+      m, path, "leg_velocity_source",
+      {{"joint_velocity", LegOdometryOptions::VelocitySource::kJointVelocity},
+       {"kinematic_difference", LegOdometryOptions::VelocitySource::kKinematicDifference}},
+      &lo.source);
   if (m.Has("sparse_library")) {
     const std::string lib = m.Required<std::string>("sparse_library");
     if (!ceres::StringToSparseLinearAlgebraLibraryType(lib, &s.solver.sparse_library)) {
@@ -150,28 +165,15 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                        "expected SUITE_SPARSE, EIGEN_SPARSE or CX_SPARSE, got '" + lib + "'");
     }
   }
-  if (m.Has("solver_backend")) {
-    const std::string b = m.Required<std::string>("solver_backend");
-    if (b == "gauss_newton") {
-      s.solver.backend = SolverBackend::kGaussNewton;
-    } else if (b == "ceres") {
-      s.solver.backend = SolverBackend::kCeres;
-    } else {
-      throw InputError(path, m.Line("solver_backend"), "solver_backend",
-                       "expected 'gauss_newton' or 'ceres', got '" + b + "'");
-    }
-  }
-  if (m.Has("factorization")) {
-    const std::string f = m.Required<std::string>("factorization");
-    if (f == "supernodal") {
-      s.solver.factorization = GaussNewtonOptions::Factorization::kSupernodal;
-    } else if (f == "simplicial") {
-      s.solver.factorization = GaussNewtonOptions::Factorization::kSimplicial;
-    } else {
-      throw InputError(path, m.Line("factorization"), "factorization",
-                       "expected 'supernodal' or 'simplicial', got '" + f + "'");
-    }
-  }
+  ApplyChoice<SolverBackend>(
+      m, path, "solver_backend",
+      {{"gauss_newton", SolverBackend::kGaussNewton}, {"ceres", SolverBackend::kCeres}},
+      &s.solver.backend);
+  ApplyChoice<GaussNewtonOptions::Factorization>(
+      m, path, "factorization",
+      {{"supernodal", GaussNewtonOptions::Factorization::kSupernodal},
+       {"simplicial", GaussNewtonOptions::Factorization::kSimplicial}},
+      &s.solver.factorization);
   s.solver.fill_reducing_ordering =
       m.Optional<bool>("fill_reducing_ordering", s.solver.fill_reducing_ordering);
   s.solver.min_relative_decrease =
@@ -180,17 +182,10 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   s.solver.jacobi_scaling = m.Optional<bool>("jacobi_scaling", s.solver.jacobi_scaling);
   s.solver.function_tolerance =
       m.Optional<double>("function_tolerance", s.solver.function_tolerance);
-  if (m.Has("init")) {
-    const std::string mode = m.Required<std::string>("init");
-    if (mode == "stationary") {
-      s.init.mode = InitOptions::Mode::kStationary;
-    } else if (mode == "groundtruth") {
-      s.init.mode = InitOptions::Mode::kGroundTruth;
-    } else {
-      throw InputError(path, m.Line("init"), "init",
-                       "expected 'stationary' or 'groundtruth', got '" + mode + "'");
-    }
-  }
+  ApplyChoice<InitOptions::Mode>(m, path, "init",
+                                 {{"stationary", InitOptions::Mode::kStationary},
+                                  {"groundtruth", InitOptions::Mode::kGroundTruth}},
+                                 &s.init.mode);
   // The model path is set later (command line), so only the options are validated here.
   std::string why;
   if (!config->smoother.IsValid(&why)) throw InputError(path, 0, "", why);
