@@ -86,6 +86,14 @@ void BM_SupernodalRefactor(benchmark::State& state) {
 }
 BENCHMARK(BM_SupernodalRefactor)->Arg(0)->Arg(20)->Unit(benchmark::kMillisecond);
 
+// The analysis the solver redoes when the window's structure changes (while the window fills).
+void BM_SupernodalAnalyze(benchmark::State& state) {
+  const Eigen::SparseMatrix<double> H = WindowHessian(static_cast<int>(state.range(0)));
+  SupernodalCholesky chol;
+  for (auto _ : state) chol.Analyze(H);
+}
+BENCHMARK(BM_SupernodalAnalyze)->Arg(0)->Arg(20)->Unit(benchmark::kMillisecond);
+
 void BM_SimplicialRefactor(benchmark::State& state) {
   const Eigen::SparseMatrix<double> H = WindowHessian(static_cast<int>(state.range(0)));
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>>

@@ -36,41 +36,38 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
     }
   }
 
-  // Lower-triangle pattern of A by column: column j holds {i > j : A(j, i) stored}.
-  std::vector<std::vector<int>> lower(n);
-  for (int k = 0; k < n; ++k) {
+  // Column structures of L strictly below the diagonal, flat (CSC): row k of L is the set of
+  // columns reached from A's entries of column k by walking up the elimination tree (CSparse's
+  // ereach); appending k to each of those columns, k ascending, leaves every column sorted.
+  // Two passes: counts, then fill.
+  std::vector<int> count(n, 0), mark(n, -1);
+  auto for_each_in_row = [&](int k, auto&& visit) {
+    mark[k] = k;
     for (int p = outer[k]; p < outer[k + 1]; ++p) {
-      if (inner[p] < k) lower[inner[p]].push_back(k);
-    }
-  }
-  // Column structures of L (strictly below the diagonal): A's column plus the children's
-  // structures without the child's own row.
-  std::vector<std::vector<int>> children(n);
-  for (int j = 0; j < n; ++j) {
-    if (parent[j] >= 0) children[parent[j]].push_back(j);
-  }
-  std::vector<std::vector<int>> col(n);
-  std::vector<int> mark(n, -1);
-  for (int j = 0; j < n; ++j) {
-    std::vector<int>& c = col[j];
-    mark[j] = j;
-    for (int i : lower[j]) {
-      if (mark[i] != j) mark[i] = j, c.push_back(i);
-    }
-    for (int ch : children[j]) {
-      for (int i : col[ch]) {
-        if (i != j && mark[i] != j) mark[i] = j, c.push_back(i);
+      for (int i = inner[p]; i < k && mark[i] != k; i = parent[i]) {
+        mark[i] = k;
+        visit(i);
       }
     }
-    std::sort(c.begin(), c.end());
+  };
+  for (int k = 0; k < n; ++k) for_each_in_row(k, [&](int i) { ++count[i]; });
+  std::vector<int64_t> col_begin(n + 1, 0);
+  for (int j = 0; j < n; ++j) col_begin[j + 1] = col_begin[j] + count[j];
+  std::vector<int> col_rows(static_cast<size_t>(col_begin[n]));
+  std::vector<int64_t> fill(col_begin.begin(), col_begin.end() - 1);
+  std::fill(mark.begin(), mark.end(), -1);
+  for (int k = 0; k < n; ++k) for_each_in_row(k, [&](int i) { col_rows[fill[i]++] = k; });
+  std::vector<int> num_children(n, 0);
+  for (int j = 0; j < n; ++j) {
+    if (parent[j] >= 0) ++num_children[parent[j]];
   }
 
   // Fundamental supernodes: j + 1 joins j's supernode when it is j's parent, j is its only
   // child and struct(L_j) = {j + 1} ∪ struct(L_{j+1}).
   std::vector<int> fundamental;
   for (int j = 0; j < n; ++j) {
-    const bool joins = j > 0 && parent[j - 1] == j && children[j].size() == 1 &&
-                       col[j - 1].size() == col[j].size() + 1;
+    const bool joins =
+        j > 0 && parent[j - 1] == j && num_children[j] == 1 && count[j - 1] == count[j] + 1;
     if (!joins) fundamental.push_back(j);
   }
   fundamental.push_back(n);
@@ -87,11 +84,11 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
       bool merge = false;
       if (par >= next_start && par < next_end) {
         int64_t zeros = 0, total = 0;
-        const int64_t below = static_cast<int64_t>(col[next_end - 1].size());
+        const int64_t below = count[next_end - 1];
         for (int j = cur_start; j < next_end; ++j) {
           const int64_t h = (next_end - j) + below;
           total += h;
-          zeros += h - (static_cast<int64_t>(col[j].size()) + 1);
+          zeros += h - (static_cast<int64_t>(count[j]) + 1);
         }
         const int w = next_end - cur_start;
         const double frac = static_cast<double>(zeros) / static_cast<double>(total);
@@ -118,7 +115,8 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
     for (int j = c0; j < c1; ++j) super_of_col_[j] = s;
     row_begin_[s] = static_cast<int64_t>(rows_.size());
     for (int j = c0; j < c1; ++j) rows_.push_back(j);
-    for (int i : col[c1 - 1]) rows_.push_back(i);
+    rows_.insert(rows_.end(), col_rows.begin() + col_begin[c1 - 1],
+                 col_rows.begin() + col_begin[c1]);
     const int64_t m = static_cast<int64_t>(rows_.size()) - row_begin_[s];
     panel_begin_[s + 1] = panel_begin_[s] + m * (c1 - c0);
   }
@@ -131,26 +129,20 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
     factor_nonzeros_ += w * m - w * (w - 1) / 2;
   }
 
-  // Scatter map: the stored entry A(i, k), i ≤ k, is L-panel entry (row k, column i).
-  std::vector<int> pos(n, -1);
+  // Scatter map: the stored entry A(i, k), i ≤ k, is L-panel entry (row k, column i); k's
+  // position in the supernode's sorted rows by binary search.
   scatter_.assign(static_cast<size_t>(A.nonZeros()), -1);
-  std::vector<std::vector<std::pair<int, int64_t>>> by_col(n);  // column i: (row k, entry p)
   for (int k = 0; k < n; ++k) {
     for (int p = outer[k]; p < outer[k + 1]; ++p) {
-      if (inner[p] <= k) by_col[inner[p]].push_back({k, p});
+      const int i = inner[p];
+      if (i > k) continue;
+      const int sn = super_of_col_[i];
+      const auto first = rows_.begin() + row_begin_[sn], last = rows_.begin() + row_begin_[sn + 1];
+      const auto it = std::lower_bound(first, last, k);
+      CHECK(it != last && *it == k) << "pattern entry outside the symbolic structure";
+      const int64_t m = row_begin_[sn + 1] - row_begin_[sn];
+      scatter_[p] = panel_begin_[sn] + static_cast<int64_t>(i - first_col_[sn]) * m + (it - first);
     }
-  }
-  for (int s = 0; s < ns; ++s) {
-    const int c0 = first_col_[s], c1 = first_col_[s + 1];
-    const int64_t m = row_begin_[s + 1] - row_begin_[s];
-    for (int64_t r = 0; r < m; ++r) pos[rows_[row_begin_[s] + r]] = static_cast<int>(r);
-    for (int i = c0; i < c1; ++i) {
-      for (const auto& [k, p] : by_col[i]) {
-        CHECK_GE(pos[k], 0) << "pattern entry outside the symbolic structure";
-        scatter_[p] = panel_begin_[s] + static_cast<int64_t>(i - c0) * m + pos[k];
-      }
-    }
-    for (int64_t r = 0; r < m; ++r) pos[rows_[row_begin_[s] + r]] = -1;
   }
   input_nonzeros_ = A.nonZeros();
   n_ = n;
