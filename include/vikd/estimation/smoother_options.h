@@ -50,6 +50,7 @@ struct SolverOptions {
   double initial_trust_region_radius = 1e16;
   /// Wall-clock budget per solve [s]; 0 = none. (kGaussNewton checks it between iterations.)
   double max_time_s = 0.0;
+  /// Ceres' threads (kCeres). The Gauss-Newton solver is single-threaded.
   int num_threads = 1;
   /// Sparse Cholesky backend for SPARSE_NORMAL_CHOLESKY. Eigen's simplicial LDLT was as fast
   /// as CHOLMOD on the FG-IK window and 1.6x faster on the FG-IKD window (skip factors widen
