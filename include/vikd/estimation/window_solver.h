@@ -6,11 +6,14 @@
 // never uses. On FG-IK that was two thirds of an update (docs/RESULTS.md). This solver linearizes
 // the window's factors itself (WindowProblem::Linearize: the same tangent-space Jacobians, FEJ
 // points and robust-loss corrections as Ceres), accumulates H = JᵀJ and g = Jᵀr directly into a
-// sparse matrix whose layout is fixed per structure, and solves H δ = −g with a sparse LDLᵀ. The
-// block ordering, the matrix layout and the symbolic analysis are cached and recomputed only
-// when the window's block structure changes. The structure is compared in window-relative
-// block indices, so in a fixed-lag window's steady state (one node in, one node out, the same
-// factors per node) it repeats exactly and only the numeric factorization runs.
+// sparse matrix whose layout is fixed per structure, and solves H δ = −g with a sparse Cholesky
+// (SupernodalCholesky, or Eigen's SimplicialLDLT). The unit ordering (AMD), the matrix layout and
+// the symbolic analysis are cached and recomputed only when the window's structure is not
+// contained in the cached one. The structure is compared in window-relative unit indices, so in
+// a fixed-lag window's steady state (one node in, one node out, the same factors per node) it
+// repeats and only the numeric factorization runs. Units: poses and IMU biases split into units
+// of 3 coordinates; factors drop the couplings of coordinates they declare unused
+// (TangentSparsity). docs/estimation.md "The window solver" has the details and measurements.
 //
 // The step is the Gauss-Newton step: Ceres' Levenberg-Marquardt step in the limit of an infinite
 // trust region (the smoother's Ceres setting uses radius 1e16, where the two agree to rounding,
