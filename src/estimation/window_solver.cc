@@ -8,7 +8,6 @@
 #include <chrono>
 #include <cmath>
 #include <iterator>
-#include <unordered_map>
 
 #include "vikd/core/pose_manifold.h"
 #include "vikd/estimation/supernodal_cholesky.h"
@@ -50,7 +49,7 @@ struct GaussNewtonWindowSolver::Impl {
     int size = 0;
   };
   struct UnitRef {
-    int pos = 0;     // elimination position of the unit
+    int pos = 0;     // elimination position of the unit (its base index until the layout is known)
     int column = 0;  // first column within the factor's Jacobian of its block
     int size = 0;
     int block = 0;  // index of the block within the factor
