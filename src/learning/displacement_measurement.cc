@@ -28,19 +28,23 @@ bool HeadingWellDefined(const double* q, double min_cos_pitch) {
 }
 
 bool DisplacementResidual(const double* pose_i, const double* pose_j, const Eigen::Vector3d& d_hat,
-                          const Eigen::Vector3d& log_sigma, double* residual,
-                          double* d_res_d_pose_i, double* d_res_d_pose_j, double min_cos_pitch) {
+                          const Eigen::Vector3d& log_sigma, const DisplacementResidualModel& model,
+                          double* residual, double* d_res_d_pose_i, double* d_res_d_pose_j) {
   for (int k = 0; k < 7; ++k) {
     if (!std::isfinite(pose_i[k]) || !std::isfinite(pose_j[k])) return false;
   }
-  if (!d_hat.allFinite() || !log_sigma.allFinite()) return false;
-  double yaw;
-  double d_yaw_d_q[4];
-  if (!HeadingOfQuaternion(pose_i + 3, &yaw, d_yaw_d_q, min_cos_pitch)) return false;
+  if (!d_hat.allFinite() || !log_sigma.allFinite() || !model.axis_weight.allFinite()) return false;
+  double yaw = model.fixed_yaw;
+  double d_yaw_d_q[4] = {0.0, 0.0, 0.0, 0.0};
+  if (!model.fixed_heading) {
+    if (!HeadingOfQuaternion(pose_i + 3, &yaw, d_yaw_d_q, model.min_cos_pitch)) return false;
+  } else if (!std::isfinite(yaw)) {
+    return false;
+  }
   const double c = std::cos(yaw), s = std::sin(yaw);
   const Eigen::Vector3d e(pose_j[0] - pose_i[0], pose_j[1] - pose_i[1], pose_j[2] - pose_i[2]);
   const Eigen::Vector3d u(c * e.x() + s * e.y(), -s * e.x() + c * e.y(), e.z());
-  const Eigen::Vector3d S = (-log_sigma).array().exp();
+  const Eigen::Vector3d S = (-log_sigma).array().exp().matrix().cwiseProduct(model.axis_weight);
   Eigen::Map<Eigen::Vector3d> r(residual);
   r = S.cwiseProduct(u - d_hat);
   if (!r.allFinite()) return false;
@@ -61,6 +65,15 @@ bool DisplacementResidual(const double* pose_i, const double* pose_j, const Eige
     J.rightCols<4>().setZero();
   }
   return true;
+}
+
+bool DisplacementResidual(const double* pose_i, const double* pose_j, const Eigen::Vector3d& d_hat,
+                          const Eigen::Vector3d& log_sigma, double* residual,
+                          double* d_res_d_pose_i, double* d_res_d_pose_j, double min_cos_pitch) {
+  DisplacementResidualModel model;
+  model.min_cos_pitch = min_cos_pitch;
+  return DisplacementResidual(pose_i, pose_j, d_hat, log_sigma, model, residual, d_res_d_pose_i,
+                              d_res_d_pose_j);
 }
 
 }  // namespace vikd

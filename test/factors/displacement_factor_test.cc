@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <random>
 
@@ -251,6 +252,78 @@ TEST(DisplacementFactor, PitchGuardAndNonFiniteInputReturnFalse) {
   Pose zero_q = xj;
   zero_q.tail<4>().setZero();
   EXPECT_FALSE(Evaluate(factor, zero_q, xj, &r));
+}
+
+}  // namespace
+}  // namespace vikd
+
+namespace vikd {
+namespace {
+
+// Residual models: fixed heading and dropped axes. Central differences in the ambient coordinates
+// at random states; with a fixed heading pose_i's quaternion columns are exactly zero, and a
+// dropped axis has an exactly zero residual and Jacobian row.
+TEST(DisplacementFactorModels, FixedHeadingAndAxisWeightJacobians) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Pose xi = RandomPose(rng, 0.6), xj = RandomPose(rng, 0.6);
+    DisplacementMeasurement m;
+    m.d = Eigen::Vector3d(u(rng), u(rng), 0.1 * u(rng));
+    m.log_sigma = Eigen::Vector3d(-2.0, -2.5, -3.0);
+    DisplacementResidualModel model;
+    model.fixed_heading = trial % 2 == 0;
+    model.fixed_yaw = M_PI * u(rng);
+    model.axis_weight = trial % 4 < 2 ? Eigen::Vector3d(1, 0, 1) : Eigen::Vector3d(1, 1, 1);
+    const DisplacementFactor factor(m, model);
+    Eigen::Vector3d r;
+    Eigen::Matrix<double, 3, 7, Eigen::RowMajor> Ji, Jj;
+    ASSERT_TRUE(Evaluate(factor, xi, xj, &r, &Ji, &Jj));
+    for (int k = 0; k < 7; ++k) {
+      const double h = 1e-6;
+      for (int b = 0; b < 2; ++b) {
+        Pose p = b == 0 ? xi : xj, q = p;
+        p[k] += h;
+        q[k] -= h;
+        Eigen::Vector3d rp, rm;
+        ASSERT_TRUE(b == 0 ? Evaluate(factor, p, xj, &rp) : Evaluate(factor, xi, p, &rp));
+        ASSERT_TRUE(b == 0 ? Evaluate(factor, q, xj, &rm) : Evaluate(factor, xi, q, &rm));
+        const Eigen::Vector3d J = b == 0 ? Ji.col(k) : Jj.col(k);
+        EXPECT_LT((J - (rp - rm) / (2 * h)).norm(), 1e-5 * (1 + J.norm())) << trial << " " << k;
+      }
+    }
+    if (model.fixed_heading) {
+      EXPECT_TRUE(Ji.rightCols<4>().isZero(0.0));
+      EXPECT_EQ(factor.UsedTangentMask(0), kPosePositionMask);
+      // The residual is the heading-frame error in Rz(fixed_yaw).
+      const Eigen::Vector3d e = (xj - xi).head<3>();
+      const Eigen::Vector3d expected =
+          model.axis_weight.cwiseProduct((so3::Rz(model.fixed_yaw).transpose() * e - m.d)
+                                             .cwiseProduct((-m.log_sigma).array().exp().matrix()));
+      EXPECT_LT((r - expected).norm(), 1e-12);
+    } else {
+      EXPECT_FALSE(Ji.rightCols<4>().isZero(0.0));
+      EXPECT_EQ(factor.UsedTangentMask(0), AllTangentCoordinates(6));
+    }
+    if (model.axis_weight.y() == 0.0) {
+      EXPECT_EQ(r.y(), 0.0);
+      EXPECT_TRUE(Ji.row(1).isZero(0.0));
+      EXPECT_TRUE(Jj.row(1).isZero(0.0));
+    }
+  }
+}
+
+// A non-finite fixed yaw is a numerical failure, not a NaN residual.
+TEST(DisplacementFactorModels, NonFiniteFixedYawReturnsFalse) {
+  DisplacementMeasurement m;
+  m.log_sigma = Eigen::Vector3d(-2, -2, -2);
+  DisplacementResidualModel model;
+  model.fixed_heading = true;
+  model.fixed_yaw = std::numeric_limits<double>::quiet_NaN();
+  const DisplacementFactor factor(m, model);
+  const Pose x = MakePose(Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity());
+  Eigen::Vector3d r;
+  EXPECT_FALSE(Evaluate(factor, x, x, &r));
 }
 
 }  // namespace

@@ -16,6 +16,10 @@
 // homogeneous rotation-matrix entries a = w²+x²−y²−z², b = 2(xy+wz), ψ = atan2(b, a), so
 // dψ/dq = (a·db/dq − b·da/dq)/(a²+b²). pose_j's quaternion does not enter (zero columns).
 //
+// Residual models (DisplacementResidualModel, docs/learning.md §10): the heading frame can be
+// fixed at the yaw the network input was aligned with (then d r/d q_i = 0 and the factor touches
+// positions only), and axes can be dropped (weight 0: zero residual and Jacobian rows).
+//
 // Pitch guard: when cos(pitch_i) < min_cos_pitch (default 1e-6) the heading is undefined and
 // Evaluate returns false (numerical failure; Ceres rejects the step). Non-finite input also
 // returns false. Callers should not add the factor for nodes where HeadingWellDefined() fails.
@@ -37,13 +41,15 @@ class DisplacementFactor : public ceres::SizedCostFunction<3, 7, 7>, public Tang
                      double min_cos_pitch = kDefaultMinHeadingCosPitch);
   explicit DisplacementFactor(const DisplacementMeasurement& measurement,
                               double min_cos_pitch = kDefaultMinHeadingCosPitch);
+  DisplacementFactor(const DisplacementMeasurement& measurement,
+                     const DisplacementResidualModel& model);
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
-  /// pose_j enters through its position only.
+  /// pose_j enters through its position only; pose_i too when the heading is fixed.
   uint32_t UsedTangentMask(int block) const override {
-    return block == 1 ? kPosePositionMask : AllTangentCoordinates(6);
+    return block == 1 || model_.fixed_heading ? kPosePositionMask : AllTangentCoordinates(6);
   }
 
   const Eigen::Vector3d& d_hat() const { return d_hat_; }
@@ -52,7 +58,7 @@ class DisplacementFactor : public ceres::SizedCostFunction<3, 7, 7>, public Tang
  private:
   Eigen::Vector3d d_hat_;
   Eigen::Vector3d log_sigma_;
-  double min_cos_pitch_;
+  DisplacementResidualModel model_;
 };
 
 }  // namespace vikd

@@ -61,9 +61,28 @@ bool HeadingOfQuaternion(const double* q, double* yaw, double* d_yaw_d_q = nullp
 /// Whether the heading of q (stored order) is defined under the pitch guard.
 bool HeadingWellDefined(const double* q, double min_cos_pitch = kDefaultMinHeadingCosPitch);
 
-/// Whitened residual r[3] (see the file comment) and, when not null, its Jacobians w.r.t. the
-/// stored coordinates of pose_i and pose_j (3 × 7, row-major). Returns false on non-finite
-/// input or when the pitch guard trips.
+/// Which parts of the displacement a residual uses (docs/learning.md §10, "Residual models").
+struct DisplacementResidualModel {
+  /// false: the heading frame is H(q_i), live (the paper's factor; it pulls on node i's yaw).
+  /// true: the frame is Rz(fixed_yaw), the heading the network input was aligned with when the
+  /// measurement was made, so d r/d q_i = 0 and the factor constrains positions only.
+  bool fixed_heading = false;
+  double fixed_yaw = 0.0;  // [rad]
+  /// Per-axis weight of the whitened residual (x, y, z of the heading frame): 1 keeps an axis,
+  /// 0 removes it (its residual and Jacobian rows are then exactly zero).
+  Eigen::Vector3d axis_weight = Eigen::Vector3d::Ones();
+  double min_cos_pitch = kDefaultMinHeadingCosPitch;
+};
+
+/// Whitened residual r[3] = W·S·(H(ψ)ᵀ (p_j − p_i) − d̂) under `model` (W = diag(axis_weight))
+/// and, when not null, its Jacobians w.r.t. the stored coordinates of pose_i and pose_j (3 × 7,
+/// row-major). Returns false on non-finite input or when the pitch guard trips (live heading).
+bool DisplacementResidual(const double* pose_i, const double* pose_j, const Eigen::Vector3d& d_hat,
+                          const Eigen::Vector3d& log_sigma, const DisplacementResidualModel& model,
+                          double* residual, double* d_res_d_pose_i = nullptr,
+                          double* d_res_d_pose_j = nullptr);
+
+/// The paper's residual (live heading, all axes); see the file comment.
 bool DisplacementResidual(const double* pose_i, const double* pose_j, const Eigen::Vector3d& d_hat,
                           const Eigen::Vector3d& log_sigma, double* residual,
                           double* d_res_d_pose_i = nullptr, double* d_res_d_pose_j = nullptr,
