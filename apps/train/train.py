@@ -73,6 +73,8 @@ def parse_args(argv):
     ap.add_argument("--max_minutes", type=float, default=0.0,
                     help="stop after the epoch that exceeds this wall time (0: no limit)")
     ap.add_argument("--no_export", action="store_true", help="do not write the ONNX model")
+    ap.add_argument("--no_sigma_calibration", action="store_true",
+                    help="do not fit the per-axis sigma_scale on the validation windows")
     ap.add_argument("--quiet", action="store_true", help="no progress lines within an epoch")
     return ap.parse_args(argv)
 
@@ -106,11 +108,22 @@ def rmse(e):
     return np.sqrt(np.mean(e ** 2, axis=0)) if len(e) else np.full(3, np.nan)
 
 
-def metrics(d, d_hat, u, train_mean, delta, clamp):
+def sigma_calibration(d, d_hat, u, clamp):
+    """Per-axis scale s with P(|e| <= s*sigma) = 68.27 % on these windows (docs/learning.md §7).
+
+    sigma = exp(clamp(u)) as at inference; the C++ side applies log(s) before its clamp, which
+    is the same wherever the clamp is not active."""
+    z = np.abs(d - d_hat) * np.exp(-np.clip(u, clamp[0], clamp[1]))
+    return np.quantile(z, 0.6827, axis=0)
+
+
+def metrics(d, d_hat, u, train_mean, delta, clamp, sigma_scale=None):
     """Displacement error statistics of one split (no augmentation)."""
     if len(d) == 0:
         return {"windows": 0}
     e = d - d_hat
+    if sigma_scale is not None:
+        u = u + np.log(np.asarray(sigma_scale))
     u_c = np.clip(u, clamp[0], clamp[1])
     z = e * np.exp(-u_c)
     hub = np.where(np.abs(z) < delta, 0.5 * z * z, delta * np.abs(z) - 0.5 * delta ** 2)
@@ -241,9 +254,17 @@ def main(argv=None):
     model.load_state_dict(best["state"])
     clamp = export.LOG_SIGMA_CLAMP
     evaluation = {}
+    predictions = {name: predict(model, w) for name, w in (("val", val_w), ("test", test_w))}
+    sigma_scale = np.ones(3)
+    if not args.no_sigma_calibration and len(val_w):
+        sigma_scale = sigma_calibration(val_w.targets(), *predictions["val"], clamp)
+        log("sigma calibration on validation: scale x %.3f y %.3f z %.3f" % tuple(sigma_scale))
     for name, w in (("val", val_w), ("test", test_w)):
-        d_hat, u = predict(model, w)
-        evaluation[name] = metrics(w.targets(), d_hat, u, train_mean, args.huber_delta, clamp)
+        d_hat, u = predictions[name]
+        evaluation[name] = metrics(w.targets(), d_hat, u, train_mean, args.huber_delta, clamp,
+                                   sigma_scale)
+        evaluation[name]["within_1sigma_uncalibrated"] = metrics(
+            w.targets(), d_hat, u, train_mean, args.huber_delta, clamp).get("within_1sigma")
     duration = time.time() - t_start
     record = {
         "training": {
@@ -266,6 +287,7 @@ def main(argv=None):
             "train_mean_displacement_m": [float(v) for v in train_mean],
         },
         "metrics": evaluation,
+        "sigma_scale": [float(v) for v in sigma_scale],
     }
     torch.save({"state_dict": model.state_dict(), "width": args.width, "blocks": model.blocks,
                 "samples": args.samples, "window_s": args.window_s, "record": record},

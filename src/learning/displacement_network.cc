@@ -137,6 +137,24 @@ DisplacementModelInfo ReadDisplacementModelYaml(const std::string& path) {
   }
   info.log_sigma_min = range[0];
   info.log_sigma_max = range[1];
+  if (const YAML::Node scale = root["sigma_scale"]; scale) {
+    const auto v = As<std::vector<double>>(scale, path, "sigma_scale", "[sx, sy, sz]");
+    if (v.size() != 3 ||
+        !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x) && x > 0.0; })) {
+      throw InputError(path, LineOf(scale), "sigma_scale",
+                       "expected [sx, sy, sz], three finite values > 0");
+    }
+    info.sigma_scale = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  if (const YAML::Node tau = root["error_correlation_s"]; tau) {
+    const auto v = As<std::vector<double>>(tau, path, "error_correlation_s", "[x, y, z]");
+    if (v.size() != 3 ||
+        !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x) && x >= 0.0; })) {
+      throw InputError(path, LineOf(tau), "error_correlation_s",
+                       "expected [x, y, z], three finite values >= 0 (seconds)");
+    }
+    info.error_correlation_s = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
   if (const YAML::Node arch = root["architecture"]; arch && arch.IsMap()) {
     if (arch["width"]) info.width = As<int>(arch["width"], path, "architecture.width", "an int");
     if (arch["parameters"]) {
@@ -286,7 +304,8 @@ bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement
   for (int k = 0; k < 3; ++k) {
     out->d[k] = d[k];
     out->raw_log_sigma[k] = u[k];
-    out->log_sigma[k] = std::clamp<double>(u[k], impl_->log_sigma_min, impl_->log_sigma_max);
+    out->log_sigma[k] = std::clamp<double>(u[k] + std::log(impl_->info.sigma_scale[k]),
+                                           impl_->log_sigma_min, impl_->log_sigma_max);
   }
   return true;
 }

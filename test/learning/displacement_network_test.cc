@@ -169,6 +169,34 @@ TEST(DisplacementNetwork, ClampsLogSigmaToTheOptionRange) {
   EXPECT_NE(why.find("200"), std::string::npos);
 }
 
+// sigma_scale (post-training calibration) multiplies σ before the clamp: û' = û + log s.
+TEST(DisplacementNetwork, SigmaScaleCalibratesTheOutput) {
+  const std::string dir = testing::TempDir("sigma_scale");
+  fs::copy_file(Fixture("tiny.onnx"), dir + "/tiny.onnx");
+  std::string text = ReadText(Fixture("tiny.yaml"));
+  text += "\nsigma_scale: [2.0, 0.5, 1.0]\nerror_correlation_s: [4.0, 3.0, 0.5]\n";
+  WriteText(dir + "/tiny.yaml", text);
+  DisplacementNetwork scaled(Options(dir + "/tiny.onnx"));
+  DisplacementNetwork plain(Options(Fixture("tiny.onnx")));
+  EXPECT_EQ(scaled.info().sigma_scale, Eigen::Vector3d(2.0, 0.5, 1.0));
+  EXPECT_EQ(scaled.info().error_correlation_s, Eigen::Vector3d(4.0, 3.0, 0.5));
+  EXPECT_EQ(plain.info().sigma_scale, Eigen::Vector3d::Ones());
+  const auto input = ReadFloats(Fixture("inputs.bin"));
+  ImuWindow w;
+  w.samples = 400;
+  w.data.assign(input.begin(), input.begin() + 2400);
+  DisplacementMeasurement a, b;
+  ASSERT_TRUE(scaled.Infer(w, &a));
+  ASSERT_TRUE(plain.Infer(w, &b));
+  const Eigen::Vector3d s(2.0, 0.5, 1.0);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(a.d[k], b.d[k]);
+    EXPECT_EQ(a.raw_log_sigma[k], b.raw_log_sigma[k]);
+    EXPECT_NEAR(a.log_sigma[k], std::clamp(b.raw_log_sigma[k] + std::log(s[k]), -6.0, 1.0), 1e-12);
+  }
+  fs::remove_all(dir);
+}
+
 TEST(DisplacementNetwork, WindowOptionsFollowTheModel) {
   DisplacementNetwork net(Options(Fixture("tiny.onnx")));
   const ImuWindowOptions w = net.WindowOptions();
@@ -244,6 +272,11 @@ TEST(DisplacementNetwork, ModelYamlMismatch) {
       {"format: vikd-displacement-model", "format: something-else", {"format"}},
       {"window_s: 1.0", "window_s: [1, 2]", {"window_s"}},
       {"samples: 400", "samples: [400", {"bad.yaml"}},  // not valid YAML
+      {"samples: 400", "samples: 400\nsigma_scale: [1.0, 0.0, 2.0]", {"sigma_scale"}},
+      {"samples: 400", "samples: 400\nsigma_scale: [1.0, 2.0]", {"sigma_scale"}},
+      {"samples: 400",
+       "samples: 400\nerror_correlation_s: [1.0, -1.0, 2.0]",
+       {"error_correlation_s"}},
   };
   for (const Case& c : cases) {
     const size_t at = good.find(c.from);

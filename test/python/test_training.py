@@ -87,6 +87,23 @@ class LossTest(unittest.TestCase):
                                places=6)
 
 
+class SigmaCalibrationTest(unittest.TestCase):
+    def test_scale_restores_68_percent_within_one_sigma(self):
+        rng = np.random.default_rng(3)
+        n = 20000
+        u = np.log(np.full((n, 3), 0.1)) + rng.uniform(-0.5, 0.5, (n, 3))
+        true_scale = np.array([2.0, 1.0, 0.5])
+        e = rng.standard_normal((n, 3)) * np.exp(u) * true_scale
+        d_hat = rng.standard_normal((n, 3))
+        s = train.sigma_calibration(d_hat + e, d_hat, u, (-6.0, 1.0))
+        np.testing.assert_allclose(s, true_scale, rtol=0.03)
+        m = train.metrics(d_hat + e, d_hat, u, np.zeros(3), 1.35, (-6.0, 1.0), s)
+        for k in "xyz":
+            self.assertAlmostEqual(m["within_1sigma"][k], 0.6827, delta=0.01)
+        raw = train.metrics(d_hat + e, d_hat, u, np.zeros(3), 1.35, (-6.0, 1.0))
+        self.assertLess(raw["within_1sigma"]["x"], 0.45)  # overconfident before calibration
+
+
 class RotationTest(unittest.TestCase):
     def test_slerp_matches_axis_angle(self):
         q0 = synthetic.matrix_to_quat(dataset.rot_z(0.2))

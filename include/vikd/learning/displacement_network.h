@@ -36,8 +36,15 @@ struct DisplacementModelInfo {
   std::vector<std::string> channels;  // must be wx, wy, wz, ax, ay, az
   double log_sigma_min = -6.0;        // log_sigma_clamp[0]
   double log_sigma_max = 1.0;         // log_sigma_clamp[1]
-  int width = 0;                      // architecture.width (0 if absent)
-  int64_t parameters = 0;             // architecture.parameters (0 if absent)
+  /// Post-training σ calibration per axis (optional `sigma_scale: [sx, sy, sz]`, default 1):
+  /// σ = s·exp(û) before clamping, fitted on validation windows (docs/learning.md §7).
+  Eigen::Vector3d sigma_scale = Eigen::Vector3d::Ones();
+  /// Integrated correlation time of the network's errors per axis on validation sequences
+  /// (optional `error_correlation_s: [x, y, z]` [s], written by
+  /// scripts/displacement_diagnosis.py; 0 = unknown). Sets the overlap inflation of the factors.
+  Eigen::Vector3d error_correlation_s = Eigen::Vector3d::Zero();
+  int width = 0;           // architecture.width (0 if absent)
+  int64_t parameters = 0;  // architecture.parameters (0 if absent)
 };
 
 struct DisplacementNetworkOptions {
