@@ -66,6 +66,13 @@ bool InitOptions::IsValid(std::string* why) const {
                    accel_bias_sigma, gyro_bias_sigma, leg_bias_sigma}) {
     if (!(s > 0) || !std::isfinite(s)) return Fail(why, "init sigmas must be finite and > 0");
   }
+  if (!(stationary_gyro_bias_sigma_factor >= 0) ||
+      !std::isfinite(stationary_gyro_bias_sigma_factor)) {
+    return Fail(why, "init.stationary_gyro_bias_sigma_factor must be finite and >= 0");
+  }
+  if (!(stationary_gyro_bias_sigma_min > 0) || !std::isfinite(stationary_gyro_bias_sigma_min)) {
+    return Fail(why, "init.stationary_gyro_bias_sigma_min must be finite and > 0");
+  }
   return true;
 }
 
@@ -93,6 +100,7 @@ bool SmootherOptions::IsValid(std::string* why) const {
 FixedLagSmoother::FixedLagSmoother(const SmootherOptions& options, const ImuNoiseParams& imu_params)
     : options_(options),
       imu_params_(imu_params),
+      first_gyro_bias_sigma_(Eigen::Vector3d::Constant(options.init.gyro_bias_sigma)),
       problem_(std::make_unique<WindowProblem>(options.window)),
       marginalizer_(options.marginalization),
       gauss_newton_(options.solver.ToGaussNewton()),
@@ -144,7 +152,7 @@ void FixedLagSmoother::AddFirstNodePrior(Node& node) {
   J0.block<3, 3>(3, 3) = R.transpose() * w_info.asDiagonal() * R;
   J0.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() / io.velocity_sigma_mps;
   J0.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() / io.accel_bias_sigma;
-  J0.block<3, 3>(12, 12) = Eigen::Matrix3d::Identity() / io.gyro_bias_sigma;
+  J0.block<3, 3>(12, 12) = first_gyro_bias_sigma_.cwiseInverse().asDiagonal();
   if (options_.use_leg_odometry) {
     J0.block<3, 3>(15, 15) = Eigen::Matrix3d::Identity() / io.leg_bias_sigma;
   }
@@ -180,7 +188,9 @@ void FixedLagSmoother::TryStationaryInit(const ImuSample& sample) {
   double var = 0;
   for (const ImuSample& s : imu_) var += std::pow(s.accel.norm() - a_mean.norm(), 2);
   const double accel_std = std::sqrt(var / static_cast<double>(imu_.size()));
-  if (accel_std > options_.init.max_accel_std || w_mean.norm() > options_.init.max_gyro_mean) {
+  const bool stationary =
+      accel_std <= options_.init.max_accel_std && w_mean.norm() <= options_.init.max_gyro_mean;
+  if (!stationary) {
     std::ostringstream os;
     os << "stationary initialization: the IMU does not look stationary over the first "
        << options_.init.stationary_window_s << " s (specific-force std " << accel_std
@@ -196,7 +206,19 @@ void FixedLagSmoother::TryStationaryInit(const ImuSample& sample) {
   s.t_ns = sample.t_ns;
   s.q_W_I = Eigen::Quaterniond(R);
   s.b_g = w_mean;
+  Eigen::Vector3d sigma = Eigen::Vector3d::Constant(options_.init.gyro_bias_sigma);
+  if (stationary && options_.init.stationary_gyro_bias_sigma_factor > 0) {
+    Eigen::Vector3d w_var = Eigen::Vector3d::Zero();
+    for (const ImuSample& x : imu_) w_var += (x.gyro - w_mean).cwiseAbs2();
+    const double n = static_cast<double>(imu_.size());
+    const Eigen::Vector3d std_of_mean = (w_var / std::max(n - 1, 1.0) / n).cwiseSqrt();
+    sigma = (options_.init.stationary_gyro_bias_sigma_factor * std_of_mean)
+                .cwiseMax(options_.init.stationary_gyro_bias_sigma_min)
+                .cwiseMin(options_.init.gyro_bias_sigma);
+  }
+  first_gyro_bias_sigma_ = sigma;
   InitializeFromState(s);
+  first_gyro_bias_sigma_ = Eigen::Vector3d::Constant(options_.init.gyro_bias_sigma);
 }
 
 void FixedLagSmoother::AddImu(const ImuSample& sample) {

@@ -136,6 +136,8 @@ class FixedLagSmoother : public SmootherContext {
 
   SmootherOptions options_;
   ImuNoiseParams imu_params_;
+  /// Gyro bias σ of the next first-node prior: tight only right after a stationary start.
+  Eigen::Vector3d first_gyro_bias_sigma_;
   std::unique_ptr<WindowProblem> problem_;
   Marginalizer marginalizer_;
   GaussNewtonWindowSolver gauss_newton_;

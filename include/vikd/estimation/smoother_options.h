@@ -86,7 +86,13 @@ struct InitOptions {
   double tilt_sigma_rad = 0.02;
   double velocity_sigma_mps = 0.05;
   double accel_bias_sigma = 0.2;  // m/s²
-  double gyro_bias_sigma = 0.01;  // rad/s (around the stationary mean when kStationary)
+  double gyro_bias_sigma = 0.01;  // rad/s (restarts, ground-truth init, non-stationary start)
+  /// After a stationary start the gyro bias prior is the measured uncertainty of the mean rate:
+  /// σ_axis = max(stationary_gyro_bias_sigma_min, factor · std_axis / √N) over the N samples
+  /// averaged (docs/estimation.md "Initialization"). With the loose gyro_bias_sigma instead, the
+  /// z bias is free to absorb small inconsistencies and the heading drifts. 0 disables.
+  double stationary_gyro_bias_sigma_factor = 2.0;
+  double stationary_gyro_bias_sigma_min = 1e-4;  // rad/s
   /// The leg velocity bias is unobservable along directions the body does not rotate in (z
   /// on flat ground: v and b_v can shift together), so a loose prior lets z drift; see
   /// docs/estimation.md "Leg velocity bias".
