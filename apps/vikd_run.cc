@@ -259,12 +259,22 @@ int main(int argc, char** argv) {
                     ? static_cast<double>(result.leg_stats.leg_samples_rejected) /
                           result.leg_stats.leg_samples_evaluated
                     : 0.0)
-         << ",\n  \"events\": [";
+         << ",\n  \"plugins\": {";
+      for (size_t i = 0; i < result.plugin_counters.size(); ++i) {
+        js << (i ? ", " : "") << JsonString(result.plugin_counters[i].first) << ": "
+           << Num(result.plugin_counters[i].second);
+      }
+      js << "},\n  \"events\": [";
       for (size_t i = 0; i < result.stats.events.size(); ++i) {
         js << (i ? ", " : "") << JsonString(result.stats.events[i]);
       }
       js << "]\n}\n";
       WriteFile(out / "metrics.json", js.str());
+      vikd::WriteNavStatesCsv(result.final_I, (out / "states.csv").string());
+      if (!result.displacement_records.empty()) {
+        vikd::WriteDisplacementRecordsCsv(result.displacement_records,
+                                          (out / "displacements.csv").string());
+      }
       std::cerr << "[" << seq_name << "] " << name << ": APE rmse "
                 << (cell.has_metrics ? Num(cell.ape.rmse, 4, "n/a") : "n/a") << " m, RPE rmse "
                 << (cell.has_metrics ? Num(cell.rpe.rmse, 4, "n/a") : "n/a") << " m, "

@@ -5,11 +5,47 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
+#include "vikd/core/chi_square.h"
 #include "vikd/factors/displacement_factor.h"
 
 namespace vikd {
+namespace {
+
+double YawOf(const Eigen::Quaterniond& q) {
+  const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
+  return std::atan2(R(1, 0), R(0, 0));
+}
+
+Eigen::Vector3d InHeadingFrame(double yaw, const Eigen::Vector3d& v) {
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  return Eigen::Vector3d(c * v.x() + s * v.y(), -s * v.x() + c * v.y(), v.z());
+}
+
+}  // namespace
+
+bool DisplacementOracleOptions::IsValid(std::string* why) const {
+  if (!white_sigma_m.allFinite() || !correlated_sigma_m.allFinite() ||
+      (white_sigma_m.array() < 0).any() || (correlated_sigma_m.array() < 0).any()) {
+    if (why) *why = "oracle noise sigmas must be finite and >= 0";
+    return false;
+  }
+  if (!(correlation_s > 0 && std::isfinite(correlation_s))) {
+    if (why) *why = "oracle correlation_s must be finite and > 0";
+    return false;
+  }
+  if (!(sigma_m >= 0 && std::isfinite(sigma_m))) {
+    if (why) *why = "oracle sigma_m must be finite and >= 0";
+    return false;
+  }
+  if (!bias_m.allFinite()) {
+    if (why) *why = "oracle bias must be finite";
+    return false;
+  }
+  return true;
+}
 
 bool DisplacementPluginOptions::IsValid(std::string* why) const {
   if (!(rate_hz > 0)) {
@@ -20,18 +56,53 @@ bool DisplacementPluginOptions::IsValid(std::string* why) const {
     if (why) *why = "displacement overlap_inflation must be >= 0";
     return false;
   }
+  if (!overlap_inflation_xyz.allFinite() || (overlap_inflation_xyz.array() < 0).any()) {
+    if (why) *why = "displacement overlap_inflation_xyz must be finite and >= 0";
+    return false;
+  }
+  if (!(correlation_inflation_factor > 0 && std::isfinite(correlation_inflation_factor))) {
+    if (why) *why = "displacement correlation_inflation_factor must be finite and > 0";
+    return false;
+  }
   if (!(huber_threshold >= 0)) {
     if (why) *why = "displacement huber_threshold must be >= 0";
     return false;
   }
-  return true;
+  if (!((axis_weight.array() == 0.0) || (axis_weight.array() == 1.0)).all() ||
+      axis_weight.sum() == 0.0) {
+    if (why) *why = "displacement axis weights must be 0 or 1, at least one 1";
+    return false;
+  }
+  if (!(gate_probability >= 0 && gate_probability < 1)) {
+    if (why) *why = "displacement gate_probability must be in [0, 1)";
+    return false;
+  }
+  if (!(gate_prediction_sigma_m >= 0 && std::isfinite(gate_prediction_sigma_m))) {
+    if (why) *why = "displacement gate_prediction_sigma_m must be finite and >= 0";
+    return false;
+  }
+  return oracle.IsValid(why);
 }
 
 DisplacementPlugin::DisplacementPlugin(std::unique_ptr<DisplacementNetwork> network,
                                        const DisplacementPluginOptions& options)
-    : network_(std::move(network)), options_(options), buffer_(network_->WindowOptions()) {
+    : network_(std::move(network)),
+      options_(options),
+      buffer_(network_->WindowOptions()),
+      rng_(options.oracle.seed) {
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
+  inflation_ = OverlapInflation(options_, network_->info(), buffer_.options().window_s);
+}
+
+Eigen::Vector3d OverlapInflation(const DisplacementPluginOptions& o,
+                                 const DisplacementModelInfo& model, double window_s) {
+  if ((o.overlap_inflation_xyz.array() > 0).all()) return o.overlap_inflation_xyz;
+  if (o.overlap_inflation > 0) return Eigen::Vector3d::Constant(o.overlap_inflation);
+  if ((model.error_correlation_s.array() > 0).all()) {
+    return (model.error_correlation_s * (o.rate_hz * o.correlation_inflation_factor)).cwiseMax(1.0);
+  }
+  return Eigen::Vector3d::Constant(std::max(1.0, window_s * o.rate_hz));
 }
 
 void DisplacementPlugin::OnImu(const ImuSample& sample) {
@@ -41,69 +112,161 @@ void DisplacementPlugin::OnImu(const ImuSample& sample) {
 
 void DisplacementPlugin::OnReset() { have_last_ = false; }
 
-void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
-  const Timestamp t_j = node.t_ns;
-  const Timestamp period = FromSeconds(1.0 / options_.rate_hz);
-  if (have_last_ && t_j - last_factor_t_ < period - period / 10) return;
-  const Timestamp window = FromSeconds(buffer_.options().window_s);
-  // The start node: the one nearest t_j − window, within a quarter of a node period of it.
+// The start node: the one nearest t_j − window, within 20 ms of it.
+Node* DisplacementPlugin::FindStartNode(const Node& node, SmootherContext& context) const {
+  const Timestamp t_target = node.t_ns - FromSeconds(buffer_.options().window_s);
   NodeWindow& nodes = context.nodes();
   Node* start = nullptr;
   Timestamp best = std::numeric_limits<Timestamp>::max();
   for (int i = 0; i < nodes.size(); ++i) {
-    const Timestamp d = std::llabs(nodes.at(i).t_ns - (t_j - window));
+    const Timestamp d = std::llabs(nodes.at(i).t_ns - t_target);
     if (d < best) {
       best = d;
       start = &nodes.at(i);
     }
   }
-  if (start == nullptr || start == &node || best > FromSeconds(0.02)) {
-    ++skipped_no_start_node_;
-    return;
-  }
-  const Timestamp t_i = start->t_ns;
-  buffer_.UpdateOrientations(t_i - FromSeconds(0.01), [&](Timestamp t) {
+  if (start == nullptr || start == &node || best > FromSeconds(0.02)) return nullptr;
+  return start;
+}
+
+// The network input aligned with the current estimate, and the network's output.
+bool DisplacementPlugin::Measure(const Node& start, Timestamp t_j, SmootherContext& context,
+                                 DisplacementMeasurement* m) {
+  buffer_.UpdateOrientations(start.t_ns - FromSeconds(0.01), [&](Timestamp t) {
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
     context.OrientationAt(t, &q);
     return q;
   });
-  const NavState s_i = start->State();
+  const NavState s_i = start.State();
   ImuWindow w;
   std::string why;
   // The model's window is [t_j − window, t_j]; the start node sits at (nearly) its beginning.
   if (!buffer_.BuildWindow(t_j, s_i.b_g, s_i.b_a, &w, &why)) {
     ++skipped_window_;
+    return false;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool ok = network_->Infer(w, m, &why);
+  inference_ms_total_ +=
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (!ok) ++skipped_inference_;
+  return ok;
+}
+
+void DisplacementPlugin::FillTruth(DisplacementRecord* r) const {
+  if (!ground_truth_) return;
+  Eigen::Vector3d p_i, p_j;
+  Eigen::Quaterniond q_i, q_j;
+  if (!ground_truth_(r->t_start_ns, &p_i, &q_i) || !ground_truth_(r->t_end_ns, &p_j, &q_j)) {
+    return;
+  }
+  r->has_truth = true;
+  r->yaw_true = YawOf(q_i);
+  r->d_true = InHeadingFrame(r->yaw_true, p_j - p_i);
+  const double dt = DeltaSeconds(r->t_start_ns, r->t_end_ns);
+  r->yaw_rate_true = std::remainder(YawOf(q_j) - r->yaw_true, 2 * M_PI) / std::max(dt, 1e-9);
+}
+
+// d̂ := truth + white + Gauss-Markov + constant error, per axis of the heading frame.
+void DisplacementPlugin::ApplyOracle(DisplacementRecord* r, DisplacementMeasurement* m) {
+  const DisplacementOracleOptions& o = options_.oracle;
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const double a = std::exp(-1.0 / (options_.rate_hz * o.correlation_s));
+  Eigen::Vector3d white;
+  for (int k = 0; k < 3; ++k) {
+    correlated_error_[k] =
+        a * correlated_error_[k] + std::sqrt(1 - a * a) * o.correlated_sigma_m[k] * n01(rng_);
+    white[k] = o.white_sigma_m[k] * n01(rng_);
+  }
+  m->d = r->d_true + white + correlated_error_ + o.bias_m;
+  if (o.sigma_m > 0) m->log_sigma.setConstant(std::log(o.sigma_m));
+}
+
+// The window's own prediction of the displacement and the chi-square test against it.
+void DisplacementPlugin::Gate(const Node& start, const Node& node, DisplacementRecord* r) const {
+  const Eigen::Vector3d e(node.pose[0] - start.pose[0], node.pose[1] - start.pose[1],
+                          node.pose[2] - start.pose[2]);
+  double yaw = r->yaw;
+  if (!options_.fixed_heading && !HeadingOfQuaternion(start.pose + 3, &yaw)) yaw = r->yaw;
+  r->predicted = InHeadingFrame(yaw, e);
+  const double s2 = options_.gate_prediction_sigma_m * options_.gate_prediction_sigma_m;
+  r->chi2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double err = r->predicted[k] - r->d[k];
+    r->chi2 += options_.axis_weight[k] * err * err / (r->sigma[k] * r->sigma[k] + s2);
+  }
+  const int dof = static_cast<int>(options_.axis_weight.sum());
+  r->accepted = options_.gate_probability <= 0 ||
+                r->chi2 <= ChiSquareQuantile(options_.gate_probability, dof);
+}
+
+void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
+  const Timestamp t_j = node.t_ns;
+  const Timestamp period = FromSeconds(1.0 / options_.rate_hz);
+  if (have_last_ && t_j - last_factor_t_ < period - period / 10) return;
+  Node* start = FindStartNode(node, context);
+  if (start == nullptr) {
+    ++skipped_no_start_node_;
     return;
   }
   DisplacementMeasurement m;
-  const auto t0 = std::chrono::steady_clock::now();
-  const bool ok = network_->Infer(w, &m, &why);
-  inference_ms_total_ +=
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  if (!ok) {
-    ++skipped_inference_;
-    return;
+  if (!Measure(*start, t_j, context, &m)) return;
+  DisplacementRecord r;
+  r.t_start_ns = start->t_ns;
+  r.t_end_ns = t_j;
+  r.d_network = m.d;
+  r.yaw = m.yaw;
+  FillTruth(&r);
+  if (options_.oracle.enabled) {
+    if (!r.has_truth) {
+      ++skipped_no_truth_;
+      return;
+    }
+    ApplyOracle(&r, &m);
   }
-  const double overlap = options_.overlap_inflation > 0
-                             ? options_.overlap_inflation
-                             : std::max(1.0, buffer_.options().window_s * options_.rate_hz);
-  m.log_sigma.array() += 0.5 * std::log(overlap);
-  ceres::LossFunction* loss =
-      options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
-  context.problem().AddFactor(std::make_unique<DisplacementFactor>(m), loss,
-                              {start->pose, node.pose}, "displacement");
+  r.d = m.d;
+  r.sigma = m.Sigma();
+  Gate(*start, node, &r);
+  records_.push_back(r);
+  // Consecutive measurements keep their spacing whether or not the gate lets them in.
   last_factor_t_ = t_j;
   have_last_ = true;
+  if (!r.accepted) {
+    ++gated_;
+    return;
+  }
+  m.log_sigma.array() += 0.5 * inflation_.array().log();
+  DisplacementResidualModel model;
+  model.fixed_heading = options_.fixed_heading;
+  model.fixed_yaw = m.yaw;
+  model.axis_weight = options_.axis_weight;
+  ceres::LossFunction* loss =
+      options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
+  context.problem().AddFactor(std::make_unique<DisplacementFactor>(m, model), loss,
+                              {start->pose, node.pose}, "displacement");
   ++added_;
+}
+
+std::vector<std::pair<std::string, double>> DisplacementPlugin::Counters() const {
+  const int64_t inferred = added_ + gated_ + skipped_inference_;
+  return {{"factors_added", static_cast<double>(added_)},
+          {"gated", static_cast<double>(gated_)},
+          {"skipped_no_start_node", static_cast<double>(skipped_no_start_node_)},
+          {"skipped_imu_window", static_cast<double>(skipped_window_)},
+          {"skipped_inference", static_cast<double>(skipped_inference_)},
+          {"skipped_no_truth", static_cast<double>(skipped_no_truth_)},
+          {"inference_ms_mean", inferred > 0 ? inference_ms_total_ / inferred : 0.0},
+          {"inflation_x", inflation_.x()},
+          {"inflation_y", inflation_.y()},
+          {"inflation_z", inflation_.z()}};
 }
 
 std::string DisplacementPlugin::Summary() const {
   std::ostringstream os;
-  os << "displacement factors " << added_ << ", skipped (no start node) " << skipped_no_start_node_
-     << ", skipped (IMU window) " << skipped_window_ << ", skipped (inference) "
-     << skipped_inference_ << ", mean inference "
-     << (added_ + skipped_inference_ > 0 ? inference_ms_total_ / (added_ + skipped_inference_) : 0)
-     << " ms";
+  os << "displacement factors " << added_ << ", gated " << gated_ << ", skipped (no start node) "
+     << skipped_no_start_node_ << ", skipped (IMU window) " << skipped_window_
+     << ", skipped (inference) " << skipped_inference_;
+  if (options_.oracle.enabled) os << ", skipped (no ground truth) " << skipped_no_truth_;
   return os.str();
 }
 

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <iomanip>
 
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
@@ -55,6 +57,20 @@ bool GroundTruthAt(const std::vector<GroundTruthState>& gt, Timestamp t, Eigen::
   return true;
 }
 
+// The ground truth as IMU poses (T_W_I = T_W_G · T_I_G⁻¹), for the displacement records.
+GroundTruthPoseFn GroundTruthImuPose(const Sequence& seq, const Eigen::Isometry3d& T_I_G) {
+  const Eigen::Isometry3d T_G_I = T_I_G.inverse();
+  const std::vector<GroundTruthState>* gt = &seq.groundtruth;
+  return [gt, T_G_I](Timestamp t, Eigen::Vector3d* p, Eigen::Quaterniond* q) {
+    Eigen::Isometry3d T_W_G;
+    if (!GroundTruthAt(*gt, t, &T_W_G)) return false;
+    const Eigen::Isometry3d T_W_I = T_W_G * T_G_I;
+    *p = T_W_I.translation();
+    *q = Eigen::Quaterniond(T_W_I.linear()).normalized();
+    return true;
+  };
+}
+
 NavState GroundTruthInitialState(const Sequence& seq, const Eigen::Isometry3d& T_I_G,
                                  Timestamp t0) {
   const Eigen::Isometry3d T_G_I = T_I_G.inverse();
@@ -93,6 +109,46 @@ bool EstimatorConfig::IsValid(std::string* why) const {
     return false;
   }
   return true;
+}
+
+void WriteDisplacementRecordsCsv(const std::vector<DisplacementRecord>& records,
+                                 const std::string& path) {
+  std::ofstream f(path);
+  if (!f) throw InputError(path, 0, "", "cannot write");
+  f << "t_start_ns,t_end_ns,d_x,d_y,d_z,net_x,net_y,net_z,sigma_x,sigma_y,sigma_z,pred_x,pred_y,"
+       "pred_z,yaw,chi2,accepted,has_truth,true_x,true_y,true_z,yaw_true,yaw_rate_true\n";
+  f << std::setprecision(9);
+  auto vec = [&f](const Eigen::Vector3d& v) { f << v.x() << "," << v.y() << "," << v.z() << ","; };
+  for (const DisplacementRecord& r : records) {
+    f << r.t_start_ns << "," << r.t_end_ns << ",";
+    vec(r.d);
+    vec(r.d_network);
+    vec(r.sigma);
+    vec(r.predicted);
+    f << r.yaw << "," << r.chi2 << "," << (r.accepted ? 1 : 0) << "," << (r.has_truth ? 1 : 0)
+      << ",";
+    vec(r.d_true);
+    f << r.yaw_true << "," << r.yaw_rate_true << "\n";
+  }
+  if (!f) throw InputError(path, 0, "", "write failed");
+}
+
+void WriteNavStatesCsv(const std::vector<NavState>& states, const std::string& path) {
+  std::ofstream f(path);
+  if (!f) throw InputError(path, 0, "", "cannot write");
+  f << "#t_ns,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bgx,bgy,bgz,bax,bay,baz,bvx,bvy,bvz\n";
+  f << std::setprecision(10);
+  for (const NavState& s : states) {
+    const Eigen::Quaterniond q = s.q_W_I.normalized();
+    f << s.t_ns;
+    for (double v : {s.p_W_I.x(), s.p_W_I.y(), s.p_W_I.z(), q.w(), q.x(), q.y(), q.z(), s.v_W_I.x(),
+                     s.v_W_I.y(), s.v_W_I.z(), s.b_g.x(), s.b_g.y(), s.b_g.z(), s.b_a.x(),
+                     s.b_a.y(), s.b_a.z(), s.b_v.x(), s.b_v.y(), s.b_v.z()}) {
+      f << "," << v;
+    }
+    f << "\n";
+  }
+  if (!f) throw InputError(path, 0, "", "write failed");
 }
 
 Eigen::Isometry3d ImuToGroundTruthFrame(const Calibration& calibration) {
@@ -165,7 +221,16 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
   imu_params.gyroscope_noise_density *= config.imu_gyro_noise_scale;
   imu_params.accelerometer_noise_density *= config.imu_accel_noise_scale;
   FixedLagSmoother smoother(config.smoother, imu_params);
-  for (auto& plugin : MakePlugins(config)) smoother.AddPlugin(std::move(plugin));
+  std::vector<FactorPlugin*> plugins;
+  DisplacementPlugin* displacement = nullptr;
+  for (auto& plugin : MakePlugins(config)) {
+    plugins.push_back(plugin.get());
+    if (auto* d = dynamic_cast<DisplacementPlugin*>(plugin.get()); d && seq.HasGroundTruth()) {
+      d->SetGroundTruth(GroundTruthImuPose(seq, T_I_G));
+    }
+    if (auto* d = dynamic_cast<DisplacementPlugin*>(plugin.get())) displacement = d;
+    smoother.AddPlugin(std::move(plugin));
+  }
   if (!config.initial_guess.empty()) {
     const std::vector<NavState>* guess = &config.initial_guess;
     smoother.SetInitialGuess([guess](Timestamp t, NavState* s) {
@@ -224,6 +289,13 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
     result.online_G.push_back(ToGroundTruthFrame(s, T_I_G));
   }
   result.stats = smoother.stats();
+  for (const FactorPlugin* p : plugins) {
+    result.plugin_summaries.push_back(p->Summary());
+    for (const auto& [key, value] : p->Counters()) {
+      result.plugin_counters.emplace_back(p->name() + "." + key, value);
+    }
+  }
+  if (displacement != nullptr) result.displacement_records = displacement->records();
   return result;
 }
 

@@ -29,6 +29,56 @@ void ApplyChoice(const YamlMap& m, const std::string& path, const std::string& k
   throw InputError(path, m.Line(key), key, "expected one of " + expected + ", got '" + value + "'");
 }
 
+// The learned-displacement keys (docs/estimation.md "Configuration"), validated by name.
+void ApplyDisplacementKeys(const YamlMap& m, const std::string& path, EstimatorConfig* config) {
+  config->displacement_rate_hz =
+      m.Optional<double>("displacement_rate_hz", config->displacement_rate_hz);
+  config->displacement_huber = m.Optional<double>("displacement_huber", config->displacement_huber);
+  config->displacement_overlap_inflation =
+      m.Optional<double>("displacement_overlap_inflation", config->displacement_overlap_inflation);
+  ApplyChoice<bool>(m, path, "displacement_heading", {{"live", false}, {"fixed", true}},
+                    &config->displacement_fixed_heading);
+  ApplyChoice<Eigen::Vector3d>(m, path, "displacement_axes",
+                               {{"xyz", Eigen::Vector3d(1, 1, 1)},
+                                {"xz", Eigen::Vector3d(1, 0, 1)},
+                                {"xy", Eigen::Vector3d(1, 1, 0)},
+                                {"x", Eigen::Vector3d(1, 0, 0)}},
+                               &config->displacement_axis_weight);
+  config->displacement_gate_probability =
+      m.Optional<double>("displacement_gate_probability", config->displacement_gate_probability);
+  config->displacement_gate_prediction_sigma_m = m.Optional<double>(
+      "displacement_gate_prediction_sigma_m", config->displacement_gate_prediction_sigma_m);
+  DisplacementOracleOptions& o = config->displacement_oracle;
+  o.enabled = m.Optional<bool>("displacement_oracle", o.enabled);
+  auto vec3 = [&](const char* key, Eigen::Vector3d* v) {
+    if (!m.Has(key)) return;
+    const auto x = m.RequiredFixedList<double>(key, 3);
+    *v = Eigen::Vector3d(x[0], x[1], x[2]);
+  };
+  vec3("displacement_overlap_inflation_xyz", &config->displacement_overlap_inflation_xyz);
+  config->displacement_correlation_inflation_factor =
+      m.Optional<double>("displacement_correlation_inflation_factor",
+                         config->displacement_correlation_inflation_factor);
+  vec3("displacement_oracle_white_sigma_m", &o.white_sigma_m);
+  vec3("displacement_oracle_correlated_sigma_m", &o.correlated_sigma_m);
+  o.correlation_s = m.Optional<double>("displacement_oracle_correlation_s", o.correlation_s);
+  o.sigma_m = m.Optional<double>("displacement_oracle_sigma_m", o.sigma_m);
+  vec3("displacement_oracle_bias_m", &o.bias_m);
+  o.seed = static_cast<uint64_t>(
+      m.Optional<int64_t>("displacement_oracle_seed", static_cast<int64_t>(o.seed)));
+  DisplacementPluginOptions po;
+  po.rate_hz = config->displacement_rate_hz;
+  po.huber_threshold = config->displacement_huber;
+  po.overlap_inflation = config->displacement_overlap_inflation;
+  po.overlap_inflation_xyz = config->displacement_overlap_inflation_xyz;
+  po.correlation_inflation_factor = config->displacement_correlation_inflation_factor;
+  po.gate_probability = config->displacement_gate_probability;
+  po.gate_prediction_sigma_m = config->displacement_gate_prediction_sigma_m;
+  po.oracle = o;
+  std::string why;
+  if (!po.IsValid(&why)) throw InputError(path, 0, "", why);
+}
+
 }  // namespace
 
 const std::vector<std::string>& KnownPresets() {
@@ -62,6 +112,10 @@ bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* w
   c.smoother.lag_s = 5.0;
   c.smoother.use_leg_odometry = true;
   c.use_displacement = name == "FG-IKD";
+  // A walking robot's IMU sees touchdown impacts that its at-rest noise densities do not
+  // describe; chosen on validation seeds (docs/estimation.md "IMU noise in motion").
+  c.imu_accel_noise_scale = 10.0;
+  c.imu_gyro_noise_scale = 2.0;
   *config = c;
   return true;
 }
@@ -76,6 +130,13 @@ std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& co
     po.rate_hz = config.displacement_rate_hz;
     po.huber_threshold = config.displacement_huber;
     po.overlap_inflation = config.displacement_overlap_inflation;
+    po.overlap_inflation_xyz = config.displacement_overlap_inflation_xyz;
+    po.correlation_inflation_factor = config.displacement_correlation_inflation_factor;
+    po.fixed_heading = config.displacement_fixed_heading;
+    po.axis_weight = config.displacement_axis_weight;
+    po.gate_probability = config.displacement_gate_probability;
+    po.gate_prediction_sigma_m = config.displacement_gate_prediction_sigma_m;
+    po.oracle = config.displacement_oracle;
     plugins.push_back(std::make_unique<DisplacementPlugin>(std::move(network), po));
   }
   return plugins;
@@ -99,6 +160,19 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                                               "displacement_rate_hz",
                                               "displacement_huber",
                                               "displacement_overlap_inflation",
+                                              "displacement_overlap_inflation_xyz",
+                                              "displacement_correlation_inflation_factor",
+                                              "displacement_heading",
+                                              "displacement_axes",
+                                              "displacement_gate_probability",
+                                              "displacement_gate_prediction_sigma_m",
+                                              "displacement_oracle",
+                                              "displacement_oracle_white_sigma_m",
+                                              "displacement_oracle_correlated_sigma_m",
+                                              "displacement_oracle_correlation_s",
+                                              "displacement_oracle_bias_m",
+                                              "displacement_oracle_seed",
+                                              "displacement_oracle_sigma_m",
                                               "linear_solver",
                                               "sparse_library",
                                               "time_ordering",
@@ -110,6 +184,10 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                                               "leg_model_noise_mps",
                                               "leg_impact_noise_mps",
                                               "init_leg_bias_sigma",
+                                              "init_gyro_bias_sigma",
+                                              "init_stationary_gyro_bias_sigma_factor",
+                                              "init_accel_bias_sigma",
+                                              "init_stationary_window_s",
                                               "solver_backend",
                                               "fill_reducing_ordering",
                                               "min_relative_decrease",
@@ -132,11 +210,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   s.solver.num_threads = m.Optional<int>("num_threads", s.solver.num_threads);
   s.window.first_estimate_jacobians =
       m.Optional<bool>("first_estimate_jacobians", s.window.first_estimate_jacobians);
-  config->displacement_rate_hz =
-      m.Optional<double>("displacement_rate_hz", config->displacement_rate_hz);
-  config->displacement_huber = m.Optional<double>("displacement_huber", config->displacement_huber);
-  config->displacement_overlap_inflation =
-      m.Optional<double>("displacement_overlap_inflation", config->displacement_overlap_inflation);
+  ApplyDisplacementKeys(m, path, config);
   if (m.Has("linear_solver")) {
     const std::string ls = m.Required<std::string>("linear_solver");
     if (!ceres::StringToLinearSolverType(ls, &s.solver.linear_solver)) {
@@ -150,6 +224,12 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   config->imu_accel_noise_scale =
       m.Optional<double>("imu_accel_noise_scale", config->imu_accel_noise_scale);
   s.init.leg_bias_sigma = m.Optional<double>("init_leg_bias_sigma", s.init.leg_bias_sigma);
+  s.init.gyro_bias_sigma = m.Optional<double>("init_gyro_bias_sigma", s.init.gyro_bias_sigma);
+  s.init.stationary_gyro_bias_sigma_factor = m.Optional<double>(
+      "init_stationary_gyro_bias_sigma_factor", s.init.stationary_gyro_bias_sigma_factor);
+  s.init.accel_bias_sigma = m.Optional<double>("init_accel_bias_sigma", s.init.accel_bias_sigma);
+  s.init.stationary_window_s =
+      m.Optional<double>("init_stationary_window_s", s.init.stationary_window_s);
   LegOdometryOptions& lo = config->leg_odometry;
   lo.model_noise_mps = m.Optional<double>("leg_model_noise_mps", lo.model_noise_mps);
   lo.impact_noise_mps = m.Optional<double>("leg_impact_noise_mps", lo.impact_noise_mps);

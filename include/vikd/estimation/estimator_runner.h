@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "vikd/estimation/displacement_plugin.h"
 #include "vikd/estimation/factor_plugin.h"
 #include "vikd/estimation/fixed_lag_smoother.h"
 #include "vikd/io/sequence.h"
@@ -33,6 +34,17 @@ struct EstimatorConfig {
   double displacement_huber = 0.0;
   /// Covariance inflation for overlapping displacement windows; 0: the overlap count.
   double displacement_overlap_inflation = 0.0;
+  /// Per-axis inflation; replaces the scalar when all three are > 0.
+  Eigen::Vector3d displacement_overlap_inflation_xyz = Eigen::Vector3d::Zero();
+  /// Multiplier of the model-derived inflation (DisplacementPluginOptions).
+  double displacement_correlation_inflation_factor = 16.0;
+  /// Residual model and gate of the displacement factors (DisplacementPluginOptions).
+  bool displacement_fixed_heading = false;
+  Eigen::Vector3d displacement_axis_weight = Eigen::Vector3d::Ones();
+  double displacement_gate_probability = 0.99;
+  double displacement_gate_prediction_sigma_m = 0.05;
+  /// Ground-truth displacements with injected error instead of the network's d̂ (diagnosis).
+  DisplacementOracleOptions displacement_oracle;
   /// Multipliers of the calibration's IMU white-noise densities (gyro, accelerometer), for
   /// recordings whose IMU is noisier in motion than at rest (vibration, impacts).
   double imu_gyro_noise_scale = 1.0;
@@ -54,6 +66,10 @@ struct RunResult {
   SmootherStats stats;
   LegOdometryStats leg_stats;
   std::vector<std::string> plugin_summaries;
+  /// "<plugin>.<counter>" → value, from FactorPlugin::Counters().
+  std::vector<std::pair<std::string, double>> plugin_counters;
+  /// Every learned-displacement measurement (FG-IKD), with the truth when the sequence has it.
+  std::vector<DisplacementRecord> displacement_records;
 };
 
 using ProgressCallback = std::function<void(double fraction)>;
@@ -66,6 +82,15 @@ std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& co
 /// needs (e.g. joints for IK presets, ground truth for kGroundTruth initialization).
 RunResult RunEstimator(const Sequence& sequence, const EstimatorConfig& config,
                        const ProgressCallback& progress = nullptr);
+
+/// Writes displacements.csv (docs/formats.md "Run outputs"): one row per learned-displacement
+/// measurement. Throws InputError when the file cannot be written.
+void WriteDisplacementRecordsCsv(const std::vector<DisplacementRecord>& records,
+                                 const std::string& path);
+
+/// Writes states.csv: the smoothed node states in the IMU frame (t_ns, p, q (w x y z), v, b_g,
+/// b_a, b_v), one row per node. Throws InputError when the file cannot be written.
+void WriteNavStatesCsv(const std::vector<NavState>& states, const std::string& path);
 
 /// T_I_G: pose of the ground-truth frame in I (T_B_I⁻¹ T_B_G).
 Eigen::Isometry3d ImuToGroundTruthFrame(const Calibration& calibration);

@@ -8,6 +8,8 @@
 #include <Eigen/Geometry>
 #include <deque>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "vikd/core/types.h"
 #include "vikd/estimation/node_window.h"
@@ -42,6 +44,8 @@ class FactorPlugin {
   virtual void OnReset() {}
   /// Counters for metrics ("factors added", "skipped: ...").
   virtual std::string Summary() const { return ""; }
+  /// The same counters as named values (metrics.json "plugins": {"<name>.<counter>": value}).
+  virtual std::vector<std::pair<std::string, double>> Counters() const { return {}; }
 };
 
 }  // namespace vikd
