@@ -1,59 +1,92 @@
 #!/usr/bin/env bash
-# FG-IKD against FG-IK over several seeds per scenario (docs/RESULTS.md, "Several seeds per
-# scenario"): validation seeds 8101-8117, never used for training nor for the held-out test
-# table. Three 120 s sequences each of flat, slippery, soft and obstacle, two 200 s and one 600 s
-# mine run; 5 m RPE (10 m on the mine). Two runs at a time; about 30 minutes on 2 cores.
-# Prints the per-sequence table and the geometric mean over seeds of FG-IKD / FG-IK − 1.
-# Usage: bash scripts/run_multiseed.sh [OUT] [CONFIG.yaml]   (default out/multiseed)
+# FG-IKD against FG-IK over many freshly simulated seeds (docs/RESULTS.md, docs/learning.md §13).
+#
+#   bash scripts/run_multiseed.sh [--out DIR] [--scenarios flat,slippery,soft,obstacle]
+#        [--seeds FIRST-LAST] [--duration_s 120] [--config FILE] [--variant NAME=FILE ...]
+#        [--mine_seed N --mine_duration_s 600] [--model FILE.onnx] [--jobs N]
+#
+# Seeds: scenario k (0-based, in the order given) uses seed + 100·k for every seed in
+# FIRST..LAST, so no two sequences share a motion plan (vikd_simulate draws the same commands
+# for the same seed in every scenario). --mine_seed adds one mine run (10 m RPE).
+# FG-IK runs with --config (if any); FG-IKD once with --config and once per --variant (a config
+# file for the FG-IKD variant only, shown as a column). A run that fails is a row marked failed
+# and counted in the table, never dropped silently. Sequences are cached under DIR/seq keyed on
+# the simulator binary, so a rebuilt simulator regenerates them.
+# Prints the per-sequence table and the geometric means (scripts/multiseed_table.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${VIKD_BUILD_DIR:-build}
-OUT=${1:-out/multiseed}
-CONFIG=${2:-}
+PY=${VIKD_PYTHON:-/usr/bin/python3}
+OUT=out/multiseed
+SCENARIOS=flat,slippery,soft,obstacle
+SEEDS=6101-6105
+DURATION=120
+CONFIG=""
+VARIANTS=()
+MINE_SEED=""
+MINE_DURATION=600
+MODEL=""
+JOBS=$(nproc)
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --out) OUT=$2; shift 2 ;;
+    --scenarios) SCENARIOS=$2; shift 2 ;;
+    --seeds) SEEDS=$2; shift 2 ;;
+    --duration_s) DURATION=$2; shift 2 ;;
+    --config) CONFIG=$2; shift 2 ;;
+    --variant) VARIANTS+=("$2"); shift 2 ;;
+    --mine_seed) MINE_SEED=$2; shift 2 ;;
+    --mine_duration_s) MINE_DURATION=$2; shift 2 ;;
+    --jobs) JOBS=$2; shift 2 ;;
+    --model) MODEL=$(realpath "$2"); shift 2 ;;
+    -h|--help) sed -n 2,18p "$0"; exit 0 ;;
+    *) echo "run_multiseed.sh: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+FIRST=${SEEDS%-*}
+LAST=${SEEDS#*-}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$BUILD_DIR" -j"$(nproc)" --target vikd_run vikd_simulate >/dev/null
-SEQS=(flat:8101:120 slippery:8102:120 soft:8103:120 obstacle:8104:120 mine:8105:200
-      flat:8106:120 slippery:8107:120 soft:8108:120 obstacle:8109:120
-      flat:8111:120 slippery:8112:120 soft:8113:120 obstacle:8114:120
-      mine:8116:200 mine:8117:600)
+SIM_KEY=$(sha1sum "$BUILD_DIR/apps/vikd_simulate" | cut -c1-12)
+# Run from a snapshot of the binaries, so that a rebuild during the sweep cannot mix versions.
+mkdir -p "$OUT/bin"
+cp "$BUILD_DIR/apps/vikd_run" "$BUILD_DIR/apps/vikd_simulate" "$OUT/bin/"
+BIN="$OUT/bin"
+
+JOBS_LIST=()
+k=0
+IFS=, read -r -a SCEN_ARR <<<"$SCENARIOS"
+for scenario in "${SCEN_ARR[@]}"; do
+  for seed in $(seq "$FIRST" "$LAST"); do
+    JOBS_LIST+=("$scenario:$((seed + 100 * k)):$DURATION")
+  done
+  k=$((k + 1))
+done
+[ -n "$MINE_SEED" ] && JOBS_LIST+=("mine:$MINE_SEED:$MINE_DURATION")
+
 mkdir -p "$OUT/seq" "$OUT/runs"
-export BUILD_DIR OUT CONFIG
-printf '%s\n' "${SEQS[@]}" | xargs -P "$(nproc)" -I{} bash -c '
+VARIANT_ARGS=""
+for v in "${VARIANTS[@]+"${VARIANTS[@]}"}"; do VARIANT_ARGS+="$v;"; done
+export BIN OUT CONFIG SIM_KEY VARIANT_ARGS MODEL
+printf '%s\n' "${JOBS_LIST[@]}" | xargs -P "$JOBS" -I{} bash -c '
   IFS=: read -r scenario seed duration <<<"{}"
   name=${scenario}_${seed}
   seq="$OUT/seq/$name"
-  [ -f "$seq/imu.csv" ] || "$BUILD_DIR"/apps/vikd_simulate --scenario=$scenario \
-      --duration_s=$duration --seed=$seed --out="$seq" >/dev/null
+  if [ ! -f "$seq/imu.csv" ] || [ "$(cat "$seq/.simulator" 2>/dev/null)" != "$SIM_KEY" ]; then
+    "$BIN"/vikd_simulate --scenario=$scenario --duration_s=$duration --seed=$seed \
+        --camera=false --overwrite --out="$seq" >/dev/null && echo "$SIM_KEY" >"$seq/.simulator"
+  fi
   delta=5; [ "$scenario" = mine ] && delta=10
-  args=(--sequence="$seq" --estimators=FG-IK,FG-IKD --out="$OUT/runs/$name" --plots=false
-        --rpe_delta_m=$delta)
-  [ -n "$CONFIG" ] && args+=(--config="$CONFIG")
-  "$BUILD_DIR"/apps/vikd_run "${args[@]}" >"$OUT/runs/$name.log" 2>&1 || echo "FAILED: $name"'
-/usr/bin/python3 - "$OUT" <<'PY'
-import glob, json, math, os, sys
-out = sys.argv[1]
-rows, by_scenario = [], {}
-for d in sorted(glob.glob(f"{out}/runs/*/")):
-    name = os.path.basename(d.rstrip("/"))
-    m = {}
-    for preset in ("FG-IK", "FG-IKD"):
-        f = glob.glob(f"{d}/*/{preset}/metrics.json")
-        if f:
-            j = json.load(open(f[0]))
-            m[preset] = (j["ape"]["rmse"], j["rpe"]["rmse"])
-    if len(m) < 2:
-        continue
-    (a0, r0), (a1, r1) = m["FG-IK"], m["FG-IKD"]
-    rows.append((name, a0, r0, a1, r1))
-    by_scenario.setdefault(name.split("_")[0], []).append((a1 / a0, r1 / r0))
-print("| sequence | FG-IK APE | FG-IK RPE | FG-IKD APE | FG-IKD RPE | APE change | RPE change |")
-print("|---|---|---|---|---|---|---|")
-for name, a0, r0, a1, r1 in rows:
-    print(f"| {name} | {a0:.3f} | {r0:.3f} | {a1:.3f} | {r1:.3f} | {a1 / a0 - 1:+.0%} | {r1 / r0 - 1:+.0%} |")
-print()
-print("| scenario | seeds | APE change (geometric mean) | RPE change (geometric mean) |")
-print("|---|---|---|---|")
-for s, v in sorted(by_scenario.items()):
-    g = lambda xs: math.exp(sum(math.log(x) for x in xs) / len(xs)) - 1
-    print(f"| {s} | {len(v)} | {g([x[0] for x in v]):+.0%} | {g([x[1] for x in v]):+.0%} |")
-PY
+  run() {  # run PRESETS OUTDIR [CONFIG]
+    local args=(--sequence="$seq" --estimators="$1" --out="$2" --plots=false --rpe_delta_m=$delta)
+    [ -n "${3:-}" ] && args+=(--config="$3")
+    [ -n "$MODEL" ] && args+=(--model="$MODEL")
+    "$BIN"/vikd_run "${args[@]}" >"$2.log" 2>&1 || echo "FAILED: $2 (see $2.log)"
+  }
+  run FG-IK,FG-IKD "$OUT/runs/$name" "$CONFIG"
+  IFS=";" read -r -a vs <<<"$VARIANT_ARGS"
+  for v in "${vs[@]}"; do
+    [ -z "$v" ] && continue
+    run FG-IKD "$OUT/runs/${name}@${v%%=*}" "${v#*=}"
+  done'
+"$PY" scripts/multiseed_table.py "$OUT" "$FIRST" "$LAST" "$SCENARIOS" ${MINE_SEED:+--mine "$MINE_SEED"}
