@@ -99,7 +99,8 @@ bool EstimatorConfig::IsValid(std::string* why) const {
     if (why) *why = "use_displacement needs model_path";
     return false;
   }
-  if (!(displacement_rate_hz > 0)) {
+  if (use_displacement && !displacement.IsValid(why)) return false;
+  if (!(displacement.rate_hz > 0)) {
     if (why) *why = "displacement_rate_hz must be > 0";
     return false;
   }

@@ -31,34 +31,31 @@ void ApplyChoice(const YamlMap& m, const std::string& path, const std::string& k
 
 // The learned-displacement keys (docs/estimation.md "Configuration"), validated by name.
 void ApplyDisplacementKeys(const YamlMap& m, const std::string& path, EstimatorConfig* config) {
-  config->displacement_rate_hz =
-      m.Optional<double>("displacement_rate_hz", config->displacement_rate_hz);
-  config->displacement_huber = m.Optional<double>("displacement_huber", config->displacement_huber);
-  config->displacement_overlap_inflation =
-      m.Optional<double>("displacement_overlap_inflation", config->displacement_overlap_inflation);
-  ApplyChoice<bool>(m, path, "displacement_heading", {{"live", false}, {"fixed", true}},
-                    &config->displacement_fixed_heading);
-  ApplyChoice<Eigen::Vector3d>(m, path, "displacement_axes",
-                               {{"xyz", Eigen::Vector3d(1, 1, 1)},
-                                {"xz", Eigen::Vector3d(1, 0, 1)},
-                                {"xy", Eigen::Vector3d(1, 1, 0)},
-                                {"x", Eigen::Vector3d(1, 0, 0)}},
-                               &config->displacement_axis_weight);
-  config->displacement_gate_probability =
-      m.Optional<double>("displacement_gate_probability", config->displacement_gate_probability);
-  config->displacement_gate_prediction_sigma_m = m.Optional<double>(
-      "displacement_gate_prediction_sigma_m", config->displacement_gate_prediction_sigma_m);
-  DisplacementOracleOptions& o = config->displacement_oracle;
-  o.enabled = m.Optional<bool>("displacement_oracle", o.enabled);
+  DisplacementPluginOptions& d = config->displacement;
+  d.rate_hz = m.Optional<double>("displacement_rate_hz", d.rate_hz);
+  d.huber_threshold = m.Optional<double>("displacement_huber", d.huber_threshold);
+  d.overlap_inflation = m.Optional<double>("displacement_overlap_inflation", d.overlap_inflation);
   auto vec3 = [&](const char* key, Eigen::Vector3d* v) {
     if (!m.Has(key)) return;
     const auto x = m.RequiredFixedList<double>(key, 3);
     *v = Eigen::Vector3d(x[0], x[1], x[2]);
   };
-  vec3("displacement_overlap_inflation_xyz", &config->displacement_overlap_inflation_xyz);
-  config->displacement_correlation_inflation_factor =
-      m.Optional<double>("displacement_correlation_inflation_factor",
-                         config->displacement_correlation_inflation_factor);
+  vec3("displacement_overlap_inflation_xyz", &d.overlap_inflation_xyz);
+  d.correlation_inflation_factor = m.Optional<double>("displacement_correlation_inflation_factor",
+                                                      d.correlation_inflation_factor);
+  ApplyChoice<bool>(m, path, "displacement_heading", {{"live", false}, {"fixed", true}},
+                    &d.fixed_heading);
+  ApplyChoice<Eigen::Vector3d>(m, path, "displacement_axes",
+                               {{"xyz", Eigen::Vector3d(1, 1, 1)},
+                                {"xz", Eigen::Vector3d(1, 0, 1)},
+                                {"xy", Eigen::Vector3d(1, 1, 0)},
+                                {"x", Eigen::Vector3d(1, 0, 0)}},
+                               &d.axis_weight);
+  d.gate_probability = m.Optional<double>("displacement_gate_probability", d.gate_probability);
+  d.gate_prediction_sigma_m =
+      m.Optional<double>("displacement_gate_prediction_sigma_m", d.gate_prediction_sigma_m);
+  DisplacementOracleOptions& o = d.oracle;
+  o.enabled = m.Optional<bool>("displacement_oracle", o.enabled);
   vec3("displacement_oracle_white_sigma_m", &o.white_sigma_m);
   vec3("displacement_oracle_correlated_sigma_m", &o.correlated_sigma_m);
   o.correlation_s = m.Optional<double>("displacement_oracle_correlation_s", o.correlation_s);
@@ -66,17 +63,8 @@ void ApplyDisplacementKeys(const YamlMap& m, const std::string& path, EstimatorC
   vec3("displacement_oracle_bias_m", &o.bias_m);
   o.seed = static_cast<uint64_t>(
       m.Optional<int64_t>("displacement_oracle_seed", static_cast<int64_t>(o.seed)));
-  DisplacementPluginOptions po;
-  po.rate_hz = config->displacement_rate_hz;
-  po.huber_threshold = config->displacement_huber;
-  po.overlap_inflation = config->displacement_overlap_inflation;
-  po.overlap_inflation_xyz = config->displacement_overlap_inflation_xyz;
-  po.correlation_inflation_factor = config->displacement_correlation_inflation_factor;
-  po.gate_probability = config->displacement_gate_probability;
-  po.gate_prediction_sigma_m = config->displacement_gate_prediction_sigma_m;
-  po.oracle = o;
   std::string why;
-  if (!po.IsValid(&why)) throw InputError(path, 0, "", why);
+  if (!d.IsValid(&why)) throw InputError(path, 0, "", why);
 }
 
 }  // namespace
@@ -126,18 +114,8 @@ std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& co
     DisplacementNetworkOptions no;
     no.model_path = config.model_path;
     auto network = std::make_unique<DisplacementNetwork>(no);
-    DisplacementPluginOptions po;
-    po.rate_hz = config.displacement_rate_hz;
-    po.huber_threshold = config.displacement_huber;
-    po.overlap_inflation = config.displacement_overlap_inflation;
-    po.overlap_inflation_xyz = config.displacement_overlap_inflation_xyz;
-    po.correlation_inflation_factor = config.displacement_correlation_inflation_factor;
-    po.fixed_heading = config.displacement_fixed_heading;
-    po.axis_weight = config.displacement_axis_weight;
-    po.gate_probability = config.displacement_gate_probability;
-    po.gate_prediction_sigma_m = config.displacement_gate_prediction_sigma_m;
-    po.oracle = config.displacement_oracle;
-    plugins.push_back(std::make_unique<DisplacementPlugin>(std::move(network), po));
+    plugins.push_back(
+        std::make_unique<DisplacementPlugin>(std::move(network), config.displacement));
   }
   return plugins;
 }
@@ -278,7 +256,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   check_scale("imu_gyro_noise_scale", config->imu_gyro_noise_scale);
   check_scale("imu_accel_noise_scale", config->imu_accel_noise_scale);
 
-  if (!(config->displacement_rate_hz > 0)) {
+  if (!(config->displacement.rate_hz > 0)) {
     throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
   }
 }

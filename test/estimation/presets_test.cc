@@ -64,7 +64,7 @@ factorization: simplicial
   EXPECT_EQ(c.smoother.solver.max_iterations, 2);
   EXPECT_EQ(c.smoother.init.mode, InitOptions::Mode::kGroundTruth);
   EXPECT_FALSE(c.smoother.window.first_estimate_jacobians);
-  EXPECT_EQ(c.displacement_overlap_inflation, 3);
+  EXPECT_EQ(c.displacement.overlap_inflation, 3);
   EXPECT_EQ(c.smoother.solver.sparse_library, ceres::SUITE_SPARSE);
   EXPECT_TRUE(c.smoother.solver.time_ordering);
   EXPECT_FALSE(c.smoother.solver.jacobi_scaling);
@@ -76,6 +76,52 @@ factorization: simplicial
   EXPECT_FALSE(c.smoother.solver.fill_reducing_ordering);
   EXPECT_EQ(c.smoother.solver.min_relative_decrease, 0.01);
   EXPECT_EQ(c.smoother.solver.factorization, GaussNewtonOptions::Factorization::kSimplicial);
+}
+
+// The learned-displacement and initialization keys of docs/learning.md §13.
+TEST(Presets, DisplacementAndInitKeysAreApplied) {
+  const std::string path = WriteYaml("disp.yaml", R"(displacement_heading: fixed
+displacement_axes: xz
+displacement_gate_probability: 0.95
+displacement_gate_prediction_sigma_m: 0.1
+displacement_overlap_inflation_xyz: [10, 20, 30]
+displacement_correlation_inflation_factor: 4
+displacement_oracle: true
+displacement_oracle_white_sigma_m: [0.1, 0.2, 0.3]
+displacement_oracle_correlated_sigma_m: [0.01, 0.02, 0.03]
+displacement_oracle_correlation_s: 2.5
+displacement_oracle_bias_m: [0.05, 0.01, 0.001]
+displacement_oracle_sigma_m: 0.01
+displacement_oracle_seed: 7
+init_gyro_bias_sigma: 0.02
+init_accel_bias_sigma: 0.3
+init_stationary_window_s: 1.0
+init_stationary_gyro_bias_sigma_factor: 3
+)");
+  EstimatorConfig c;
+  std::string why;
+  ASSERT_TRUE(MakePreset("FG-IKD", &c, &why)) << why;
+  EXPECT_EQ(c.imu_accel_noise_scale, 10.0);  // the FG presets' vibration allowance
+  EXPECT_EQ(c.imu_gyro_noise_scale, 2.0);
+  ApplyConfigYaml(path, &c);
+  const DisplacementPluginOptions& d = c.displacement;
+  EXPECT_TRUE(d.fixed_heading);
+  EXPECT_EQ(d.axis_weight, Eigen::Vector3d(1, 0, 1));
+  EXPECT_EQ(d.gate_probability, 0.95);
+  EXPECT_EQ(d.gate_prediction_sigma_m, 0.1);
+  EXPECT_EQ(d.overlap_inflation_xyz, Eigen::Vector3d(10, 20, 30));
+  EXPECT_EQ(d.correlation_inflation_factor, 4.0);
+  EXPECT_TRUE(d.oracle.enabled);
+  EXPECT_EQ(d.oracle.white_sigma_m, Eigen::Vector3d(0.1, 0.2, 0.3));
+  EXPECT_EQ(d.oracle.correlated_sigma_m, Eigen::Vector3d(0.01, 0.02, 0.03));
+  EXPECT_EQ(d.oracle.correlation_s, 2.5);
+  EXPECT_EQ(d.oracle.bias_m, Eigen::Vector3d(0.05, 0.01, 0.001));
+  EXPECT_EQ(d.oracle.sigma_m, 0.01);
+  EXPECT_EQ(d.oracle.seed, 7u);
+  EXPECT_EQ(c.smoother.init.gyro_bias_sigma, 0.02);
+  EXPECT_EQ(c.smoother.init.accel_bias_sigma, 0.3);
+  EXPECT_EQ(c.smoother.init.stationary_window_s, 1.0);
+  EXPECT_EQ(c.smoother.init.stationary_gyro_bias_sigma_factor, 3.0);
 }
 
 TEST(Presets, BadConfigValuesNameFileLineAndKey) {
@@ -93,7 +139,10 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
   for (const char* text :
        {"leg_velocity_source: fast\n", "sparse_library: MKL\n", "imu_accel_noise_scale: -1\n",
         "init: later\n", "solver_backend: gtsam\n", "factorization: qr\n",
-        "min_relative_decrease: 1.5\n"}) {
+        "min_relative_decrease: 1.5\n", "displacement_heading: north\n", "displacement_axes: yz\n",
+        "displacement_gate_probability: 1.0\n", "displacement_oracle_bias_m: [1, 2]\n",
+        "displacement_correlation_inflation_factor: 0\n",
+        "init_stationary_gyro_bias_sigma_factor: -1\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

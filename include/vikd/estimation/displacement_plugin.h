@@ -60,9 +60,9 @@ struct DisplacementPluginOptions {
   Eigen::Vector3d overlap_inflation_xyz = Eigen::Vector3d::Zero();
   /// Multiplies the model-derived inflation (error_correlation_s × rate_hz). The measured
   /// correlation time is a within-sequence, stationary figure; the network's per-sequence bias
-  /// (errors correlated over the whole sequence) is not in it. 16 was chosen on the validation
-  /// seeds among 1, 4, 16 and 64 (docs/learning.md §13).
-  double correlation_inflation_factor = 16.0;
+  /// (errors correlated over the whole sequence) is not in it. 64 is the smallest of 1, 4, 16, 64
+  /// at which FG-IKD lost APE on no terrain of the validation seeds (docs/learning.md §13).
+  double correlation_inflation_factor = 64.0;
   /// Which residual the factor uses (docs/learning.md §10): the heading frame live (ψ(q_i), the
   /// paper) or fixed at the heading the input was aligned with; and which axes.
   bool fixed_heading = false;

@@ -28,23 +28,9 @@ struct EstimatorConfig {
   /// Learned displacement (FG-IKD, FG-VIKD): path to the ONNX model (model.yaml beside it).
   bool use_displacement = false;
   std::string model_path;
-  /// Displacement factors at this rate [Hz], each over the model's window (1 s).
-  double displacement_rate_hz = 20.0;
-  /// Huber threshold (whitened) on displacement factors; 0 disables.
-  double displacement_huber = 0.0;
-  /// Covariance inflation for overlapping displacement windows; 0: the overlap count.
-  double displacement_overlap_inflation = 0.0;
-  /// Per-axis inflation; replaces the scalar when all three are > 0.
-  Eigen::Vector3d displacement_overlap_inflation_xyz = Eigen::Vector3d::Zero();
-  /// Multiplier of the model-derived inflation (DisplacementPluginOptions).
-  double displacement_correlation_inflation_factor = 16.0;
-  /// Residual model and gate of the displacement factors (DisplacementPluginOptions).
-  bool displacement_fixed_heading = false;
-  Eigen::Vector3d displacement_axis_weight = Eigen::Vector3d::Ones();
-  double displacement_gate_probability = 0.99;
-  double displacement_gate_prediction_sigma_m = 0.05;
-  /// Ground-truth displacements with injected error instead of the network's d̂ (diagnosis).
-  DisplacementOracleOptions displacement_oracle;
+  /// The displacement factors: rate, inflation, residual model, gate, oracle (config keys
+  /// displacement_*, docs/estimation.md "Configuration file").
+  DisplacementPluginOptions displacement;
   /// Multipliers of the calibration's IMU white-noise densities (gyro, accelerometer), for
   /// recordings whose IMU is noisier in motion than at rest (vibration, impacts).
   double imu_gyro_noise_scale = 1.0;
