@@ -58,6 +58,13 @@ def load(runs, name, preset):
             "rtf": j.get("realtime_factor"), "plugins": j.get("plugins", {})}
 
 
+def print_header(base, per_variant, variants):
+    """A markdown table header: the base columns, then `per_variant` columns for each variant."""
+    cols = [c for c in base] + [c.format(v=v) for v in variants for c in per_variant]
+    print("| " + " | ".join(cols) + " |")
+    print("|" + "---|" * len(cols))
+
+
 def gmean(xs):
     xs = [x for x in xs if x is not None and x > 0]
     return math.exp(sum(math.log(x) for x in xs) / len(xs)) if xs else float("nan")
@@ -80,14 +87,9 @@ def main():
         names.append(("mine", f"mine_{a.mine}"))
     variants = sorted({os.path.basename(p).split("@", 1)[1]
                        for p in glob.glob(os.path.join(runs, "*@*")) if os.path.isdir(p)})
-    head = ("| sequence | FG-IK APE | FG-IK RPE | FG-IK yaw° | FG-IKD APE | FG-IKD RPE | "
-            "FG-IKD yaw° | APE ratio | RPE ratio |")
-    sep = "|---|---|---|---|---|---|---|---|---|"
-    for v in variants:
-        head += f" {v} APE ratio | {v} RPE ratio | {v} yaw° |"
-        sep += "---|---|---|"
-    print(head)
-    print(sep)
+    print_header(["sequence", "FG-IK APE", "FG-IK RPE", "FG-IK yaw°", "FG-IKD APE", "FG-IKD RPE",
+                  "FG-IKD yaw°", "APE ratio", "RPE ratio"],
+                 ["{v} APE ratio", "{v} RPE ratio", "{v} yaw°"], variants)
     rows, failed = [], []
     fmt = lambda x, p=3: "n/a" if x is None else f"{x:.{p}f}"  # noqa: E731
     for scenario, name in names:
@@ -111,14 +113,9 @@ def main():
         rows.append({"scenario": scenario, "name": name, "FG-IK": ik, "FG-IKD": ikd,
                      "variants": var})
     print()
-    head = ("| scenario | sequences | failed | APE ratio (gmean) | max APE ratio | RPE ratio (gmean)"
-            " | yaw° FG-IK (gmean) | yaw° FG-IKD (gmean) |")
-    sep = "|---|---|---|---|---|---|---|---|"
-    for v in variants:
-        head += f" {v}: APE / max / RPE / yaw° |"
-        sep += "---|"
-    print(head)
-    print(sep)
+    print_header(["scenario", "sequences", "failed", "APE ratio (gmean)", "max APE ratio",
+                  "RPE ratio (gmean)", "yaw° FG-IK (gmean)", "yaw° FG-IKD (gmean)"],
+                 ["{v}: APE / max / RPE / yaw°"], variants)
     scenarios = list(dict.fromkeys(s for s, _ in names)) + ["all"]
     for s in scenarios:
         rs = [r for r in rows if s == "all" or r["scenario"] == s]

@@ -9,19 +9,18 @@
 #include <sstream>
 
 #include "vikd/core/chi_square.h"
+#include "vikd/core/so3.h"
 #include "vikd/factors/displacement_factor.h"
 
 namespace vikd {
 namespace {
 
 double YawOf(const Eigen::Quaterniond& q) {
-  const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
-  return std::atan2(R(1, 0), R(0, 0));
+  return so3::Yaw(Eigen::Matrix3d(q.normalized().toRotationMatrix()));
 }
 
 Eigen::Vector3d InHeadingFrame(double yaw, const Eigen::Vector3d& v) {
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  return Eigen::Vector3d(c * v.x() + s * v.y(), -s * v.x() + c * v.y(), v.z());
+  return so3::Rz(yaw).transpose() * v;
 }
 
 }  // namespace
@@ -93,6 +92,10 @@ DisplacementPlugin::DisplacementPlugin(std::unique_ptr<DisplacementNetwork> netw
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
   inflation_ = OverlapInflation(options_, network_->info(), buffer_.options().window_s);
+  if (options_.gate_probability > 0) {
+    gate_threshold_ =
+        ChiSquareQuantile(options_.gate_probability, static_cast<int>(options_.axis_weight.sum()));
+  }
 }
 
 Eigen::Vector3d OverlapInflation(const DisplacementPluginOptions& o,
@@ -186,8 +189,8 @@ void DisplacementPlugin::ApplyOracle(DisplacementRecord* r, DisplacementMeasurem
 void DisplacementPlugin::Gate(const Node& start, const Node& node, DisplacementRecord* r) const {
   const Eigen::Vector3d e(node.pose[0] - start.pose[0], node.pose[1] - start.pose[1],
                           node.pose[2] - start.pose[2]);
-  double yaw = r->yaw;
-  if (!options_.fixed_heading && !HeadingOfQuaternion(start.pose + 3, &yaw)) yaw = r->yaw;
+  double yaw = r->yaw;  // kept when the live heading is undefined (pitch guard)
+  if (!options_.fixed_heading) HeadingOfQuaternion(start.pose + 3, &yaw);
   r->predicted = InHeadingFrame(yaw, e);
   const double s2 = options_.gate_prediction_sigma_m * options_.gate_prediction_sigma_m;
   r->chi2 = 0.0;
@@ -195,9 +198,7 @@ void DisplacementPlugin::Gate(const Node& start, const Node& node, DisplacementR
     const double err = r->predicted[k] - r->d[k];
     r->chi2 += options_.axis_weight[k] * err * err / (r->sigma[k] * r->sigma[k] + s2);
   }
-  const int dof = static_cast<int>(options_.axis_weight.sum());
-  r->accepted = options_.gate_probability <= 0 ||
-                r->chi2 <= ChiSquareQuantile(options_.gate_probability, dof);
+  r->accepted = r->chi2 <= gate_threshold_;
 }
 
 void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {

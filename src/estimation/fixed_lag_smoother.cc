@@ -100,7 +100,6 @@ bool SmootherOptions::IsValid(std::string* why) const {
 FixedLagSmoother::FixedLagSmoother(const SmootherOptions& options, const ImuNoiseParams& imu_params)
     : options_(options),
       imu_params_(imu_params),
-      first_gyro_bias_sigma_(Eigen::Vector3d::Constant(options.init.gyro_bias_sigma)),
       problem_(std::make_unique<WindowProblem>(options.window)),
       marginalizer_(options.marginalization),
       gauss_newton_(options.solver.ToGaussNewton()),
@@ -124,7 +123,7 @@ void FixedLagSmoother::AddNodeBlocks(Node& node) {
   if (options_.use_leg_odometry) problem_->AddBlock(node.leg_bias, 3, BlockManifold::kEuclidean);
 }
 
-void FixedLagSmoother::AddFirstNodePrior(Node& node) {
+void FixedLagSmoother::AddFirstNodePrior(Node& node, const Eigen::Vector3d& gyro_bias_sigma) {
   const InitOptions& io = options_.init;
   std::vector<PriorBlock> blocks;
   std::vector<double*> ptrs;
@@ -152,7 +151,7 @@ void FixedLagSmoother::AddFirstNodePrior(Node& node) {
   J0.block<3, 3>(3, 3) = R.transpose() * w_info.asDiagonal() * R;
   J0.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() / io.velocity_sigma_mps;
   J0.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() / io.accel_bias_sigma;
-  J0.block<3, 3>(12, 12) = first_gyro_bias_sigma_.cwiseInverse().asDiagonal();
+  J0.block<3, 3>(12, 12) = gyro_bias_sigma.cwiseInverse().asDiagonal();
   if (options_.use_leg_odometry) {
     J0.block<3, 3>(15, 15) = Eigen::Matrix3d::Identity() / io.leg_bias_sigma;
   }
@@ -162,11 +161,15 @@ void FixedLagSmoother::AddFirstNodePrior(Node& node) {
 }
 
 void FixedLagSmoother::InitializeFromState(const NavState& state) {
+  StartAt(state, Eigen::Vector3d::Constant(options_.init.gyro_bias_sigma));
+}
+
+void FixedLagSmoother::StartAt(const NavState& state, const Eigen::Vector3d& gyro_bias_sigma) {
   CHECK(nodes_.empty()) << "InitializeFromState on a running smoother";
   Node& node = nodes_.Add(state.t_ns);
   node.SetState(state);
   AddNodeBlocks(node);
-  AddFirstNodePrior(node);
+  AddFirstNodePrior(node, gyro_bias_sigma);
   initialized_ = true;
   last_good_ = node.State();
   next_node_t_ = state.t_ns + node_period_ns_;
@@ -216,9 +219,7 @@ void FixedLagSmoother::TryStationaryInit(const ImuSample& sample) {
                 .cwiseMax(options_.init.stationary_gyro_bias_sigma_min)
                 .cwiseMin(options_.init.gyro_bias_sigma);
   }
-  first_gyro_bias_sigma_ = sigma;
-  InitializeFromState(s);
-  first_gyro_bias_sigma_ = Eigen::Vector3d::Constant(options_.init.gyro_bias_sigma);
+  StartAt(s, sigma);
 }
 
 void FixedLagSmoother::AddImu(const ImuSample& sample) {

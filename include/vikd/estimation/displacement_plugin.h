@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -134,6 +135,7 @@ class DisplacementPlugin : public FactorPlugin {
   ImuWindowBuffer buffer_;
   GroundTruthPoseFn ground_truth_;
   Eigen::Vector3d inflation_ = Eigen::Vector3d::Ones();
+  double gate_threshold_ = std::numeric_limits<double>::infinity();  // χ² quantile; ∞: no gate
   std::mt19937_64 rng_;
   Eigen::Vector3d correlated_error_ = Eigen::Vector3d::Zero();
   std::vector<DisplacementRecord> records_;

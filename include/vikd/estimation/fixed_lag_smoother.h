@@ -119,7 +119,10 @@ class FixedLagSmoother : public SmootherContext {
 
   void TryStationaryInit(const ImuSample& sample);
   void AddNodeBlocks(Node& node);
-  void AddFirstNodePrior(Node& node);
+  /// The first node's prior; `gyro_bias_sigma` per axis [rad/s] (tight only right after a
+  /// stationary start, else init.gyro_bias_sigma).
+  void AddFirstNodePrior(Node& node, const Eigen::Vector3d& gyro_bias_sigma);
+  void StartAt(const NavState& state, const Eigen::Vector3d& gyro_bias_sigma);
   void CreateNode(Timestamp t_ns);
   void AddLegFactors(Node& from, Node& to);
   void Update();
@@ -136,8 +139,6 @@ class FixedLagSmoother : public SmootherContext {
 
   SmootherOptions options_;
   ImuNoiseParams imu_params_;
-  /// Gyro bias σ of the next first-node prior: tight only right after a stationary start.
-  Eigen::Vector3d first_gyro_bias_sigma_;
   std::unique_ptr<WindowProblem> problem_;
   Marginalizer marginalizer_;
   GaussNewtonWindowSolver gauss_newton_;
