@@ -289,7 +289,10 @@ class TinyTrainingTest(TempDirTest):
         # Reproducible with the same seed.
         again = self.run_training(data, os.path.join(self.tmp, "run2"))
         self.assertEqual([e["train_loss"] for e in h], [e["train_loss"] for e in again["history"]])
-        self.assertEqual([e["val_loss"] for e in h], [e["val_loss"] for e in again["history"]])
+        # Evaluation runs the no-grad inference kernels, whose float reductions were seen to
+        # differ by one ulp between two runs under a parallel ctest; training is bit-exact.
+        for a, b in zip([e["val_loss"] for e in h], [e["val_loss"] for e in again["history"]]):
+            self.assertAlmostEqual(a, b, delta=1e-12 * max(1.0, abs(a)))
 
         onnx_path = os.path.join(out, "displacement.onnx")
         self.assertTrue(os.path.isfile(onnx_path))
