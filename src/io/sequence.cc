@@ -14,7 +14,7 @@
 #include "vikd/core/error.h"
 #include "vikd/io/csv.h"
 #include "vikd/io/yaml_utils.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 namespace vikd {
 namespace {

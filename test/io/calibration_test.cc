@@ -10,7 +10,7 @@
 #include "test_paths.h"
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 namespace vikd {
 namespace {

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "vikd/core/so3.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 namespace vikd::testing {
 

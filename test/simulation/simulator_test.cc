@@ -14,7 +14,7 @@
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
 #include "vikd/io/sequence.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 #include "vikd/vision/camera_model.h"
 
 namespace vikd::sim {

@@ -12,7 +12,7 @@
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/io/sequence.h"
 #include "vikd/legs/leg_odometry_runner.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 namespace vikd {
 namespace {

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "vikd/core/types.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 namespace vikd {
 

@@ -19,7 +19,7 @@
 
 #include "vikd/core/types.h"
 #include "vikd/legs/contact.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 namespace vikd {
 

@@ -22,7 +22,7 @@
 #include "vikd/legs/contact.h"
 #include "vikd/legs/imu_velocity_tracker.h"
 #include "vikd/legs/leg_odometry.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 namespace vikd {
 

@@ -1,4 +1,4 @@
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 #include <glog/logging.h>
 #include <urdf_model/model.h>

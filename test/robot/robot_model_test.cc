@@ -1,4 +1,4 @@
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
