@@ -67,123 +67,146 @@ void AddWall(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Ve
   }
 }
 
-}  // namespace
+// Free floor of the lab room while terrain is placed on it.
+struct RoomLayout {
+  double hx = 0.0, hy = 0.0;                               // half extents available to terrain
+  std::vector<std::pair<Eigen::Vector2d, double>> placed;  // centre, radius
 
-Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const MotionPlan& plan,
-                 MineRoute route, Random* rng) {
-  Scene scene;
-  const TerrainOptions& to = o.terrain;
-  const std::vector<PathPoint> path = PathOf(plan);
-
-  if (o.scenario != Scenario::kMine) {
-    scene.has_room = true;
-    scene.room_length_m = o.motion.room_length_m;
-    scene.room_width_m = o.motion.room_width_m;
-    const double hx = 0.5 * scene.room_length_m - 0.3, hy = 0.5 * scene.room_width_m - 0.3;
-    std::vector<std::pair<Eigen::Vector2d, double>> placed;  // centre, radius
-    // The start area (the standing robot plus 0.7 m) stays rigid and flat.
-    auto covers_start = [&](auto contains) {
-      for (double x = -1.1; x <= 1.1; x += 0.55) {
-        for (double y = -1.0; y <= 1.0; y += 0.5) {
-          if (contains(Eigen::Vector2d(x, y))) return true;
-        }
-      }
-      return false;
-    };
-    auto free_spot = [&](const Eigen::Vector2d& c, double radius) {
-      if (std::abs(c.x()) + radius > hx || std::abs(c.y()) + radius > hy) return false;
-      for (const auto& [pc, pr] : placed) {
-        if ((pc - c).norm() < pr + radius + 0.3) return false;
-      }
-      return true;
-    };
-    if (o.scenario == Scenario::kSlippery || o.scenario == Scenario::kSoft) {
-      const TerrainType type =
-          o.scenario == Scenario::kSlippery ? TerrainType::kSlippery : TerrainType::kSoft;
-      const double mean_len = 0.5 * (to.min_patch_length_m + to.max_patch_length_m);
-      PlaceAlongPath(path, mean_len, to.perturbed_fraction, rng, [&](const PathPoint& pt) {
-        SurfacePatch patch;
-        patch.type = type;
-        patch.yaw = pt.heading;
-        patch.half_length = 0.5 * rng->Uniform(to.min_patch_length_m, to.max_patch_length_m);
-        patch.half_width = 0.5 * rng->Uniform(to.min_patch_width_m, to.max_patch_width_m);
-        const double radius = std::hypot(patch.half_length, patch.half_width);
-        const Eigen::Vector2d dir(std::cos(pt.heading), std::sin(pt.heading));
-        // Centred on the path point, or shifted along the path so it starts/ends there.
-        for (double shift : {0.0, 0.7, -0.7}) {
-          patch.center = pt.p + shift * patch.half_length * dir;
-          if (!free_spot(patch.center, radius)) continue;
-          if (covers_start([&](const Eigen::Vector2d& p) { return patch.Contains(p); })) continue;
-          placed.emplace_back(patch.center, radius);
-          scene.terrain.AddPatch(patch);
-          return true;
-        }
-        return false;
-      });
-    } else if (o.scenario == Scenario::kObstacle && to.max_elevation_m > 0.0) {
-      PlaceAlongPath(path, 4.0, to.perturbed_fraction, rng, [&](const PathPoint& pt) {
-        ElevationFeature f;
-        const bool stairs = rng->Bernoulli(0.4);
-        const double sign = rng->Bernoulli(0.8) ? 1.0 : -1.0;  // mostly climbs, some dips
-        const double h = rng->Uniform(std::min(0.1, to.max_elevation_m), to.max_elevation_m);
-        f.height = sign * h;
-        f.yaw = pt.heading;
-        f.plateau_length = rng->Uniform(1.0, 2.5);
-        f.half_width = rng->Uniform(0.8, 1.5);
-        f.side_run = h / std::tan(to.max_ramp_slope_rad);
-        if (stairs) {
-          f.kind = ElevationFeature::Kind::kStairs;
-          f.steps = std::max(1, static_cast<int>(std::ceil(h / to.max_step_rise_m)));
-          f.run = rng->Uniform(0.35, 0.6);
-        } else {
-          f.kind = ElevationFeature::Kind::kPlatform;
-          f.run = h / std::tan(rng->Uniform(0.5, 1.0) * to.max_ramp_slope_rad);
-        }
-        const double len = f.Length();
-        const Eigen::Vector2d dir(std::cos(f.yaw), std::sin(f.yaw));
-        // Elongated footprint: a disc of the larger half extent is a conservative bound.
-        const double radius = std::max(0.5 * len, f.half_width + f.side_run);
-        // Centred on the path point, or shifted along the path (the path still crosses it).
-        for (double shift : {0.0, 0.3, -0.3}) {
-          const Eigen::Vector2d centre = pt.p + shift * len * dir;
-          f.origin = centre - 0.5 * len * dir;
-          if (!free_spot(centre, radius)) continue;
-          if (covers_start([&](const Eigen::Vector2d& p) { return f.Height(p) != 0.0; })) continue;
-          placed.emplace_back(centre, radius);
-          scene.terrain.AddFeature(f);
-          return true;
-        }
-        return false;
-      });
+  // Whether a disc fits inside the room, 0.3 m clear of everything placed so far.
+  bool FreeSpot(const Eigen::Vector2d& c, double radius) const {
+    if (std::abs(c.x()) + radius > hx || std::abs(c.y()) + radius > hy) return false;
+    for (const auto& [pc, pr] : placed) {
+      if ((pc - c).norm() < pr + radius + 0.3) return false;
     }
-    // Landmarks: four walls (3 m high) and the floor (on the obstacles too).
-    const double X = 0.5 * scene.room_length_m, Y = 0.5 * scene.room_width_m;
-    const double wall_h = 3.0;
-    AddWall({-X, -Y}, {X, -Y}, {0, 1}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
-            &scene.landmarks);
-    AddWall({X, -Y}, {X, Y}, {-1, 0}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
-            &scene.landmarks);
-    AddWall({X, Y}, {-X, Y}, {0, -1}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
-            &scene.landmarks);
-    AddWall({-X, Y}, {-X, -Y}, {1, 0}, wall_h, cam.wall_landmark_density, -1, scene.terrain, rng,
-            &scene.landmarks);
-    const int n_floor = static_cast<int>(
-        std::round(cam.floor_landmark_density * scene.room_length_m * scene.room_width_m));
-    for (int i = 0; i < n_floor; ++i) {
-      const Eigen::Vector2d xy(rng->Uniform(-X, X), rng->Uniform(-Y, Y));
-      Landmark l;
-      l.p_W = Eigen::Vector3d(xy.x(), xy.y(), scene.terrain.Height(xy));
-      scene.landmarks.push_back(l);
-    }
-    return scene;
+    return true;
   }
+};
 
-  // ---- Mine ----
-  scene.route = std::move(route);
-  const MineRoute& r = scene.route;
+// Whether `contains` holds anywhere in the start area (the standing robot plus 0.7 m), which
+// stays rigid and flat.
+template <typename ContainsFn>
+bool CoversStart(ContainsFn contains) {
+  for (double x = -1.1; x <= 1.1; x += 0.55) {
+    for (double y = -1.0; y <= 1.0; y += 0.5) {
+      if (contains(Eigen::Vector2d(x, y))) return true;
+    }
+  }
+  return false;
+}
+
+// Slippery or soft patches (by scenario) along the walked path.
+void PlacePatches(const ScenarioOptions& o, const std::vector<PathPoint>& path, Random* rng,
+                  RoomLayout* room, TerrainMap* terrain) {
+  const TerrainOptions& to = o.terrain;
+  const TerrainType type =
+      o.scenario == Scenario::kSlippery ? TerrainType::kSlippery : TerrainType::kSoft;
+  const double mean_len = 0.5 * (to.min_patch_length_m + to.max_patch_length_m);
+  PlaceAlongPath(path, mean_len, to.perturbed_fraction, rng, [&](const PathPoint& pt) {
+    SurfacePatch patch;
+    patch.type = type;
+    patch.yaw = pt.heading;
+    patch.half_length = 0.5 * rng->Uniform(to.min_patch_length_m, to.max_patch_length_m);
+    patch.half_width = 0.5 * rng->Uniform(to.min_patch_width_m, to.max_patch_width_m);
+    const double radius = std::hypot(patch.half_length, patch.half_width);
+    const Eigen::Vector2d dir(std::cos(pt.heading), std::sin(pt.heading));
+    // Centred on the path point, or shifted along the path so it starts/ends there.
+    for (double shift : {0.0, 0.7, -0.7}) {
+      patch.center = pt.p + shift * patch.half_length * dir;
+      if (!room->FreeSpot(patch.center, radius)) continue;
+      if (CoversStart([&](const Eigen::Vector2d& p) { return patch.Contains(p); })) continue;
+      room->placed.emplace_back(patch.center, radius);
+      terrain->AddPatch(patch);
+      return true;
+    }
+    return false;
+  });
+}
+
+// Stairs and ramped platforms across the walked path, mostly climbs and some dips.
+void PlaceObstacles(const ScenarioOptions& o, const std::vector<PathPoint>& path, Random* rng,
+                    RoomLayout* room, TerrainMap* terrain) {
+  const TerrainOptions& to = o.terrain;
+  PlaceAlongPath(path, 4.0, to.perturbed_fraction, rng, [&](const PathPoint& pt) {
+    ElevationFeature f;
+    const bool stairs = rng->Bernoulli(0.4);
+    const double sign = rng->Bernoulli(0.8) ? 1.0 : -1.0;  // mostly climbs, some dips
+    const double h = rng->Uniform(std::min(0.1, to.max_elevation_m), to.max_elevation_m);
+    f.height = sign * h;
+    f.yaw = pt.heading;
+    f.plateau_length = rng->Uniform(1.0, 2.5);
+    f.half_width = rng->Uniform(0.8, 1.5);
+    f.side_run = h / std::tan(to.max_ramp_slope_rad);
+    if (stairs) {
+      f.kind = ElevationFeature::Kind::kStairs;
+      f.steps = std::max(1, static_cast<int>(std::ceil(h / to.max_step_rise_m)));
+      f.run = rng->Uniform(0.35, 0.6);
+    } else {
+      f.kind = ElevationFeature::Kind::kPlatform;
+      f.run = h / std::tan(rng->Uniform(0.5, 1.0) * to.max_ramp_slope_rad);
+    }
+    const double len = f.Length();
+    const Eigen::Vector2d dir(std::cos(f.yaw), std::sin(f.yaw));
+    // Elongated footprint: a disc of the larger half extent is a conservative bound.
+    const double radius = std::max(0.5 * len, f.half_width + f.side_run);
+    // Centred on the path point, or shifted along the path (the path still crosses it).
+    for (double shift : {0.0, 0.3, -0.3}) {
+      const Eigen::Vector2d centre = pt.p + shift * len * dir;
+      f.origin = centre - 0.5 * len * dir;
+      if (!room->FreeSpot(centre, radius)) continue;
+      if (CoversStart([&](const Eigen::Vector2d& p) { return f.Height(p) != 0.0; })) continue;
+      room->placed.emplace_back(centre, radius);
+      terrain->AddFeature(f);
+      return true;
+    }
+    return false;
+  });
+}
+
+// Landmarks: four walls (3 m high) and the floor (on the obstacles too).
+void AddRoomLandmarks(const CameraSimOptions& cam, Random* rng, Scene* scene) {
+  const double X = 0.5 * scene->room_length_m, Y = 0.5 * scene->room_width_m;
+  const double wall_h = 3.0;
+  const TerrainMap& terrain = scene->terrain;
+  std::vector<Landmark>* landmarks = &scene->landmarks;
+  AddWall({-X, -Y}, {X, -Y}, {0, 1}, wall_h, cam.wall_landmark_density, -1, terrain, rng,
+          landmarks);
+  AddWall({X, -Y}, {X, Y}, {-1, 0}, wall_h, cam.wall_landmark_density, -1, terrain, rng, landmarks);
+  AddWall({X, Y}, {-X, Y}, {0, -1}, wall_h, cam.wall_landmark_density, -1, terrain, rng, landmarks);
+  AddWall({-X, Y}, {-X, -Y}, {1, 0}, wall_h, cam.wall_landmark_density, -1, terrain, rng,
+          landmarks);
+  const int n_floor = static_cast<int>(
+      std::round(cam.floor_landmark_density * scene->room_length_m * scene->room_width_m));
+  for (int i = 0; i < n_floor; ++i) {
+    const Eigen::Vector2d xy(rng->Uniform(-X, X), rng->Uniform(-Y, Y));
+    Landmark l;
+    l.p_W = Eigen::Vector3d(xy.x(), xy.y(), terrain.Height(xy));
+    landmarks->push_back(l);
+  }
+}
+
+// The lab room: the scenario's patches or obstacles along the path, landmarks on its walls and
+// floor.
+void BuildRoom(const ScenarioOptions& o, const CameraSimOptions& cam,
+               const std::vector<PathPoint>& path, Random* rng, Scene* scene) {
+  const TerrainOptions& to = o.terrain;
+  scene->has_room = true;
+  scene->room_length_m = o.motion.room_length_m;
+  scene->room_width_m = o.motion.room_width_m;
+  RoomLayout room;
+  room.hx = 0.5 * scene->room_length_m - 0.3;
+  room.hy = 0.5 * scene->room_width_m - 0.3;
+  if (o.scenario == Scenario::kSlippery || o.scenario == Scenario::kSoft) {
+    PlacePatches(o, path, rng, &room, &scene->terrain);
+  } else if (o.scenario == Scenario::kObstacle && to.max_elevation_m > 0.0) {
+    PlaceObstacles(o, path, rng, &room, &scene->terrain);
+  }
+  AddRoomLandmarks(cam, rng, scene);
+}
+
+// Sloped floor: a ramp of 5–15 m in the middle of some segments (H piecewise linear in the
+// route's arc length), flat near the turns.
+RouteFloor SlopedFloor(const MineRoute& r, const TerrainOptions& to, Random* rng) {
   const int n_seg = static_cast<int>(r.segments.size());
-  // Sloped floor: a ramp of 5–15 m in the middle of some segments (H piecewise linear in the
-  // route's arc length), flat near the turns.
   RouteFloor floor;
   for (int i = 0; i < n_seg; ++i) floor.vertices.push_back(r.segments[i].a);
   floor.vertices.push_back(r.segments.back().b);
@@ -207,8 +230,12 @@ Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const Mo
     floor.s.push_back(start + run);
     floor.h.push_back(level);
   }
-  scene.terrain.SetRouteFloor(std::move(floor));
-  // Dust patches across the passage.
+  return floor;
+}
+
+// Dust patches across the passage (slippery), at least 8 m apart.
+void AddDustPatches(const MineRoute& r, const TerrainOptions& to, Random* rng,
+                    TerrainMap* terrain) {
   const double length = r.Length();
   const int n_dust = static_cast<int>(std::round(to.mine_dust_patches_per_100m * length / 100.0));
   std::vector<double> at;
@@ -226,11 +253,16 @@ Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const Mo
     patch.yaw = std::atan2((g.b - g.a).y(), (g.b - g.a).x());
     patch.half_length = rng->Uniform(1.0, 3.0);
     patch.half_width = 0.5 * g.width;
-    scene.terrain.AddPatch(patch);
+    terrain->AddPatch(patch);
     last = s;
   }
-  // Landmarks on walls, floor and ceiling of every segment.
-  scene.landmarks_by_region.assign(n_seg, {});
+}
+
+// Landmarks on walls, floor and ceiling of every route segment, indexed by segment.
+void AddTunnelLandmarks(const CameraSimOptions& cam, Random* rng, Scene* scene) {
+  const MineRoute& r = scene->route;
+  const int n_seg = static_cast<int>(r.segments.size());
+  scene->landmarks_by_region.assign(n_seg, {});
   for (int i = 0; i < n_seg; ++i) {
     const MineRoute::Segment& g = r.segments[i];
     const Eigen::Vector2d d = (g.b - g.a).normalized();
@@ -238,9 +270,9 @@ Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const Mo
     const double hw = 0.5 * g.width;
     const Eigen::Vector2d a = g.a - hw * d, b = g.b + hw * d;
     AddWall(a + hw * left, b + hw * left, -left, g.height, cam.wall_landmark_density, i,
-            scene.terrain, rng, &scene.landmarks);
+            scene->terrain, rng, &scene->landmarks);
     AddWall(a - hw * left, b - hw * left, left, g.height, cam.wall_landmark_density, i,
-            scene.terrain, rng, &scene.landmarks);
+            scene->terrain, rng, &scene->landmarks);
     const double len = (b - a).norm();
     const int n_floor = static_cast<int>(std::round(cam.floor_landmark_density * len * g.width));
     const int n_ceiling =
@@ -249,26 +281,55 @@ Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const Mo
       const Eigen::Vector2d xy = a + rng->Uniform(0.0, len) * d + rng->Uniform(-hw, hw) * left;
       Landmark l;
       l.region = i;
-      const double floor_z = scene.terrain.Height(xy);
+      const double floor_z = scene->terrain.Height(xy);
       if (k < n_floor) {
         l.p_W = Eigen::Vector3d(xy.x(), xy.y(), floor_z);
       } else {
         l.p_W = Eigen::Vector3d(xy.x(), xy.y(), floor_z + g.height);
         l.n_W = -Eigen::Vector3d::UnitZ();
       }
-      scene.landmarks.push_back(l);
+      scene->landmarks.push_back(l);
     }
   }
-  for (int i = 0; i < static_cast<int>(scene.landmarks.size()); ++i) {
-    scene.landmarks_by_region[scene.landmarks[i].region].push_back(i);
+  for (int i = 0; i < static_cast<int>(scene->landmarks.size()); ++i) {
+    scene->landmarks_by_region[scene->landmarks[i].region].push_back(i);
   }
-  // Visual blackouts.
+}
+
+// Visual blackouts at random gaps over the sequence (none in its last 5 s).
+std::vector<Blackout> Blackouts(const ScenarioOptions& o, Random* rng) {
+  const TerrainOptions& to = o.terrain;
+  std::vector<Blackout> blackouts;
   double t = rng->Uniform(0.25, 0.5) * to.max_blackout_gap_s;
   while (true) {
     const double dur = rng->Uniform(to.min_blackout_s, to.max_blackout_s);
     if (t + dur > o.duration_s - 5.0) break;
-    scene.blackouts.push_back({t, t + dur});
+    blackouts.push_back({t, t + dur});
     t += dur + rng->Uniform(to.min_blackout_gap_s, to.max_blackout_gap_s);
+  }
+  return blackouts;
+}
+
+// The mine: the route's sloped floor and dust patches, landmarks in the tunnels, blackouts.
+void BuildMine(const ScenarioOptions& o, const CameraSimOptions& cam, MineRoute route, Random* rng,
+               Scene* scene) {
+  scene->route = std::move(route);
+  scene->terrain.SetRouteFloor(SlopedFloor(scene->route, o.terrain, rng));
+  AddDustPatches(scene->route, o.terrain, rng, &scene->terrain);
+  AddTunnelLandmarks(cam, rng, scene);
+  scene->blackouts = Blackouts(o, rng);
+}
+
+}  // namespace
+
+Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const MotionPlan& plan,
+                 MineRoute route, Random* rng) {
+  Scene scene;
+  const std::vector<PathPoint> path = PathOf(plan);
+  if (o.scenario != Scenario::kMine) {
+    BuildRoom(o, cam, path, rng, &scene);
+  } else {
+    BuildMine(o, cam, std::move(route), rng, &scene);
   }
   return scene;
 }

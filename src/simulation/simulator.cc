@@ -12,7 +12,7 @@
 #include <utility>
 
 #include "vikd/core/error.h"
-#include "vikd/legs/robot_model.h"
+#include "vikd/robot/robot_model.h"
 #include "vikd/simulation/random.h"
 #include "vikd/vision/camera_model.h"
 
@@ -231,6 +231,773 @@ int LabelRank(TerrainType t) {
   return 0;
 }
 
+// IMU sample times: `rate` samples per second from t = 0, `n` samples in all.
+struct SampleClock {
+  double rate = 0.0;
+  int64_t n = 0;
+  // Time of sample k.
+  Timestamp TimeNs(int64_t k) const {
+    return static_cast<Timestamp>(std::llround(static_cast<double>(k) * 1e9 / rate));
+  }
+};
+
+// Locates the IMU and camera on the robot and finds its standing posture (legs, IK seeds).
+LegSetup SetUpFrames(const RobotModel& robot, const SimulatorOptions& options,
+                     SimulationTruth* truth) {
+  truth->T_B_I = options.imu_frame.empty()
+                     ? Eigen::Isometry3d::Identity()
+                     : FramePose(robot, options.urdf, options.imu_frame, "imu_frame");
+  if (options.sensors.camera.enabled) {
+    truth->T_B_C = FramePose(robot, options.urdf, options.camera_frame, "camera_frame");
+  }
+  LegSetup setup = SetUpLegs(robot, options);
+  truth->ik_seeds = setup.seeds;
+  return setup;
+}
+
+// Plans the motion (on a mine route in the mine), lays out the scene along it and builds the
+// gait and base trajectory on that terrain.
+void GenerateMotion(const ScenarioOptions& so, const CameraSimOptions& camera,
+                    const LegSetup& setup, SimulationTruth* truth) {
+  const uint32_t seed = so.seed;
+  MineRoute route;
+  if (so.scenario == Scenario::kMine) {
+    Random rng_route(seed, kStreamRoute);
+    route =
+        GenerateMineRoute(so.terrain, so.duration_s * so.motion.max_speed_mps + 60.0, &rng_route);
+  }
+  Random rng_plan(seed, kStreamPlan);
+  truth->plan = PlanMotion(so, so.scenario == Scenario::kMine ? &route : nullptr, &rng_plan);
+  Random rng_scene(seed, kStreamScene);
+  truth->scene = BuildScene(so, camera, truth->plan, std::move(route), &rng_scene);
+  Random rng_gait(seed, kStreamGait);
+  truth->gait =
+      BuildGait(so, truth->plan, truth->scene, setup.legs, setup.base_height_m, &rng_gait);
+}
+
+// Column of each leg joint in the sequence's joint vector, per leg.
+std::vector<std::vector<int>> LegColumns(const RobotModel& robot,
+                                         const std::vector<std::string>& joint_names) {
+  std::vector<std::vector<int>> leg_columns(robot.NumLegs());
+  for (int l = 0; l < robot.NumLegs(); ++l) {
+    for (const std::string& j : robot.LegJointNames(l)) {
+      leg_columns[l].push_back(static_cast<int>(
+          std::find(joint_names.begin(), joint_names.end(), j) - joint_names.begin()));
+    }
+  }
+  return leg_columns;
+}
+
+// Names the sequence's joint and contact channels and reserves room for n_samples samples.
+void SetUpSequence(const SimulatorOptions& options, const RobotModel& robot, int64_t n_samples,
+                   SimulationResult* result) {
+  Sequence& seq = result->sequence;
+  SimulationTruth& truth = result->truth;
+  const int n_legs = robot.NumLegs();
+  seq.joints.names = robot.AllLegJointNames();
+  seq.joints.has_velocity = true;
+  seq.joints.has_torque = options.sensors.joints.torques;
+  seq.contacts.feet = robot.FootNames();
+  seq.imu.reserve(n_samples);
+  seq.joints.samples.reserve(n_samples);
+  seq.contacts.samples.reserve(n_samples);
+  seq.groundtruth.reserve(n_samples);
+  if (options.keep_sample_truth) {
+    truth.feet_W.assign(n_legs, {});
+    truth.feet_v_W.assign(n_legs, {});
+    truth.in_stance.assign(n_legs, {});
+    for (int l = 0; l < n_legs; ++l) {
+      truth.feet_W[l].reserve(n_samples);
+      truth.feet_v_W[l].reserve(n_samples);
+      truth.in_stance[l].reserve(n_samples);
+    }
+    truth.joints.reserve(n_samples);
+    truth.imu.reserve(n_samples);
+  }
+}
+
+// One decaying vibration per touchdown (after each leg's first stance), in time order.
+std::vector<Vibration> SampleVibrations(const ImuSimOptions& io, const GaitPlan& gait,
+                                        uint32_t seed) {
+  std::vector<Vibration> vibrations;
+  Random rng_vib(seed, kStreamVibration);
+  std::vector<double> touchdowns;
+  for (const LegSchedule& s : gait.schedules) {
+    for (size_t i = 1; i < s.stances.size(); ++i) touchdowns.push_back(s.stances[i].t_td);
+  }
+  std::sort(touchdowns.begin(), touchdowns.end());
+  for (double t0 : touchdowns) {
+    Vibration v;
+    v.t0 = t0;
+    v.freq = rng_vib.Uniform(io.vibration_min_hz, io.vibration_max_hz);
+    v.amplitude = rng_vib.Uniform(io.vibration_min_amplitude, io.vibration_max_amplitude);
+    // Harder impacts at higher speed.
+    const double speed = gait.base.Evaluate(t0).v_W_B.head<2>().norm();
+    v.amplitude *=
+        io.vibration_rest_fraction + (1.0 - io.vibration_rest_fraction) *
+                                         std::min(speed / io.vibration_reference_speed_mps, 1.5);
+    v.decay = rng_vib.Uniform(io.vibration_min_decay_s, io.vibration_max_decay_s);
+    v.phase = rng_vib.Uniform(0.0, 2.0 * M_PI);
+    v.accel_dir_B = Eigen::Vector3d(rng_vib.Normal(0.3), rng_vib.Normal(0.3), 1.0).normalized();
+    v.gyro_axis_B = rng_vib.UnitVector();
+    vibrations.push_back(v);
+  }
+  return vibrations;
+}
+
+// The IMU-rate channels of one run (joints, contacts, IMU, ground truth) and the state their
+// models carry from sample to sample: random streams, IMU biases, IK seeds and cursors.
+class SensorSampler {
+ public:
+  SensorSampler(const SimulatorOptions& options, const RobotModel& robot, const LegSetup& setup,
+                const SampleClock& clock, SimulationResult* result);
+
+  // Samples every channel at every sample time; returns the terrain label of each sample.
+  std::vector<TerrainType> Run();
+
+ private:
+  // True feet, joint angles and rates (IK) and torques at t; the terrain label under the robot.
+  JointState SampleLegs(Timestamp t_ns, double t, const BaseState& st, TerrainType* label);
+  // Writes the encoder measurement of the true joint state: noise and quantisation.
+  void MeasureJoints(const JointState& js);
+  // Writes the contact probabilities of the detected stances, with noise.
+  void SampleContacts(Timestamp t_ns, double t);
+  // Writes the IMU: exact kinematics of the IMU point, then bias, noise and touchdown vibration.
+  void SampleImu(Timestamp t_ns, double t, const BaseState& st);
+  // Adds the touchdown vibrations still ringing at t to an IMU measurement.
+  void AddVibrations(double t, ImuSample* meas);
+  // Writes the ground-truth pose, velocity and the current IMU biases.
+  void WriteGroundTruth(Timestamp t_ns, const BaseState& st);
+  // Advances the bias random walk by one sample.
+  void WalkBiases();
+
+  const SimulatorOptions& options_;
+  const RobotModel& robot_;
+  const ImuSimOptions& io_;
+  const JointSimOptions& jo_;
+  const ContactSimOptions& contacts_;
+  const SampleClock clock_;
+  Sequence& seq_;
+  SimulationTruth& truth_;
+  SimulationStats& stats_;
+  const Scene& scene_;
+  const BaseTrajectory& base_;
+  const int n_legs_;
+  const std::vector<std::vector<int>> leg_columns_;
+  const Eigen::Vector3d g_W_{0.0, 0.0, -kGravity};
+
+  // IMU model state.
+  Random rng_imu_;
+  Eigen::Vector3d b_g_, b_a_;
+  double sigma_g_ = 0.0, sigma_a_ = 0.0, rw_g_ = 0.0, rw_a_ = 0.0;
+  Eigen::Matrix3d R_B_I_;
+  Eigen::Vector3d p_B_I_;
+  std::vector<Vibration> vibrations_;
+  size_t vib_first_ = 0;
+
+  // Joints and contacts.
+  Random rng_joints_;
+  double q_step_ = 0.0;
+  Random rng_contacts_;
+  std::vector<std::vector<DetectedStance>> detected_;
+  std::vector<int> contact_cursor_, foot_cursor_;
+  std::vector<Eigen::VectorXd> q_prev_;
+};
+
+SensorSampler::SensorSampler(const SimulatorOptions& options, const RobotModel& robot,
+                             const LegSetup& setup, const SampleClock& clock,
+                             SimulationResult* result)
+    : options_(options),
+      robot_(robot),
+      io_(options.sensors.imu),
+      jo_(options.sensors.joints),
+      contacts_(options.sensors.contacts),
+      clock_(clock),
+      seq_(result->sequence),
+      truth_(result->truth),
+      stats_(result->truth.stats),
+      scene_(result->truth.scene),
+      base_(result->truth.gait.base),
+      n_legs_(robot.NumLegs()),
+      leg_columns_(LegColumns(robot, result->sequence.joints.names)),
+      rng_imu_(options.scenario.seed, kStreamImu),
+      b_g_(rng_imu_.UnitVector() * rng_imu_.Uniform(io_.min_gyro_bias, io_.max_gyro_bias)),
+      b_a_(rng_imu_.UnitVector() * rng_imu_.Uniform(io_.min_accel_bias, io_.max_accel_bias)),
+      rng_joints_(options.scenario.seed, kStreamJoints),
+      rng_contacts_(options.scenario.seed, kStreamContacts),
+      detected_(robot.NumLegs()),
+      contact_cursor_(robot.NumLegs(), 0),
+      foot_cursor_(robot.NumLegs(), 0),
+      q_prev_(setup.seeds) {
+  const uint32_t seed = options.scenario.seed;
+  const double rate = clock.rate;
+  const double dt = 1.0 / rate;
+  sigma_g_ = io_.white_noise ? io_.gyroscope_noise_density * std::sqrt(rate) : 0.0;
+  sigma_a_ = io_.white_noise ? io_.accelerometer_noise_density * std::sqrt(rate) : 0.0;
+  rw_g_ = io_.bias_random_walk ? io_.gyroscope_random_walk * std::sqrt(dt) : 0.0;
+  rw_a_ = io_.bias_random_walk ? io_.accelerometer_random_walk * std::sqrt(dt) : 0.0;
+  R_B_I_ = truth_.T_B_I.linear();
+  p_B_I_ = truth_.T_B_I.translation();
+  if (io_.touchdown_vibration) vibrations_ = SampleVibrations(io_, truth_.gait, seed);
+  q_step_ = jo_.encoder_bits > 0 ? 2.0 * M_PI / std::pow(2.0, jo_.encoder_bits) : 0.0;
+  for (int l = 0; l < n_legs_; ++l) {
+    detected_[l] =
+        DetectStances(truth_.gait.schedules[l], contacts_, base_.t_begin(), &rng_contacts_);
+  }
+}
+
+std::vector<TerrainType> SensorSampler::Run() {
+  // Terrain labels per sample (run-length encoded into the terrain intervals later).
+  std::vector<TerrainType> labels;
+  labels.reserve(clock_.n);
+  stats_.min_height_m = std::numeric_limits<double>::infinity();
+  stats_.max_height_m = -std::numeric_limits<double>::infinity();
+  for (int64_t k = 0; k < clock_.n; ++k) {
+    const Timestamp t_ns = clock_.TimeNs(k);
+    const double t = ToSeconds(t_ns);
+    const BaseState st = base_.Evaluate(t);
+    TerrainType label = TerrainType::kRigid;
+    JointState js = SampleLegs(t_ns, t, st, &label);
+    labels.push_back(label);
+    MeasureJoints(js);
+    if (options_.keep_sample_truth) truth_.joints.push_back(std::move(js));
+    SampleContacts(t_ns, t);
+    SampleImu(t_ns, t, st);
+    WriteGroundTruth(t_ns, st);
+    WalkBiases();
+  }
+  return labels;
+}
+
+JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& st,
+                                     TerrainType* label_out) {
+  const Eigen::Matrix3d& R = st.R_W_B;
+  const std::vector<std::string>& joint_names = seq_.joints.names;
+  JointState js;
+  js.t_ns = t_ns;
+  js.q.resize(joint_names.size());
+  js.dq.resize(joint_names.size());
+  if (jo_.torques) js.tau = Eigen::VectorXd::Zero(joint_names.size());
+  int n_stance = 0;
+  std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> jacobians(n_legs_);
+  std::vector<bool> stance_legs(n_legs_, false);
+  TerrainType label = scene_.terrain.TypeAt(st.p_W_B.head<2>());
+  const double ground = scene_.terrain.Height(st.p_W_B.head<2>());
+  stats_.min_height_m = std::min(stats_.min_height_m, ground);
+  stats_.max_height_m = std::max(stats_.max_height_m, ground);
+  for (int l = 0; l < n_legs_; ++l) {
+    Eigen::Vector3d v_W;
+    bool stance = false;
+    const Eigen::Vector3d p_W =
+        FootState(truth_.gait.schedules[l], base_, t, &v_W, &foot_cursor_[l], &stance);
+    const Eigen::Vector3d p_B = R.transpose() * (p_W - st.p_W_B);
+    const Eigen::Vector3d v_B = R.transpose() * (v_W - st.v_W_B) - st.omega_B.cross(p_B);
+    Eigen::VectorXd q;
+    if (!robot_.InverseKinematics(l, p_B, q_prev_[l], &q, 1e-9, 50)) {
+      if (stats_.ik_failures++ == 0) {
+        stats_.first_ik_failure_s = t;
+        stats_.first_ik_failure_foot = robot_.FootNames()[l];
+      }
+    }
+    Eigen::Matrix<double, 3, Eigen::Dynamic> J;
+    const Eigen::Vector3d p_fk = robot_.FootPosition(l, q, &J);
+    stats_.max_ik_error_m = std::max(stats_.max_ik_error_m, (p_fk - p_B).norm());
+    // q̇ = J⁺ ṗ_B (exact inverse for 3-DoF legs, minimum norm otherwise).
+    const Eigen::VectorXd dq = J.completeOrthogonalDecomposition().solve(v_B);
+    q_prev_[l] = q;
+    jacobians[l] = J;
+    stance_legs[l] = stance;
+    n_stance += stance ? 1 : 0;
+    for (size_t j = 0; j < leg_columns_[l].size(); ++j) {
+      js.q[leg_columns_[l][j]] = q[j];
+      js.dq[leg_columns_[l][j]] = dq[j];
+    }
+    const TerrainType foot_label = scene_.terrain.TypeAt(p_W.head<2>());
+    if (LabelRank(foot_label) > LabelRank(label)) label = foot_label;
+    if (options_.keep_sample_truth) {
+      truth_.feet_W[l].push_back(p_W);
+      truth_.feet_v_W[l].push_back(v_W);
+      truth_.in_stance[l].push_back(stance ? 1 : 0);
+    }
+  }
+  *label_out = label;
+  if (jo_.torques && n_stance > 0) {
+    // Ground reaction force per stance foot (in B) carrying the base: m (a − g) / n_stance.
+    const Eigen::Vector3d F_B = R.transpose() * (jo_.robot_mass_kg * (st.a_W_B - g_W_)) / n_stance;
+    for (int l = 0; l < n_legs_; ++l) {
+      if (!stance_legs[l]) continue;
+      const Eigen::VectorXd tau = -jacobians[l].transpose() * F_B;
+      for (size_t j = 0; j < leg_columns_[l].size(); ++j) js.tau[leg_columns_[l][j]] = tau[j];
+    }
+  }
+  return js;
+}
+
+void SensorSampler::MeasureJoints(const JointState& js) {
+  JointState measured = js;
+  for (Eigen::Index j = 0; j < measured.q.size(); ++j) {
+    double q = measured.q[j] + rng_joints_.Normal(jo_.position_noise);
+    if (q_step_ > 0.0) q = q_step_ * std::round(q / q_step_);
+    measured.q[j] = q;
+    measured.dq[j] += rng_joints_.Normal(jo_.velocity_noise);
+  }
+  if (jo_.torques) {
+    for (Eigen::Index j = 0; j < measured.tau.size(); ++j) {
+      measured.tau[j] += rng_joints_.Normal(jo_.torque_noise);
+    }
+  }
+  seq_.joints.samples.push_back(std::move(measured));
+}
+
+void SensorSampler::SampleContacts(Timestamp t_ns, double t) {
+  ContactState cs;
+  cs.t_ns = t_ns;
+  cs.values.resize(n_legs_);
+  for (int l = 0; l < n_legs_; ++l) {
+    const double p =
+        ContactProbability(detected_[l], t, contacts_.edge_time_s, &contact_cursor_[l]) +
+        rng_contacts_.Normal(contacts_.noise);
+    cs.values[l] = std::clamp(p, 0.0, 1.0);
+  }
+  seq_.contacts.samples.push_back(std::move(cs));
+}
+
+void SensorSampler::SampleImu(Timestamp t_ns, double t, const BaseState& st) {
+  const Eigen::Matrix3d& R = st.R_W_B;
+  const Eigen::Vector3d& w = st.omega_B;
+  const Eigen::Vector3d a_W_I =
+      st.a_W_B + R * (st.alpha_B.cross(p_B_I_) + w.cross(w.cross(p_B_I_)));
+  const Eigen::Matrix3d R_W_I = R * R_B_I_;
+  ImuSample ideal;
+  ideal.t_ns = t_ns;
+  ideal.gyro = R_B_I_.transpose() * w;
+  ideal.accel = R_W_I.transpose() * (a_W_I - g_W_);
+  ImuSample meas = ideal;
+  meas.gyro += b_g_ + rng_imu_.Normal3(sigma_g_);
+  meas.accel += b_a_ + rng_imu_.Normal3(sigma_a_);
+  AddVibrations(t, &meas);
+  seq_.imu.push_back(meas);
+  if (options_.keep_sample_truth) truth_.imu.push_back(ideal);
+}
+
+void SensorSampler::AddVibrations(double t, ImuSample* meas) {
+  while (vib_first_ < vibrations_.size() &&
+         t - vibrations_[vib_first_].t0 > 8.0 * io_.vibration_max_decay_s) {
+    ++vib_first_;
+  }
+  for (size_t i = vib_first_; i < vibrations_.size() && vibrations_[i].t0 <= t; ++i) {
+    const Vibration& v = vibrations_[i];
+    const double tau = t - v.t0;
+    const double s =
+        v.amplitude * std::exp(-tau / v.decay) * std::sin(2.0 * M_PI * v.freq * tau + v.phase);
+    meas->accel += R_B_I_.transpose() * (s * v.accel_dir_B);
+    meas->gyro += R_B_I_.transpose() * (s * io_.vibration_gyro_ratio * v.gyro_axis_B);
+  }
+}
+
+void SensorSampler::WriteGroundTruth(Timestamp t_ns, const BaseState& st) {
+  GroundTruthState gt;
+  gt.t_ns = t_ns;
+  gt.p_W = st.p_W_B;
+  gt.q_W = Eigen::Quaterniond(st.R_W_B).normalized();
+  if (gt.q_W.w() < 0.0) gt.q_W.coeffs() *= -1.0;
+  gt.has_velocity = true;
+  gt.v_W = st.v_W_B;
+  gt.has_biases = true;
+  gt.b_g = b_g_;
+  gt.b_a = b_a_;
+  seq_.groundtruth.push_back(gt);
+}
+
+void SensorSampler::WalkBiases() {
+  b_g_ += rng_imu_.Normal3(rw_g_);
+  b_a_ += rng_imu_.Normal3(rw_a_);
+}
+
+// Largest normalised radius of the image (corners), with a margin: beyond it the distortion
+// polynomial is not trusted, so such points are never "seen" even if they map inside the image.
+double MaxImageRadius(const PinholeRadtanCamera& camera, const CameraSimOptions& co) {
+  double r_max = 0.0;
+  for (const Eigen::Vector2d& corner :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(co.width, 0), Eigen::Vector2d(0, co.height),
+        Eigen::Vector2d(co.width, co.height)}) {
+    Eigen::Vector3d ray;
+    if (camera.Unproject(corner, &ray)) r_max = std::max(r_max, ray.head<2>().norm());
+  }
+  return r_max > 0.0 ? 1.1 * r_max : 2.0;
+}
+
+// Fraction of the target feature count near the visual blackouts (1 far from them); sets
+// *blackout when t lies inside one.
+double BlackoutFade(const std::vector<Blackout>& blackouts, double t, double fade_s,
+                    bool* blackout) {
+  double fade = 1.0;
+  *blackout = false;
+  for (const Blackout& b : blackouts) {
+    if (t >= b.t_start && t < b.t_end) *blackout = true;
+    const double d = t < b.t_start ? b.t_start - t : t - b.t_end;
+    if (fade_s > 0.0 && d >= 0.0) fade = std::min(fade, 0.25 + 0.75 * std::min(1.0, d / fade_s));
+  }
+  return fade;
+}
+
+// Camera feature tracks of one run, frame by frame: landmark visibility, track births and
+// deaths, and the noisy observations.
+class FeatureTracker {
+ public:
+  FeatureTracker(const SimulatorOptions& options, SimulationResult* result);
+
+  // Simulates every camera frame of the sequence.
+  void Run();
+
+ private:
+  struct Track {
+    int64_t id;
+    int age;
+  };
+
+  // Landmarks worth testing from base position p_W_B: everything in the room; the current and
+  // neighbouring tunnel segments in the mine (rock occludes the rest). Sorted.
+  const std::vector<int>& CandidateLandmarks(const Eigen::Vector3d& p_W_B,
+                                             std::vector<int>* candidates);
+  // Pixel positions of the landmarks the camera sees at base state st, by landmark.
+  std::map<int, Eigen::Vector2d> VisibleLandmarks(const BaseState& st);
+  // Ends the tracks that left the view, got too old or are lost by chance, and starts new ones
+  // on fresh visible landmarks up to the target count (scaled by fade).
+  void UpdateTracks(const std::map<int, Eigen::Vector2d>& visible, double fade);
+  // Writes one observation per active track (noisy or an outlier), in track order.
+  void Observe(Timestamp t_ns, const std::map<int, Eigen::Vector2d>& visible);
+
+  const CameraSimOptions& co_;
+  const double duration_s_;
+  const Scene& scene_;
+  const BaseTrajectory& base_;
+  Sequence& seq_;
+  SimulationTruth& truth_;
+  SimulationStats& stats_;
+  const PinholeRadtanCamera camera_;
+  const double r_max_;
+  Random rng_cam_;
+  const Eigen::Matrix3d R_B_C_;
+  const Eigen::Vector3d p_B_C_;
+  std::map<int, Track> active_;  // by landmark (ordered: deterministic)
+  int64_t next_track_ = 0;
+  int route_hint_ = 0;
+  std::vector<int> all_;  // every landmark index
+};
+
+FeatureTracker::FeatureTracker(const SimulatorOptions& options, SimulationResult* result)
+    : co_(options.sensors.camera),
+      duration_s_(options.scenario.duration_s),
+      scene_(result->truth.scene),
+      base_(result->truth.gait.base),
+      seq_(result->sequence),
+      truth_(result->truth),
+      stats_(result->truth.stats),
+      camera_(co_.width, co_.height, co_.fx, co_.fy, co_.cx, co_.cy, co_.distortion),
+      r_max_(MaxImageRadius(camera_, co_)),
+      rng_cam_(options.scenario.seed, kStreamCamera),
+      R_B_C_(result->truth.T_B_C.linear()),
+      p_B_C_(result->truth.T_B_C.translation()),
+      all_(result->truth.scene.landmarks.size()) {
+  for (size_t i = 0; i < all_.size(); ++i) all_[i] = static_cast<int>(i);
+}
+
+void FeatureTracker::Run() {
+  const int64_t n_frames = static_cast<int64_t>(std::floor(duration_s_ * co_.rate_hz + 1e-9)) + 1;
+  for (int64_t f = 0; f < n_frames; ++f) {
+    const Timestamp t_ns =
+        static_cast<Timestamp>(std::llround(static_cast<double>(f) * 1e9 / co_.rate_hz));
+    const double t = ToSeconds(t_ns);
+    ++stats_.num_frames;
+    bool blackout = false;
+    const double fade = BlackoutFade(scene_.blackouts, t, co_.fade_s, &blackout);
+    if (blackout) {
+      active_.clear();
+      continue;
+    }
+    const std::map<int, Eigen::Vector2d> visible = VisibleLandmarks(base_.Evaluate(t));
+    UpdateTracks(visible, fade);
+    Observe(t_ns, visible);
+  }
+  stats_.num_features = static_cast<int64_t>(seq_.features.size());
+}
+
+const std::vector<int>& FeatureTracker::CandidateLandmarks(const Eigen::Vector3d& p_W_B,
+                                                           std::vector<int>* candidates) {
+  if (scene_.landmarks_by_region.empty()) return all_;
+  int seg = 0;
+  scene_.route.Project(p_W_B.head<2>(), &seg, route_hint_);
+  route_hint_ = seg;
+  for (int r = std::max(0, seg - 1);
+       r <= std::min(static_cast<int>(scene_.landmarks_by_region.size()) - 1, seg + 1); ++r) {
+    const std::vector<int>& ids = scene_.landmarks_by_region[r];
+    candidates->insert(candidates->end(), ids.begin(), ids.end());
+  }
+  std::sort(candidates->begin(), candidates->end());
+  return *candidates;
+}
+
+std::map<int, Eigen::Vector2d> FeatureTracker::VisibleLandmarks(const BaseState& st) {
+  const Eigen::Matrix3d R_W_C = st.R_W_B * R_B_C_;
+  const Eigen::Vector3d p_W_C = st.p_W_B + st.R_W_B * p_B_C_;
+  std::vector<int> candidates;
+  std::map<int, Eigen::Vector2d> visible;
+  for (int id : CandidateLandmarks(st.p_W_B, &candidates)) {
+    const Landmark& lm = scene_.landmarks[id];
+    const Eigen::Vector3d d = lm.p_W - p_W_C;
+    const double range = d.norm();
+    if (range < co_.min_range_m || range > co_.max_range_m) continue;
+    if (-lm.n_W.dot(d) < co_.min_view_cosine * range) continue;
+    const Eigen::Vector3d p_C = R_W_C.transpose() * d;
+    if (p_C.z() < 0.1) continue;
+    if (std::hypot(p_C.x() / p_C.z(), p_C.y() / p_C.z()) > r_max_) continue;
+    Eigen::Vector2d uv;
+    if (!camera_.Project(p_C, &uv) || !camera_.IsInImage(uv, co_.border_px)) continue;
+    visible.emplace(id, uv);
+  }
+  return visible;
+}
+
+void FeatureTracker::UpdateTracks(const std::map<int, Eigen::Vector2d>& visible, double fade) {
+  std::vector<int> ended;  // sorted: active_ is ordered by landmark
+  for (auto it = active_.begin(); it != active_.end();) {
+    const bool lost = !visible.count(it->first) ||
+                      it->second.age + 1 >= co_.max_track_length_frames ||
+                      rng_cam_.Bernoulli(1.0 / co_.mean_track_length_frames);
+    if (lost) {
+      ended.push_back(it->first);
+      it = active_.erase(it);
+    } else {
+      ++it->second.age;
+      ++it;
+    }
+  }
+  const int target = static_cast<int>(std::round(co_.target_features * fade));
+  if (static_cast<int>(active_.size()) >= target) return;
+  std::vector<int> fresh;
+  for (const auto& [id, uv] : visible) {
+    if (!active_.count(id) && !std::binary_search(ended.begin(), ended.end(), id)) {
+      fresh.push_back(id);
+    }
+  }
+  for (int i = static_cast<int>(fresh.size()) - 1; i > 0; --i) {
+    std::swap(fresh[i], fresh[rng_cam_.UniformInt(i + 1)]);
+  }
+  for (size_t i = 0; i < fresh.size() && static_cast<int>(active_.size()) < target; ++i) {
+    active_.emplace(fresh[i], Track{next_track_++, 0});
+    ++stats_.num_tracks;
+  }
+}
+
+void FeatureTracker::Observe(Timestamp t_ns, const std::map<int, Eigen::Vector2d>& visible) {
+  std::vector<std::pair<int64_t, int>> order;
+  for (const auto& [id, track] : active_) order.emplace_back(track.id, id);
+  std::sort(order.begin(), order.end());
+  for (const auto& [track_id, id] : order) {
+    FeatureTruth ft;
+    ft.landmark = id;
+    ft.uv_true = visible.at(id);
+    Eigen::Vector2d uv;
+    if (rng_cam_.Bernoulli(co_.outlier_fraction)) {
+      ft.outlier = true;
+      uv = Eigen::Vector2d(rng_cam_.Uniform(0.0, co_.width), rng_cam_.Uniform(0.0, co_.height));
+    } else {
+      uv = ft.uv_true +
+           Eigen::Vector2d(rng_cam_.Normal(co_.pixel_noise), rng_cam_.Normal(co_.pixel_noise));
+    }
+    if (!camera_.IsInImage(uv)) continue;
+    FeatureObservation obs;
+    obs.t_ns = t_ns;
+    obs.camera_id = 0;
+    obs.track_id = track_id;
+    obs.uv = uv;
+    seq_.features.push_back(obs);
+    truth_.features.push_back(ft);
+  }
+}
+
+// Terrain intervals: the per-sample labels run-length encoded, plus the visual blackouts, in
+// start order.
+void WriteTerrainIntervals(const SampleClock& clock, const std::vector<TerrainType>& labels,
+                           const std::vector<Blackout>& blackouts, Sequence* seq,
+                           SimulationStats* stats) {
+  const int64_t n_samples = clock.n;
+  for (int64_t k = 0; k < n_samples;) {
+    int64_t e = k;
+    while (e < n_samples && labels[e] == labels[k]) ++e;
+    TerrainInterval ti;
+    ti.t_start_ns = clock.TimeNs(k);
+    ti.t_end_ns = e < n_samples ? clock.TimeNs(e) : clock.TimeNs(n_samples - 1) + clock.TimeNs(1);
+    ti.terrain = TerrainName(labels[k]);
+    seq->terrain.push_back(ti);
+    k = e;
+  }
+  for (const Blackout& b : blackouts) {
+    TerrainInterval ti;
+    ti.t_start_ns = FromSeconds(b.t_start);
+    ti.t_end_ns = FromSeconds(b.t_end);
+    ti.terrain = "blackout";
+    seq->terrain.push_back(ti);
+    stats->blackout_s += b.t_end - b.t_start;
+  }
+  std::stable_sort(seq->terrain.begin(), seq->terrain.end(),
+                   [](const TerrainInterval& a, const TerrainInterval& b) {
+                     return a.t_start_ns < b.t_start_ns;
+                   });
+}
+
+// Slip and sink events of every foot in start order; counts the stances, slips and sinks.
+void WriteFootEvents(const RobotModel& robot, const GaitPlan& gait, double duration_s,
+                     Sequence* seq, SimulationStats* stats) {
+  for (int l = 0; l < robot.NumLegs(); ++l) {
+    for (const Stance& s : gait.schedules[l].stances) {
+      if (s.t_td >= 0.0 && s.t_td <= duration_s) ++stats->num_stances;
+      if (s.has_slip) {
+        FootEvent e;
+        e.t_start_ns = FromSeconds(s.slip.t_start);
+        e.t_end_ns = FromSeconds(s.slip.t_start + s.slip.duration);
+        e.foot = robot.FootNames()[l];
+        e.type = "slip";
+        e.magnitude = s.slip.peak_speed;
+        seq->events.push_back(e);
+        ++stats->num_slips;
+      }
+      if (s.has_sink) {
+        FootEvent e;
+        e.t_start_ns = FromSeconds(s.sink.t_start);
+        e.t_end_ns = FromSeconds(s.sink.t_start + s.sink.duration);
+        e.foot = robot.FootNames()[l];
+        e.type = "sink";
+        e.magnitude = s.sink.depth;
+        seq->events.push_back(e);
+        ++stats->num_sinks;
+      }
+    }
+  }
+  std::stable_sort(
+      seq->events.begin(), seq->events.end(),
+      [](const FootEvent& a, const FootEvent& b) { return a.t_start_ns < b.t_start_ns; });
+}
+
+// Counts the standstills and measures the walked distance and top speed within the sequence.
+void CountMotionStats(const GaitPlan& gait, const MotionPlan& plan, double duration_s,
+                      SimulationStats* stats) {
+  for (const StandWindow& w : gait.stands) {
+    if (w.t_end > 0.0 && w.t_start < duration_s) ++stats->num_stands;
+  }
+  for (int k = 1; k < plan.size(); ++k) {
+    const double tk = plan.KnotTime(k);
+    if (tk <= 0.0 || tk > duration_s) continue;
+    stats->distance_m += (plan.pose[k] - plan.pose[k - 1]).head<2>().norm();
+    stats->max_speed_mps = std::max(stats->max_speed_mps, plan.twist[k].head<2>().norm());
+  }
+}
+
+// Calibration written with the sequence: robot, IMU, joint and contact noise, the camera and the
+// ground-truth frame.
+void WriteCalibration(const SimulatorOptions& options, const RobotModel& robot,
+                      const SimulationTruth& truth, double rate, Calibration* cal) {
+  const SensorOptions& sen = options.sensors;
+  const ImuSimOptions& io = sen.imu;
+  const JointSimOptions& jo = sen.joints;
+  cal->has_robot = true;
+  std::error_code ec;
+  const fs::path urdf_abs = fs::weakly_canonical(fs::absolute(options.urdf), ec);
+  cal->robot.urdf = ec ? options.urdf : urdf_abs.string();
+  cal->robot.base_frame = options.base_frame;
+  cal->robot.feet = robot.FootNames();
+  cal->imu.frame = options.imu_frame;
+  cal->imu.T_B_I = truth.T_B_I;
+  cal->imu.rate_hz = rate;
+  cal->imu.gyroscope_noise_density = io.gyroscope_noise_density;
+  cal->imu.gyroscope_random_walk = io.gyroscope_random_walk;
+  cal->imu.accelerometer_noise_density = io.accelerometer_noise_density;
+  cal->imu.accelerometer_random_walk = io.accelerometer_random_walk;
+  cal->joints.position_noise = jo.position_noise > 0.0 ? jo.position_noise : 1e-6;
+  cal->joints.velocity_noise = jo.velocity_noise > 0.0 ? jo.velocity_noise : 1e-6;
+  cal->contacts.type = ContactCalibration::Type::kProbability;
+  cal->contacts.threshold = 0.5;
+  if (sen.camera.enabled) {
+    CameraCalibration cc;
+    cc.id = 0;
+    cc.model = "pinhole-radtan";
+    cc.width = sen.camera.width;
+    cc.height = sen.camera.height;
+    cc.fx = sen.camera.fx;
+    cc.fy = sen.camera.fy;
+    cc.cx = sen.camera.cx;
+    cc.cy = sen.camera.cy;
+    cc.distortion = sen.camera.distortion;
+    cc.frame = options.camera_frame;
+    cc.T_B_C = truth.T_B_C;
+    cc.pixel_noise = sen.camera.pixel_noise > 0.0 ? sen.camera.pixel_noise : 0.01;
+    cal->cameras.push_back(cc);
+  }
+  cal->has_groundtruth = true;
+  cal->groundtruth.frame = "base";
+  cal->T_B_G = Eigen::Isometry3d::Identity();
+}
+
+// sequence.yaml's name, duration, description (what was simulated, with the run's statistics)
+// and tags.
+void WriteSequenceInfo(const SimulatorOptions& options, const RobotModel& robot,
+                       const SampleClock& clock, const SimulationStats& stats, SequenceInfo* info) {
+  const ScenarioOptions& so = options.scenario;
+  const SensorOptions& sen = options.sensors;
+  const std::string scenario_name = ScenarioName(so.scenario);
+  std::ostringstream dur;
+  dur << so.duration_s;
+  info->name = !options.name.empty()
+                   ? options.name
+                   : scenario_name + "_" + dur.str() + "s_seed" + std::to_string(so.seed);
+  info->duration_s = static_cast<double>(clock.TimeNs(clock.n - 1)) / 1e9;
+  std::ostringstream desc;
+  desc << "Simulated " << GaitName(so.gait.type) << " of the robot '" << robot.name() << "' ("
+       << robot.NumLegs() << " legs), scenario '" << scenario_name << "', seed " << so.seed << ", "
+       << FormatNumber(info->duration_s, 1) << " s, " << FormatNumber(stats.distance_m, 1)
+       << " m walked, " << stats.num_slips << " slips, " << stats.num_sinks << " sinks, "
+       << stats.num_stands << " standstills";
+  if (sen.camera.enabled) {
+    desc << ", " << stats.num_features << " features";
+    if (stats.blackout_s > 0.0)
+      desc << ", " << FormatNumber(stats.blackout_s, 1) << " s of visual blackout";
+  }
+  desc << ". Ground truth: base pose, velocity and the true IMU biases.";
+  if (!options.command_line.empty()) desc << " Generated by: " << options.command_line;
+  info->description = desc.str();
+  info->tags = {"simulated", scenario_name, GaitName(so.gait.type)};
+  if (sen.camera.enabled) info->tags.push_back("camera");
+  if (!sen.imu.white_noise && !sen.imu.touchdown_vibration && sen.joints.position_noise == 0.0) {
+    info->tags.push_back("noise-free");
+  }
+  info->calibration = "calibration.yaml";
+}
+
+// Rounds what is written to the files' precision, so that the files equal the returned sequence.
+void RoundOutputs(const OutputOptions& out, Sequence* seq) {
+  for (ImuSample& s : seq->imu) {
+    RoundAll(&s.gyro, out.imu_decimals);
+    RoundAll(&s.accel, out.imu_decimals);
+  }
+  for (JointState& s : seq->joints.samples) {
+    RoundAll(&s.q, out.joint_position_decimals);
+    RoundAll(&s.dq, out.joint_velocity_decimals);
+    RoundAll(&s.tau, out.joint_velocity_decimals);
+  }
+  for (ContactState& s : seq->contacts.samples) RoundAll(&s.values, out.contact_decimals);
+  for (FeatureObservation& f : seq->features) RoundAll(&f.uv, out.pixel_decimals);
+  for (GroundTruthState& g : seq->groundtruth) {
+    RoundAll(&g.p_W, out.position_decimals);
+    RoundAll(&g.v_W, out.position_decimals);
+    Eigen::Vector4d c = g.q_W.coeffs();
+    RoundAll(&c, out.quaternion_decimals);
+    g.q_W.coeffs() = c;
+    RoundAll(&g.b_g, out.bias_decimals);
+    RoundAll(&g.b_a, out.bias_decimals);
+  }
+}
+
 }  // namespace
 
 bool SimulatorOptions::IsValid(std::string* why) const {
@@ -253,561 +1020,31 @@ SimulationResult Simulate(const SimulatorOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError("simulator options", 0, "", why);
   const ScenarioOptions& so = options.scenario;
-  const SensorOptions& sen = options.sensors;
-  const uint32_t seed = so.seed;
 
   const RobotModel robot = RobotModel::FromUrdfFile(options.urdf, options.base_frame, options.feet);
   SimulationResult result;
   SimulationTruth& truth = result.truth;
-  truth.T_B_I = options.imu_frame.empty()
-                    ? Eigen::Isometry3d::Identity()
-                    : FramePose(robot, options.urdf, options.imu_frame, "imu_frame");
-  if (sen.camera.enabled) {
-    truth.T_B_C = FramePose(robot, options.urdf, options.camera_frame, "camera_frame");
-  }
-  const LegSetup setup = SetUpLegs(robot, options);
-  truth.ik_seeds = setup.seeds;
-  const int n_legs = robot.NumLegs();
+  const LegSetup setup = SetUpFrames(robot, options, &truth);
+  GenerateMotion(so, options.sensors.camera, setup, &truth);
 
-  // ---- Plan, scene, gait. ----
-  MineRoute route;
-  if (so.scenario == Scenario::kMine) {
-    Random rng_route(seed, kStreamRoute);
-    route =
-        GenerateMineRoute(so.terrain, so.duration_s * so.motion.max_speed_mps + 60.0, &rng_route);
-  }
-  Random rng_plan(seed, kStreamPlan);
-  truth.plan = PlanMotion(so, so.scenario == Scenario::kMine ? &route : nullptr, &rng_plan);
-  Random rng_scene(seed, kStreamScene);
-  truth.scene = BuildScene(so, sen.camera, truth.plan, std::move(route), &rng_scene);
-  Random rng_gait(seed, kStreamGait);
-  truth.gait = BuildGait(so, truth.plan, truth.scene, setup.legs, setup.base_height_m, &rng_gait);
-  const BaseTrajectory& base = truth.gait.base;
-  const Scene& scene = truth.scene;
+  // IMU-rate channels, then the camera.
+  SampleClock clock;
+  clock.rate = options.sensors.imu.rate_hz;
+  clock.n = static_cast<int64_t>(std::floor(so.duration_s * clock.rate + 1e-9)) + 1;
+  SetUpSequence(options, robot, clock.n, &result);
+  const std::vector<TerrainType> labels =
+      SensorSampler(options, robot, setup, clock, &result).Run();
+  if (options.sensors.camera.enabled) FeatureTracker(options, &result).Run();
 
-  // ---- Sequence skeleton. ----
+  // Annotations, statistics, calibration and sequence info.
   Sequence& seq = result.sequence;
-  const double rate = sen.imu.rate_hz;
-  const int64_t n_samples = static_cast<int64_t>(std::floor(so.duration_s * rate + 1e-9)) + 1;
-  auto sample_time_ns = [rate](int64_t k) {
-    return static_cast<Timestamp>(std::llround(static_cast<double>(k) * 1e9 / rate));
-  };
-  const std::vector<std::string> joint_names = robot.AllLegJointNames();
-  seq.joints.names = joint_names;
-  seq.joints.has_velocity = true;
-  seq.joints.has_torque = sen.joints.torques;
-  std::vector<std::vector<int>> leg_columns(n_legs);
-  for (int l = 0; l < n_legs; ++l) {
-    for (const std::string& j : robot.LegJointNames(l)) {
-      leg_columns[l].push_back(static_cast<int>(
-          std::find(joint_names.begin(), joint_names.end(), j) - joint_names.begin()));
-    }
-  }
-  seq.contacts.feet = robot.FootNames();
-  seq.imu.reserve(n_samples);
-  seq.joints.samples.reserve(n_samples);
-  seq.contacts.samples.reserve(n_samples);
-  seq.groundtruth.reserve(n_samples);
-  if (options.keep_sample_truth) {
-    truth.feet_W.assign(n_legs, {});
-    truth.feet_v_W.assign(n_legs, {});
-    truth.in_stance.assign(n_legs, {});
-    for (int l = 0; l < n_legs; ++l) {
-      truth.feet_W[l].reserve(n_samples);
-      truth.feet_v_W[l].reserve(n_samples);
-      truth.in_stance[l].reserve(n_samples);
-    }
-    truth.joints.reserve(n_samples);
-    truth.imu.reserve(n_samples);
-  }
-
-  // ---- IMU model state. ----
-  Random rng_imu(seed, kStreamImu);
-  const ImuSimOptions& io = sen.imu;
-  const double dt = 1.0 / rate;
-  Eigen::Vector3d b_g = rng_imu.UnitVector() * rng_imu.Uniform(io.min_gyro_bias, io.max_gyro_bias);
-  Eigen::Vector3d b_a =
-      rng_imu.UnitVector() * rng_imu.Uniform(io.min_accel_bias, io.max_accel_bias);
-  const double sigma_g = io.white_noise ? io.gyroscope_noise_density * std::sqrt(rate) : 0.0;
-  const double sigma_a = io.white_noise ? io.accelerometer_noise_density * std::sqrt(rate) : 0.0;
-  const double rw_g = io.bias_random_walk ? io.gyroscope_random_walk * std::sqrt(dt) : 0.0;
-  const double rw_a = io.bias_random_walk ? io.accelerometer_random_walk * std::sqrt(dt) : 0.0;
-  const Eigen::Matrix3d R_B_I = truth.T_B_I.linear();
-  const Eigen::Vector3d p_B_I = truth.T_B_I.translation();
-  const Eigen::Vector3d g_W(0.0, 0.0, -kGravity);
-
-  std::vector<Vibration> vibrations;
-  if (io.touchdown_vibration) {
-    Random rng_vib(seed, kStreamVibration);
-    std::vector<double> touchdowns;
-    for (const LegSchedule& s : truth.gait.schedules) {
-      for (size_t i = 1; i < s.stances.size(); ++i) touchdowns.push_back(s.stances[i].t_td);
-    }
-    std::sort(touchdowns.begin(), touchdowns.end());
-    for (double t0 : touchdowns) {
-      Vibration v;
-      v.t0 = t0;
-      v.freq = rng_vib.Uniform(io.vibration_min_hz, io.vibration_max_hz);
-      v.amplitude = rng_vib.Uniform(io.vibration_min_amplitude, io.vibration_max_amplitude);
-      // Harder impacts at higher speed.
-      const double speed = truth.gait.base.Evaluate(t0).v_W_B.head<2>().norm();
-      v.amplitude *=
-          io.vibration_rest_fraction + (1.0 - io.vibration_rest_fraction) *
-                                           std::min(speed / io.vibration_reference_speed_mps, 1.5);
-      v.decay = rng_vib.Uniform(io.vibration_min_decay_s, io.vibration_max_decay_s);
-      v.phase = rng_vib.Uniform(0.0, 2.0 * M_PI);
-      v.accel_dir_B = Eigen::Vector3d(rng_vib.Normal(0.3), rng_vib.Normal(0.3), 1.0).normalized();
-      v.gyro_axis_B = rng_vib.UnitVector();
-      vibrations.push_back(v);
-    }
-  }
-  size_t vib_first = 0;
-
-  // ---- Joints and contacts. ----
-  Random rng_joints(seed, kStreamJoints);
-  const JointSimOptions& jo = sen.joints;
-  const double q_step = jo.encoder_bits > 0 ? 2.0 * M_PI / std::pow(2.0, jo.encoder_bits) : 0.0;
-  Random rng_contacts(seed, kStreamContacts);
-  std::vector<std::vector<DetectedStance>> detected(n_legs);
-  for (int l = 0; l < n_legs; ++l) {
-    detected[l] =
-        DetectStances(truth.gait.schedules[l], sen.contacts, base.t_begin(), &rng_contacts);
-  }
-  std::vector<int> contact_cursor(n_legs, 0), foot_cursor(n_legs, 0);
-  std::vector<Eigen::VectorXd> q_prev = setup.seeds;
-
-  // Terrain labels per sample (run-length encoded below).
-  std::vector<TerrainType> labels;
-  labels.reserve(n_samples);
   SimulationStats& stats = truth.stats;
-  stats.min_height_m = std::numeric_limits<double>::infinity();
-  stats.max_height_m = -std::numeric_limits<double>::infinity();
-
-  for (int64_t k = 0; k < n_samples; ++k) {
-    const Timestamp t_ns = sample_time_ns(k);
-    const double t = ToSeconds(t_ns);
-    const BaseState st = base.Evaluate(t);
-    const Eigen::Matrix3d& R = st.R_W_B;
-
-    // Feet and joints.
-    JointState js;
-    js.t_ns = t_ns;
-    js.q.resize(joint_names.size());
-    js.dq.resize(joint_names.size());
-    if (jo.torques) js.tau = Eigen::VectorXd::Zero(joint_names.size());
-    int n_stance = 0;
-    std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> jacobians(n_legs);
-    std::vector<bool> stance_legs(n_legs, false);
-    TerrainType label = scene.terrain.TypeAt(st.p_W_B.head<2>());
-    const double ground = scene.terrain.Height(st.p_W_B.head<2>());
-    stats.min_height_m = std::min(stats.min_height_m, ground);
-    stats.max_height_m = std::max(stats.max_height_m, ground);
-    for (int l = 0; l < n_legs; ++l) {
-      Eigen::Vector3d v_W;
-      bool stance = false;
-      const Eigen::Vector3d p_W =
-          FootState(truth.gait.schedules[l], base, t, &v_W, &foot_cursor[l], &stance);
-      const Eigen::Vector3d p_B = R.transpose() * (p_W - st.p_W_B);
-      const Eigen::Vector3d v_B = R.transpose() * (v_W - st.v_W_B) - st.omega_B.cross(p_B);
-      Eigen::VectorXd q;
-      if (!robot.InverseKinematics(l, p_B, q_prev[l], &q, 1e-9, 50)) {
-        if (stats.ik_failures++ == 0) {
-          stats.first_ik_failure_s = t;
-          stats.first_ik_failure_foot = robot.FootNames()[l];
-        }
-      }
-      Eigen::Matrix<double, 3, Eigen::Dynamic> J;
-      const Eigen::Vector3d p_fk = robot.FootPosition(l, q, &J);
-      stats.max_ik_error_m = std::max(stats.max_ik_error_m, (p_fk - p_B).norm());
-      // q̇ = J⁺ ṗ_B (exact inverse for 3-DoF legs, minimum norm otherwise).
-      const Eigen::VectorXd dq = J.completeOrthogonalDecomposition().solve(v_B);
-      q_prev[l] = q;
-      jacobians[l] = J;
-      stance_legs[l] = stance;
-      n_stance += stance ? 1 : 0;
-      for (size_t j = 0; j < leg_columns[l].size(); ++j) {
-        js.q[leg_columns[l][j]] = q[j];
-        js.dq[leg_columns[l][j]] = dq[j];
-      }
-      const TerrainType foot_label = scene.terrain.TypeAt(p_W.head<2>());
-      if (LabelRank(foot_label) > LabelRank(label)) label = foot_label;
-      if (options.keep_sample_truth) {
-        truth.feet_W[l].push_back(p_W);
-        truth.feet_v_W[l].push_back(v_W);
-        truth.in_stance[l].push_back(stance ? 1 : 0);
-      }
-    }
-    labels.push_back(label);
-    if (jo.torques && n_stance > 0) {
-      // Ground reaction force per stance foot (in B) carrying the base: m (a − g) / n_stance.
-      const Eigen::Vector3d F_B = R.transpose() * (jo.robot_mass_kg * (st.a_W_B - g_W)) / n_stance;
-      for (int l = 0; l < n_legs; ++l) {
-        if (!stance_legs[l]) continue;
-        const Eigen::VectorXd tau = -jacobians[l].transpose() * F_B;
-        for (size_t j = 0; j < leg_columns[l].size(); ++j) js.tau[leg_columns[l][j]] = tau[j];
-      }
-    }
-    JointState measured = js;
-    for (Eigen::Index j = 0; j < measured.q.size(); ++j) {
-      double q = measured.q[j] + rng_joints.Normal(jo.position_noise);
-      if (q_step > 0.0) q = q_step * std::round(q / q_step);
-      measured.q[j] = q;
-      measured.dq[j] += rng_joints.Normal(jo.velocity_noise);
-    }
-    if (jo.torques) {
-      for (Eigen::Index j = 0; j < measured.tau.size(); ++j) {
-        measured.tau[j] += rng_joints.Normal(jo.torque_noise);
-      }
-    }
-    seq.joints.samples.push_back(std::move(measured));
-    if (options.keep_sample_truth) truth.joints.push_back(std::move(js));
-
-    // Contacts.
-    ContactState cs;
-    cs.t_ns = t_ns;
-    cs.values.resize(n_legs);
-    for (int l = 0; l < n_legs; ++l) {
-      const double p =
-          ContactProbability(detected[l], t, sen.contacts.edge_time_s, &contact_cursor[l]) +
-          rng_contacts.Normal(sen.contacts.noise);
-      cs.values[l] = std::clamp(p, 0.0, 1.0);
-    }
-    seq.contacts.samples.push_back(std::move(cs));
-
-    // IMU: exact kinematics of the IMU point, then bias, noise and touchdown vibration.
-    const Eigen::Vector3d& w = st.omega_B;
-    const Eigen::Vector3d a_W_I =
-        st.a_W_B + R * (st.alpha_B.cross(p_B_I) + w.cross(w.cross(p_B_I)));
-    const Eigen::Matrix3d R_W_I = R * R_B_I;
-    ImuSample ideal;
-    ideal.t_ns = t_ns;
-    ideal.gyro = R_B_I.transpose() * w;
-    ideal.accel = R_W_I.transpose() * (a_W_I - g_W);
-    ImuSample meas = ideal;
-    meas.gyro += b_g + rng_imu.Normal3(sigma_g);
-    meas.accel += b_a + rng_imu.Normal3(sigma_a);
-    while (vib_first < vibrations.size() &&
-           t - vibrations[vib_first].t0 > 8.0 * io.vibration_max_decay_s) {
-      ++vib_first;
-    }
-    for (size_t i = vib_first; i < vibrations.size() && vibrations[i].t0 <= t; ++i) {
-      const Vibration& v = vibrations[i];
-      const double tau = t - v.t0;
-      const double s =
-          v.amplitude * std::exp(-tau / v.decay) * std::sin(2.0 * M_PI * v.freq * tau + v.phase);
-      meas.accel += R_B_I.transpose() * (s * v.accel_dir_B);
-      meas.gyro += R_B_I.transpose() * (s * io.vibration_gyro_ratio * v.gyro_axis_B);
-    }
-    seq.imu.push_back(meas);
-    if (options.keep_sample_truth) truth.imu.push_back(ideal);
-
-    GroundTruthState gt;
-    gt.t_ns = t_ns;
-    gt.p_W = st.p_W_B;
-    gt.q_W = Eigen::Quaterniond(R).normalized();
-    if (gt.q_W.w() < 0.0) gt.q_W.coeffs() *= -1.0;
-    gt.has_velocity = true;
-    gt.v_W = st.v_W_B;
-    gt.has_biases = true;
-    gt.b_g = b_g;
-    gt.b_a = b_a;
-    seq.groundtruth.push_back(gt);
-    b_g += rng_imu.Normal3(rw_g);
-    b_a += rng_imu.Normal3(rw_a);
-  }
-
-  // ---- Camera features. ----
-  if (sen.camera.enabled) {
-    const CameraSimOptions& co = sen.camera;
-    const PinholeRadtanCamera camera(co.width, co.height, co.fx, co.fy, co.cx, co.cy,
-                                     co.distortion);
-    // Largest normalised radius of the image (corners): beyond it the distortion polynomial is
-    // not trusted, so such points are never "seen" even if they map inside the image.
-    double r_max = 0.0;
-    for (const Eigen::Vector2d& corner :
-         {Eigen::Vector2d(0, 0), Eigen::Vector2d(co.width, 0), Eigen::Vector2d(0, co.height),
-          Eigen::Vector2d(co.width, co.height)}) {
-      Eigen::Vector3d ray;
-      if (camera.Unproject(corner, &ray)) r_max = std::max(r_max, ray.head<2>().norm());
-    }
-    r_max = r_max > 0.0 ? 1.1 * r_max : 2.0;
-    Random rng_cam(seed, kStreamCamera);
-    const Eigen::Matrix3d R_B_C = truth.T_B_C.linear();
-    const Eigen::Vector3d p_B_C = truth.T_B_C.translation();
-    struct Track {
-      int64_t id;
-      int age;
-    };
-    std::map<int, Track> active;  // by landmark (ordered: deterministic)
-    int64_t next_track = 0;
-    int route_hint = 0;
-    const int64_t n_frames =
-        static_cast<int64_t>(std::floor(so.duration_s * co.rate_hz + 1e-9)) + 1;
-    std::vector<int> all(scene.landmarks.size());
-    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-    for (int64_t f = 0; f < n_frames; ++f) {
-      const Timestamp t_ns =
-          static_cast<Timestamp>(std::llround(static_cast<double>(f) * 1e9 / co.rate_hz));
-      const double t = ToSeconds(t_ns);
-      ++stats.num_frames;
-      double fade = 1.0;
-      bool blackout = false;
-      for (const Blackout& b : scene.blackouts) {
-        if (t >= b.t_start && t < b.t_end) blackout = true;
-        const double d = t < b.t_start ? b.t_start - t : t - b.t_end;
-        if (co.fade_s > 0.0 && d >= 0.0)
-          fade = std::min(fade, 0.25 + 0.75 * std::min(1.0, d / co.fade_s));
-      }
-      if (blackout) {
-        active.clear();
-        continue;
-      }
-      const BaseState st = base.Evaluate(t);
-      const Eigen::Matrix3d R_W_C = st.R_W_B * R_B_C;
-      const Eigen::Vector3d p_W_C = st.p_W_B + st.R_W_B * p_B_C;
-      // Candidate landmarks: everything in the room; the current and neighbouring tunnel
-      // segments in the mine (rock occludes the rest).
-      std::vector<int> candidates;
-      const std::vector<int>* pool = &all;
-      if (!scene.landmarks_by_region.empty()) {
-        int seg = 0;
-        scene.route.Project(st.p_W_B.head<2>(), &seg, route_hint);
-        route_hint = seg;
-        for (int r = std::max(0, seg - 1);
-             r <= std::min(static_cast<int>(scene.landmarks_by_region.size()) - 1, seg + 1); ++r) {
-          const std::vector<int>& ids = scene.landmarks_by_region[r];
-          candidates.insert(candidates.end(), ids.begin(), ids.end());
-        }
-        std::sort(candidates.begin(), candidates.end());
-        pool = &candidates;
-      }
-      std::map<int, Eigen::Vector2d> visible;
-      for (int id : *pool) {
-        const Landmark& lm = scene.landmarks[id];
-        const Eigen::Vector3d d = lm.p_W - p_W_C;
-        const double range = d.norm();
-        if (range < co.min_range_m || range > co.max_range_m) continue;
-        if (-lm.n_W.dot(d) < co.min_view_cosine * range) continue;
-        const Eigen::Vector3d p_C = R_W_C.transpose() * d;
-        if (p_C.z() < 0.1) continue;
-        if (std::hypot(p_C.x() / p_C.z(), p_C.y() / p_C.z()) > r_max) continue;
-        Eigen::Vector2d uv;
-        if (!camera.Project(p_C, &uv) || !camera.IsInImage(uv, co.border_px)) continue;
-        visible.emplace(id, uv);
-      }
-      // Track bookkeeping: lose tracks that left the view, got too old, or by chance.
-      std::vector<int> ended;
-      for (auto it = active.begin(); it != active.end();) {
-        const bool lost = !visible.count(it->first) ||
-                          it->second.age + 1 >= co.max_track_length_frames ||
-                          rng_cam.Bernoulli(1.0 / co.mean_track_length_frames);
-        if (lost) {
-          ended.push_back(it->first);
-          it = active.erase(it);
-        } else {
-          ++it->second.age;
-          ++it;
-        }
-      }
-      const int target = static_cast<int>(std::round(co.target_features * fade));
-      if (static_cast<int>(active.size()) < target) {
-        std::vector<int> fresh;
-        for (const auto& [id, uv] : visible) {
-          if (!active.count(id) && !std::binary_search(ended.begin(), ended.end(), id)) {
-            fresh.push_back(id);
-          }
-        }
-        for (int i = static_cast<int>(fresh.size()) - 1; i > 0; --i) {
-          std::swap(fresh[i], fresh[rng_cam.UniformInt(i + 1)]);
-        }
-        for (size_t i = 0; i < fresh.size() && static_cast<int>(active.size()) < target; ++i) {
-          active.emplace(fresh[i], Track{next_track++, 0});
-          ++stats.num_tracks;
-        }
-      }
-      // Observations in track order.
-      std::vector<std::pair<int64_t, int>> order;
-      for (const auto& [id, track] : active) order.emplace_back(track.id, id);
-      std::sort(order.begin(), order.end());
-      for (const auto& [track_id, id] : order) {
-        FeatureTruth ft;
-        ft.landmark = id;
-        ft.uv_true = visible.at(id);
-        Eigen::Vector2d uv;
-        if (rng_cam.Bernoulli(co.outlier_fraction)) {
-          ft.outlier = true;
-          uv = Eigen::Vector2d(rng_cam.Uniform(0.0, co.width), rng_cam.Uniform(0.0, co.height));
-        } else {
-          uv = ft.uv_true +
-               Eigen::Vector2d(rng_cam.Normal(co.pixel_noise), rng_cam.Normal(co.pixel_noise));
-        }
-        if (!camera.IsInImage(uv)) continue;
-        FeatureObservation obs;
-        obs.t_ns = t_ns;
-        obs.camera_id = 0;
-        obs.track_id = track_id;
-        obs.uv = uv;
-        seq.features.push_back(obs);
-        truth.features.push_back(ft);
-      }
-    }
-    stats.num_features = static_cast<int64_t>(seq.features.size());
-  }
-
-  // ---- Terrain intervals, blackouts and foot events. ----
-  for (int64_t k = 0; k < n_samples;) {
-    int64_t e = k;
-    while (e < n_samples && labels[e] == labels[k]) ++e;
-    TerrainInterval ti;
-    ti.t_start_ns = sample_time_ns(k);
-    ti.t_end_ns =
-        e < n_samples ? sample_time_ns(e) : sample_time_ns(n_samples - 1) + sample_time_ns(1);
-    ti.terrain = TerrainName(labels[k]);
-    seq.terrain.push_back(ti);
-    k = e;
-  }
-  for (const Blackout& b : scene.blackouts) {
-    TerrainInterval ti;
-    ti.t_start_ns = FromSeconds(b.t_start);
-    ti.t_end_ns = FromSeconds(b.t_end);
-    ti.terrain = "blackout";
-    seq.terrain.push_back(ti);
-    stats.blackout_s += b.t_end - b.t_start;
-  }
-  std::stable_sort(seq.terrain.begin(), seq.terrain.end(),
-                   [](const TerrainInterval& a, const TerrainInterval& b) {
-                     return a.t_start_ns < b.t_start_ns;
-                   });
-  for (int l = 0; l < n_legs; ++l) {
-    for (const Stance& s : truth.gait.schedules[l].stances) {
-      if (s.t_td >= 0.0 && s.t_td <= so.duration_s) ++stats.num_stances;
-      if (s.has_slip) {
-        FootEvent e;
-        e.t_start_ns = FromSeconds(s.slip.t_start);
-        e.t_end_ns = FromSeconds(s.slip.t_start + s.slip.duration);
-        e.foot = robot.FootNames()[l];
-        e.type = "slip";
-        e.magnitude = s.slip.peak_speed;
-        seq.events.push_back(e);
-        ++stats.num_slips;
-      }
-      if (s.has_sink) {
-        FootEvent e;
-        e.t_start_ns = FromSeconds(s.sink.t_start);
-        e.t_end_ns = FromSeconds(s.sink.t_start + s.sink.duration);
-        e.foot = robot.FootNames()[l];
-        e.type = "sink";
-        e.magnitude = s.sink.depth;
-        seq.events.push_back(e);
-        ++stats.num_sinks;
-      }
-    }
-  }
-  std::stable_sort(
-      seq.events.begin(), seq.events.end(),
-      [](const FootEvent& a, const FootEvent& b) { return a.t_start_ns < b.t_start_ns; });
-  for (const StandWindow& w : truth.gait.stands) {
-    if (w.t_end > 0.0 && w.t_start < so.duration_s) ++stats.num_stands;
-  }
-  for (int k = 1; k < truth.plan.size(); ++k) {
-    const double tk = truth.plan.KnotTime(k);
-    if (tk <= 0.0 || tk > so.duration_s) continue;
-    stats.distance_m += (truth.plan.pose[k] - truth.plan.pose[k - 1]).head<2>().norm();
-    stats.max_speed_mps = std::max(stats.max_speed_mps, truth.plan.twist[k].head<2>().norm());
-  }
-
-  // ---- Calibration and sequence info. ----
-  Calibration& cal = seq.calibration;
-  cal.has_robot = true;
-  std::error_code ec;
-  const fs::path urdf_abs = fs::weakly_canonical(fs::absolute(options.urdf), ec);
-  cal.robot.urdf = ec ? options.urdf : urdf_abs.string();
-  cal.robot.base_frame = options.base_frame;
-  cal.robot.feet = robot.FootNames();
-  cal.imu.frame = options.imu_frame;
-  cal.imu.T_B_I = truth.T_B_I;
-  cal.imu.rate_hz = rate;
-  cal.imu.gyroscope_noise_density = io.gyroscope_noise_density;
-  cal.imu.gyroscope_random_walk = io.gyroscope_random_walk;
-  cal.imu.accelerometer_noise_density = io.accelerometer_noise_density;
-  cal.imu.accelerometer_random_walk = io.accelerometer_random_walk;
-  cal.joints.position_noise = jo.position_noise > 0.0 ? jo.position_noise : 1e-6;
-  cal.joints.velocity_noise = jo.velocity_noise > 0.0 ? jo.velocity_noise : 1e-6;
-  cal.contacts.type = ContactCalibration::Type::kProbability;
-  cal.contacts.threshold = 0.5;
-  if (sen.camera.enabled) {
-    CameraCalibration cc;
-    cc.id = 0;
-    cc.model = "pinhole-radtan";
-    cc.width = sen.camera.width;
-    cc.height = sen.camera.height;
-    cc.fx = sen.camera.fx;
-    cc.fy = sen.camera.fy;
-    cc.cx = sen.camera.cx;
-    cc.cy = sen.camera.cy;
-    cc.distortion = sen.camera.distortion;
-    cc.frame = options.camera_frame;
-    cc.T_B_C = truth.T_B_C;
-    cc.pixel_noise = sen.camera.pixel_noise > 0.0 ? sen.camera.pixel_noise : 0.01;
-    cal.cameras.push_back(cc);
-  }
-  cal.has_groundtruth = true;
-  cal.groundtruth.frame = "base";
-  cal.T_B_G = Eigen::Isometry3d::Identity();
-
-  SequenceInfo& info = seq.info;
-  const std::string scenario_name = ScenarioName(so.scenario);
-  std::ostringstream dur;
-  dur << so.duration_s;
-  info.name = !options.name.empty()
-                  ? options.name
-                  : scenario_name + "_" + dur.str() + "s_seed" + std::to_string(seed);
-  info.duration_s = static_cast<double>(sample_time_ns(n_samples - 1)) / 1e9;
-  std::ostringstream desc;
-  desc << "Simulated " << GaitName(so.gait.type) << " of the robot '" << robot.name() << "' ("
-       << n_legs << " legs), scenario '" << scenario_name << "', seed " << seed << ", "
-       << FormatNumber(info.duration_s, 1) << " s, " << FormatNumber(stats.distance_m, 1)
-       << " m walked, " << stats.num_slips << " slips, " << stats.num_sinks << " sinks, "
-       << stats.num_stands << " standstills";
-  if (sen.camera.enabled) {
-    desc << ", " << stats.num_features << " features";
-    if (stats.blackout_s > 0.0)
-      desc << ", " << FormatNumber(stats.blackout_s, 1) << " s of visual blackout";
-  }
-  desc << ". Ground truth: base pose, velocity and the true IMU biases.";
-  if (!options.command_line.empty()) desc << " Generated by: " << options.command_line;
-  info.description = desc.str();
-  info.tags = {"simulated", scenario_name, GaitName(so.gait.type)};
-  if (sen.camera.enabled) info.tags.push_back("camera");
-  if (!io.white_noise && !io.touchdown_vibration && jo.position_noise == 0.0) {
-    info.tags.push_back("noise-free");
-  }
-  info.calibration = "calibration.yaml";
-
-  // ---- Rounding of what is written (files == memory). ----
-  const OutputOptions& out = options.output;
-  if (out.round) {
-    for (ImuSample& s : seq.imu) {
-      RoundAll(&s.gyro, out.imu_decimals);
-      RoundAll(&s.accel, out.imu_decimals);
-    }
-    for (JointState& s : seq.joints.samples) {
-      RoundAll(&s.q, out.joint_position_decimals);
-      RoundAll(&s.dq, out.joint_velocity_decimals);
-      RoundAll(&s.tau, out.joint_velocity_decimals);
-    }
-    for (ContactState& s : seq.contacts.samples) RoundAll(&s.values, out.contact_decimals);
-    for (FeatureObservation& f : seq.features) RoundAll(&f.uv, out.pixel_decimals);
-    for (GroundTruthState& g : seq.groundtruth) {
-      RoundAll(&g.p_W, out.position_decimals);
-      RoundAll(&g.v_W, out.position_decimals);
-      Eigen::Vector4d c = g.q_W.coeffs();
-      RoundAll(&c, out.quaternion_decimals);
-      g.q_W.coeffs() = c;
-      RoundAll(&g.b_g, out.bias_decimals);
-      RoundAll(&g.b_a, out.bias_decimals);
-    }
-  }
+  WriteTerrainIntervals(clock, labels, truth.scene.blackouts, &seq, &stats);
+  WriteFootEvents(robot, truth.gait, so.duration_s, &seq, &stats);
+  CountMotionStats(truth.gait, truth.plan, so.duration_s, &stats);
+  WriteCalibration(options, robot, truth, clock.rate, &seq.calibration);
+  WriteSequenceInfo(options, robot, clock, stats, &seq.info);
+  if (options.output.round) RoundOutputs(options.output, &seq);
   stats.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return result;
