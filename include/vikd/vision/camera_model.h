@@ -14,7 +14,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "vikd/io/calibration.h"
+#include "vikd/core/calibration.h"
 
 namespace vikd {
 
