@@ -2,8 +2,8 @@ cmake_minimum_required(VERSION 3.16)
 project(vikd VERSION 0.1.0 LANGUAGES CXX)
 
 # vikd: legged-robot state estimation with learned inertial displacement (see README.md).
-# The library is split into one static library per module (DESIGN §3) so that each module
-# builds and tests on its own; `vikd::vikd` is the umbrella target users link.
+# The library is split into one static library per module (docs/architecture.md) so that each
+# module builds and tests on its own; `vikd::vikd` is the umbrella target users link.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -31,25 +31,39 @@ find_package(gflags REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d video calib3d dnn)
+find_package(nlohmann_json 3.10 REQUIRED)
 
 vikd_find_python_with_torch(VIKD_PYTHON)
 
 set(VIKD_WARNINGS -Wall -Wextra -Werror -Wno-deprecated-declarations)
 
-# Modules and what each depends on (DESIGN §3). A module without sources yet is skipped.
-set(VIKD_MODULES core robot legs io imu vision learning factors estimation filter evaluation simulation)
+# Modules, bottom to top (docs/architecture.md). Each links only what it uses: the vikd modules
+# it includes (PUBLIC, so their headers reach its users), third-party libraries in its headers
+# (PUBLIC) and those only in its sources (PRIVATE). A module may include a module only if it is
+# listed here, so a wrong include fails to build.
+set(VIKD_MODULES core robot legs io imu vision learning evaluation factors optimization
+    estimation filter simulation runner)
 set(VIKD_DEPS_core "")
 set(VIKD_DEPS_robot core)
 set(VIKD_DEPS_legs core robot)
-set(VIKD_DEPS_io core robot legs)
+set(VIKD_DEPS_io core)
+set(VIKD_PRIVATE_DEPS_io robot)
 set(VIKD_DEPS_imu core)
 set(VIKD_DEPS_vision core)
 set(VIKD_DEPS_learning core imu)
+set(VIKD_DEPS_evaluation core)
 set(VIKD_DEPS_factors core imu legs vision learning)
-set(VIKD_DEPS_estimation core legs io imu vision learning factors)
-set(VIKD_DEPS_filter core legs io imu vision learning factors estimation)
-set(VIKD_DEPS_evaluation core io)
-set(VIKD_DEPS_simulation core robot legs io imu vision)
+set(VIKD_DEPS_optimization core factors)
+set(VIKD_DEPS_estimation core imu legs learning factors optimization)
+set(VIKD_DEPS_filter core imu legs learning factors estimation)
+set(VIKD_DEPS_simulation core robot legs imu vision io)
+set(VIKD_DEPS_runner core robot legs io imu learning evaluation estimation filter)
+set(VIKD_THIRD_PARTY_core Eigen3::Eigen Ceres::ceres glog::glog)
+set(VIKD_THIRD_PARTY_PRIVATE_robot ${urdfdom_LIBRARIES})
+set(VIKD_THIRD_PARTY_io yaml-cpp)
+set(VIKD_THIRD_PARTY_PRIVATE_learning yaml-cpp ${OpenCV_LIBS})
+set(VIKD_THIRD_PARTY_PRIVATE_runner yaml-cpp nlohmann_json::nlohmann_json)
+set(VIKD_THIRD_PARTY_PRIVATE_evaluation nlohmann_json::nlohmann_json)
 set(VIKD_MODULE_TARGETS "")
 foreach(module IN LISTS VIKD_MODULES)
   if(module STREQUAL "factors")
@@ -67,18 +81,27 @@ foreach(module IN LISTS VIKD_MODULES)
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_options(${target} PRIVATE ${VIKD_WARNINGS})
-  set(module_deps "")
-  foreach(dep IN LISTS VIKD_DEPS_${module})
-    if(TARGET vikd_${dep})
-      list(APPEND module_deps vikd_${dep})
+  foreach(scope PUBLIC PRIVATE)
+    if(scope STREQUAL "PUBLIC")
+      set(deps ${VIKD_DEPS_${module}})
+      set(third_party ${VIKD_THIRD_PARTY_${module}})
+    else()
+      set(deps ${VIKD_PRIVATE_DEPS_${module}})
+      set(third_party ${VIKD_THIRD_PARTY_PRIVATE_${module}})
     endif()
+    set(module_deps "")
+    foreach(dep IN LISTS deps)
+      if(TARGET vikd_${dep})
+        list(APPEND module_deps vikd_${dep})
+      endif()
+    endforeach()
+    target_link_libraries(${target} ${scope} ${module_deps} ${third_party})
   endforeach()
-  target_link_libraries(${target} PUBLIC ${module_deps}
-    Eigen3::Eigen Ceres::ceres glog::glog yaml-cpp ${urdfdom_LIBRARIES} ${OpenCV_LIBS})
-  target_include_directories(${target} SYSTEM PUBLIC ${urdfdom_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${module})
   list(APPEND VIKD_MODULE_TARGETS ${target})
 endforeach()
+target_include_directories(vikd_robot SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
+target_include_directories(vikd_learning SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 add_library(vikd INTERFACE)
 add_library(vikd::vikd ALIAS vikd)

@@ -16,10 +16,10 @@
 #include <sstream>
 
 #include "vikd/core/error.h"
-#include "vikd/estimation/presets.h"
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/evaluation/trajectory.h"
 #include "vikd/io/sequence.h"
+#include "vikd/runner/presets.h"
 
 DEFINE_string(sequence, "", "Sequence directory, or a comma-separated list");
 DEFINE_string(estimators, "FG-IK", "Comma-separated presets (FG-IK, FG-IKD, ...)");

@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "vikd/estimation/supernodal_cholesky.h"
+#include "vikd/optimization/supernodal_cholesky.h"
 
 namespace vikd {
 namespace {

@@ -2,7 +2,7 @@
 
 #include <glog/logging.h>
 
-#include "vikd/core/pose_manifold.h"
+#include <string>
 
 namespace vikd {
 
@@ -11,20 +11,20 @@ MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> b
     : blocks_(std::move(blocks)), J0_(std::move(J0)), r0_(std::move(r0)) {
   int offset = 0;
   for (const PriorBlock& b : blocks_) {
-    CHECK_EQ(b.x0.size(), b.ambient_size);
-    CHECK(b.manifold != BlockManifold::kPose || (b.ambient_size == 7 && b.tangent_size == 6));
-    CHECK(b.manifold != BlockManifold::kEuclidean || b.ambient_size == b.tangent_size);
+    std::string why;
+    CHECK(b.spec.IsValid(&why)) << why;
+    CHECK_EQ(b.x0.size(), b.spec.ambient_size);
     tangent_offsets_.push_back(offset);
-    offset += b.tangent_size;
-    mutable_parameter_block_sizes()->push_back(b.ambient_size);
+    offset += b.spec.tangent_size;
+    mutable_parameter_block_sizes()->push_back(b.spec.ambient_size);
   }
   CHECK_EQ(J0_.cols(), offset);
   CHECK_EQ(J0_.rows(), r0_.size());
   CHECK_GT(J0_.rows(), 0);
   for (size_t k = 0; k < blocks_.size(); ++k) {
-    CHECK_LE(blocks_[k].tangent_size, 32);
+    CHECK_LE(blocks_[k].spec.tangent_size, 32);
     uint32_t mask = 0;
-    for (int c = 0; c < blocks_[k].tangent_size; ++c) {
+    for (int c = 0; c < blocks_[k].spec.tangent_size; ++c) {
       if (!J0_.col(tangent_offsets_[k] + c).isZero(0.0)) mask |= 1u << c;
     }
     used_masks_.push_back(mask);
@@ -34,20 +34,7 @@ MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> b
 
 bool MarginalizationPriorFactor::BlockMinus(const PriorBlock& block, const double* x, double* delta,
                                             double* jacobian_row_major) {
-  if (block.manifold == BlockManifold::kPose) {
-    if (!PoseManifold().Minus(x, block.x0.data(), delta)) return false;
-    if (jacobian_row_major != nullptr &&
-        !PoseManifold::MinusJacobianAt(x, block.x0.data(), jacobian_row_major)) {
-      return false;
-    }
-    return true;
-  }
-  for (int i = 0; i < block.ambient_size; ++i) delta[i] = x[i] - block.x0[i];
-  if (jacobian_row_major != nullptr) {
-    Eigen::Map<Eigen::MatrixXd>(jacobian_row_major, block.tangent_size, block.ambient_size)
-        .setIdentity();
-  }
-  return true;
+  return block.spec.Minus(x, block.x0.data(), delta, jacobian_row_major);
 }
 
 bool MarginalizationPriorFactor::Evaluate(double const* const* parameters, double* residuals,
@@ -60,7 +47,7 @@ bool MarginalizationPriorFactor::Evaluate(double const* const* parameters, doubl
     const PriorBlock& b = blocks_[k];
     double* jac = nullptr;
     if (jacobians != nullptr && jacobians[k] != nullptr) {
-      dminus[k].resize(b.tangent_size, b.ambient_size);
+      dminus[k].resize(b.spec.tangent_size, b.spec.ambient_size);
       jac = dminus[k].data();
     }
     if (!BlockMinus(b, parameters[k], delta.data() + tangent_offsets_[k], jac)) return false;
@@ -73,8 +60,8 @@ bool MarginalizationPriorFactor::Evaluate(double const* const* parameters, doubl
     if (jacobians[k] == nullptr) continue;
     const PriorBlock& b = blocks_[k];
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(
-        jacobians[k], num_residuals(), b.ambient_size);
-    J = J0_.middleCols(tangent_offsets_[k], b.tangent_size) * dminus[k];
+        jacobians[k], num_residuals(), b.spec.ambient_size);
+    J = J0_.middleCols(tangent_offsets_[k], b.spec.tangent_size) * dminus[k];
   }
   return true;
 }

@@ -10,6 +10,7 @@ PACKAGES=(
   liburdfdom-dev liburdfdom-headers-dev
   libopencv-dev
   libgflags-dev libgoogle-glog-dev libgtest-dev libgmock-dev libbenchmark-dev libyaml-cpp-dev
+  nlohmann-json3-dev
   python3-torch python3-numpy python3-matplotlib python3-yaml
 )
 

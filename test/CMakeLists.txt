@@ -9,7 +9,8 @@ target_compile_definitions(vikd_test_support INTERFACE
   VIKD_BINARY_DIR="${PROJECT_BINARY_DIR}"
   VIKD_PYTHON="${VIKD_PYTHON}")
 
-foreach(dir core robot io legs imu vision learning factors estimation filter evaluation simulation apps system)
+foreach(dir core robot io legs imu vision learning evaluation factors optimization estimation filter
+    simulation runner apps system)
   vikd_add_test_dir(${dir})
 endforeach()
 

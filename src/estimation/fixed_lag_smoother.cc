@@ -117,30 +117,20 @@ void FixedLagSmoother::AddPlugin(std::unique_ptr<FactorPlugin> plugin) {
 }
 
 void FixedLagSmoother::AddNodeBlocks(Node& node) {
-  problem_->AddBlock(node.pose, 7, BlockManifold::kPose);
-  problem_->AddBlock(node.velocity, 3, BlockManifold::kEuclidean);
-  problem_->AddBlock(node.imu_bias, 6, BlockManifold::kEuclidean);
-  if (options_.use_leg_odometry) problem_->AddBlock(node.leg_bias, 3, BlockManifold::kEuclidean);
+  node.has_leg_bias = options_.use_leg_odometry;
+  for (const NodeBlock& b : node.Blocks()) problem_->AddBlock(b.data, b.spec);
 }
 
 void FixedLagSmoother::AddFirstNodePrior(Node& node, const Eigen::Vector3d& gyro_bias_sigma) {
   const InitOptions& io = options_.init;
   std::vector<PriorBlock> blocks;
   std::vector<double*> ptrs;
-  auto add = [&](double* x, int n, BlockManifold m) {
-    PriorBlock b;
-    b.ambient_size = n;
-    b.tangent_size = m == BlockManifold::kPose ? 6 : n;
-    b.manifold = m;
-    b.x0 = Eigen::Map<const Eigen::VectorXd>(x, n);
-    blocks.push_back(b);
-    ptrs.push_back(x);
-  };
-  add(node.pose, 7, BlockManifold::kPose);
-  add(node.velocity, 3, BlockManifold::kEuclidean);
-  add(node.imu_bias, 6, BlockManifold::kEuclidean);
-  if (options_.use_leg_odometry) add(node.leg_bias, 3, BlockManifold::kEuclidean);
-  const int n = options_.use_leg_odometry ? 18 : 15;
+  int n = 0;
+  for (const NodeBlock& b : node.Blocks()) {
+    blocks.push_back({b.spec, Eigen::Map<const Eigen::VectorXd>(b.data, b.spec.ambient_size)});
+    ptrs.push_back(b.data);
+    n += b.spec.tangent_size;
+  }
   Eigen::MatrixXd J0 = Eigen::MatrixXd::Zero(n, n);
   J0.block<3, 3>(0, 0) = Eigen::Matrix3d::Identity() / io.position_sigma_m;
   // The rotation tangent is in the body frame; the sigmas are for world tilt and yaw:
@@ -152,9 +142,7 @@ void FixedLagSmoother::AddFirstNodePrior(Node& node, const Eigen::Vector3d& gyro
   J0.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() / io.velocity_sigma_mps;
   J0.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() / io.accel_bias_sigma;
   J0.block<3, 3>(12, 12) = gyro_bias_sigma.cwiseInverse().asDiagonal();
-  if (options_.use_leg_odometry) {
-    J0.block<3, 3>(15, 15) = Eigen::Matrix3d::Identity() / io.leg_bias_sigma;
-  }
+  if (node.has_leg_bias) J0.block<3, 3>(15, 15) = Eigen::Matrix3d::Identity() / io.leg_bias_sigma;
   problem_->AddFactor(
       std::make_unique<MarginalizationPriorFactor>(std::move(blocks), J0, Eigen::VectorXd::Zero(n)),
       nullptr, ptrs, "init_prior");
@@ -349,9 +337,8 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
 bool FixedLagSmoother::Diverged(std::string* why) const {
   for (int i = 0; i < nodes_.size(); ++i) {
     const Node& n = nodes_.at(i);
-    if (!AllFinite(n.pose, 7) || !AllFinite(n.velocity, 3) || !AllFinite(n.imu_bias, 6) ||
-        !AllFinite(n.leg_bias, 3)) {
-      return !Fail(why, "non-finite state");
+    for (const NodeBlock& b : n.Blocks()) {
+      if (!AllFinite(b.data, b.spec.ambient_size)) return !Fail(why, "non-finite state");
     }
     const NavState s = n.State();
     if (s.v_W_I.norm() > options_.max_speed_mps) {
@@ -476,8 +463,8 @@ std::vector<double*> FixedLagSmoother::NodeBlockOrder() const {
   order.reserve(static_cast<size_t>(nodes_.size()) * 4);
   for (int i = 0; i < nodes_.size(); ++i) {
     const Node& n = nodes_.at(i);
-    for (const double* b : {n.pose, n.velocity, n.imu_bias, n.leg_bias}) {
-      if (problem_->HasBlock(b)) order.push_back(const_cast<double*>(b));
+    for (const NodeBlock& b : n.Blocks()) {
+      if (problem_->HasBlock(b.data)) order.push_back(b.data);
     }
   }
   return order;
@@ -490,7 +477,7 @@ std::shared_ptr<ceres::ParameterBlockOrdering> FixedLagSmoother::TimeOrdering() 
   std::unordered_map<const double*, int> node_of;
   for (int i = 0; i < nodes_.size(); ++i) {
     const Node& n = nodes_.at(i);
-    for (const double* b : {n.pose, n.velocity, n.imu_bias, n.leg_bias}) node_of[b] = i + 1;
+    for (const NodeBlock& b : n.Blocks()) node_of[b.data] = i + 1;
   }
   for (double* b : problem_->Blocks()) {
     const auto it = node_of.find(b);
@@ -511,8 +498,8 @@ void FixedLagSmoother::MarginalizeOld() {
   while (nodes_.size() > 2 && nodes_.front().t_ns < nodes_.back().t_ns - lag_ns) {
     Node& old = nodes_.front();
     final_trajectory_.push_back(old.State());
-    std::vector<double*> leaving{old.pose, old.velocity, old.imu_bias};
-    if (options_.use_leg_odometry) leaving.push_back(old.leg_bias);
+    std::vector<double*> leaving;
+    for (const NodeBlock& b : old.Blocks()) leaving.push_back(b.data);
     bool cholesky = false;
     if (!marginalizer_.MarginalizeAndReplace(*problem_, leaving, nullptr, &cholesky)) {
       // Numerical failure: drop the node without a prior rather than corrupt the window.

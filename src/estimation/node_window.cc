@@ -7,6 +7,15 @@
 
 namespace vikd {
 
+std::vector<NodeBlock> Node::Blocks() const {
+  Node& self = const_cast<Node&>(*this);
+  std::vector<NodeBlock> blocks{{self.pose, BlockSpec::Pose()},
+                                {self.velocity, BlockSpec::Euclidean(3)},
+                                {self.imu_bias, BlockSpec::Euclidean(6)}};
+  if (has_leg_bias) blocks.push_back({self.leg_bias, BlockSpec::Euclidean(3)});
+  return blocks;
+}
+
 NavState Node::State() const {
   NavState s;
   s.t_ns = t_ns;

@@ -592,16 +592,6 @@ void WriteSequenceYaml(const SequenceInfo& info, const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 // Whole sequences
 
-LegLogs LegLogsOf(const Sequence& seq) {
-  LegLogs logs;
-  logs.joint_names = &seq.joints.names;
-  logs.joints = &seq.joints.samples;
-  logs.contact_feet = &seq.contacts.feet;
-  logs.contacts = &seq.contacts.samples;
-  logs.imu = &seq.imu;
-  return logs;
-}
-
 Sequence ReadSequence(const std::string& dir, const ReadOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError("ReadOptions", 0, "", why);

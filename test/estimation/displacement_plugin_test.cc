@@ -71,7 +71,7 @@ void Walk(DisplacementPluginOptions options, PluginRun* run) {
     const Eigen::Quaterniond q(so3::Rz(kYaw));
     for (int i = 0; i < 3; ++i) node.pose[i] = p[i];
     for (int i = 0; i < 4; ++i) node.pose[3 + i] = q.coeffs()[i];
-    run->context.problem_.AddBlock(node.pose, 7, BlockManifold::kPose);
+    run->context.problem_.AddBlock(node.pose, BlockSpec::Pose());
     run->plugin->OnNodeAdded(node, run->context);
   }
 }

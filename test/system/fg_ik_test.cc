@@ -6,8 +6,8 @@
 #include <iostream>
 
 #include "test_paths.h"
-#include "vikd/estimation/presets.h"
 #include "vikd/evaluation/evaluate.h"
+#include "vikd/runner/presets.h"
 #include "vikd/simulation/simulator.h"
 
 namespace vikd {

@@ -9,8 +9,8 @@
 
 #include "test_paths.h"
 #include "vikd/core/so3.h"
-#include "vikd/estimation/presets.h"
 #include "vikd/evaluation/evaluate.h"
+#include "vikd/runner/presets.h"
 #include "vikd/simulation/simulator.h"
 
 namespace vikd {

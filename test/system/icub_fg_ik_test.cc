@@ -7,12 +7,13 @@
 
 #include "test_paths.h"
 #include "vikd/core/so3.h"
-#include "vikd/estimation/estimator_runner.h"
-#include "vikd/estimation/presets.h"
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/io/sequence.h"
 #include "vikd/legs/leg_odometry_runner.h"
 #include "vikd/robot/robot_model.h"
+#include "vikd/runner/estimator_runner.h"
+#include "vikd/runner/presets.h"
+#include "vikd/runner/sequence_inputs.h"
 
 namespace vikd {
 namespace {

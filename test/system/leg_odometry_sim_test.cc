@@ -7,6 +7,7 @@
 #include "test_paths.h"
 #include "vikd/legs/leg_odometry_runner.h"
 #include "vikd/robot/robot_model.h"
+#include "vikd/runner/sequence_inputs.h"
 #include "vikd/simulation/simulator.h"
 
 namespace vikd {

@@ -13,8 +13,8 @@
 
 #include "vikd/core/types.h"
 #include "vikd/estimation/node_window.h"
-#include "vikd/estimation/window_problem.h"
 #include "vikd/imu/imu_params.h"
+#include "vikd/optimization/window_problem.h"
 
 namespace vikd {
 

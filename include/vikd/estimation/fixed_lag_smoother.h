@@ -20,14 +20,14 @@
 #include <vector>
 
 #include "vikd/estimation/factor_plugin.h"
-#include "vikd/estimation/marginalizer.h"
 #include "vikd/estimation/node_window.h"
 #include "vikd/estimation/smoother_options.h"
-#include "vikd/estimation/window_problem.h"
 #include "vikd/imu/imu_params.h"
 #include "vikd/imu/preintegration.h"
 #include "vikd/imu/propagator.h"
 #include "vikd/legs/leg_odometry.h"
+#include "vikd/optimization/marginalizer.h"
+#include "vikd/optimization/window_problem.h"
 
 namespace vikd {
 

@@ -7,10 +7,18 @@
 
 #include <deque>
 #include <memory>
+#include <vector>
 
+#include "vikd/core/block_spec.h"
 #include "vikd/core/types.h"
 
 namespace vikd {
+
+/// One parameter block of a node: its storage and its description.
+struct NodeBlock {
+  double* data = nullptr;
+  BlockSpec spec;
+};
 
 struct Node {
   int64_t index = 0;  // running index since the (re-)start
@@ -19,7 +27,13 @@ struct Node {
   double velocity[3] = {0, 0, 0};
   double imu_bias[6] = {0, 0, 0, 0, 0, 0};
   double leg_bias[3] = {0, 0, 0};
+  /// Whether leg_bias is a block of the problem (the estimator uses leg odometry).
+  bool has_leg_bias = true;
 
+  /// The node's blocks, in the fixed order pose, velocity, imu_bias[, leg_bias]: the one list
+  /// that adding, priors, ordering, divergence checks and marginalization all use. The pointers
+  /// are mutable even from a const Node because the problem changes the values through them.
+  std::vector<NodeBlock> Blocks() const;
   NavState State() const;
   void SetState(const NavState& s);
 };

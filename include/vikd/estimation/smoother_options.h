@@ -5,9 +5,9 @@
 
 #include <string>
 
-#include "vikd/estimation/marginalizer.h"
-#include "vikd/estimation/window_problem.h"
-#include "vikd/estimation/window_solver.h"
+#include "vikd/optimization/marginalizer.h"
+#include "vikd/optimization/window_problem.h"
+#include "vikd/optimization/window_solver.h"
 
 namespace vikd {
 

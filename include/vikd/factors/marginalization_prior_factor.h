@@ -3,7 +3,7 @@
 //   r(x) = r0 + J0 · [Minus(x_1, x0_1); …; Minus(x_n, x0_n)]
 //
 // x0 is the linearization point of the kept blocks at marginalization time (their first
-// estimates), Minus the block's manifold Minus (PoseManifold for poses, subtraction for
+// estimates), Minus the block's BlockSpec::Minus (PoseManifold for poses, subtraction for
 // Euclidean blocks). The Jacobian w.r.t. the stored coordinates of block k is
 // J0[:, k] · ∂Minus(x_k, x0_k)/∂x_k, exact at any x (not only at x0), so the factor stays
 // correct when the solver moves the kept blocks away from x0. A column of J0 that is exactly
@@ -16,17 +16,13 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "vikd/core/block_spec.h"
 #include "vikd/factors/tangent_sparsity.h"
 
 namespace vikd {
 
-/// Kind of manifold of a parameter block, as far as priors need to know.
-enum class BlockManifold { kEuclidean, kPose };
-
 struct PriorBlock {
-  int ambient_size = 0;
-  int tangent_size = 0;
-  BlockManifold manifold = BlockManifold::kEuclidean;
+  BlockSpec spec;
   Eigen::VectorXd x0;  // linearization point, stored coordinates
 };
 

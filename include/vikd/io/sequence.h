@@ -9,7 +9,6 @@
 
 #include "vikd/core/types.h"
 #include "vikd/io/calibration.h"
-#include "vikd/legs/leg_odometry_runner.h"
 
 namespace vikd {
 
@@ -87,8 +86,6 @@ struct Sequence {
 /// Reads a sequence directory. Throws InputError.
 Sequence ReadSequence(const std::string& dir, const ReadOptions& options = {});
 
-/// The leg-odometry inputs of a sequence (pointers into `sequence`, which must outlive them).
-LegLogs LegLogsOf(const Sequence& sequence);
 /// Writes every non-empty part of a sequence (and sequence.yaml, calibration.yaml) to `dir`,
 /// creating it. Numbers are written with round-trip precision. Throws InputError on I/O failure.
 void WriteSequence(const Sequence& sequence, const std::string& dir);

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "vikd/estimation/estimator_runner.h"
+#include "vikd/runner/estimator_runner.h"
 
 namespace vikd {
 

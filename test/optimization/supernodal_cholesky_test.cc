@@ -1,7 +1,7 @@
 // SupernodalCholesky against a dense LLᵀ on random sparse SPD matrices: a window-like banded
 // pattern with node-skipping couplings (the FG-IKD shape, supernodes of several widths), random
 // patterns, refactorization with new values, and failure on indefinite input.
-#include "vikd/estimation/supernodal_cholesky.h"
+#include "vikd/optimization/supernodal_cholesky.h"
 
 #include <gtest/gtest.h>
 

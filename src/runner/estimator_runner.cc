@@ -1,4 +1,4 @@
-#include "vikd/estimation/estimator_runner.h"
+#include "vikd/runner/estimator_runner.h"
 
 #include <glog/logging.h>
 
@@ -11,6 +11,7 @@
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
 #include "vikd/robot/robot_model.h"
+#include "vikd/runner/sequence_inputs.h"
 
 namespace vikd {
 namespace {

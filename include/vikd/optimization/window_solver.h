@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "vikd/estimation/window_problem.h"
+#include "vikd/optimization/window_problem.h"
 
 namespace vikd {
 

@@ -1,4 +1,4 @@
-#include "vikd/estimation/presets.h"
+#include "vikd/runner/presets.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "vikd/estimation/window_problem.h"
+#include "vikd/optimization/window_problem.h"
 
 #include <glog/logging.h>
 
@@ -56,14 +56,14 @@ WindowProblem::WindowProblem(const WindowProblemOptions& options)
   problem_ = std::make_unique<ceres::Problem>(po);
 }
 
-void WindowProblem::AddBlock(double* block, int ambient_size, BlockManifold manifold) {
+void WindowProblem::AddBlock(double* block, const BlockSpec& spec) {
   if (blocks_.count(block)) return;
-  CHECK(manifold != BlockManifold::kPose || ambient_size == 7);
-  problem_->AddParameterBlock(block, ambient_size);
-  if (manifold == BlockManifold::kPose) problem_->SetManifold(block, pose_manifold_.get());
+  std::string why;
+  CHECK(spec.IsValid(&why)) << why;
+  problem_->AddParameterBlock(block, spec.ambient_size);
+  if (spec.manifold == BlockManifold::kPose) problem_->SetManifold(block, pose_manifold_.get());
   BlockInfo info;
-  info.ambient_size = ambient_size;
-  info.manifold = manifold;
+  info.spec = spec;
   if (free_slots_.empty()) {
     info.slot = static_cast<int>(slots_.size());
     slots_.emplace_back();
@@ -73,9 +73,7 @@ void WindowProblem::AddBlock(double* block, int ambient_size, BlockManifold mani
   }
   BlockSlot& slot = slots_[static_cast<size_t>(info.slot)];
   slot.block = block;
-  slot.ambient_size = ambient_size;
-  slot.tangent_size = manifold == BlockManifold::kPose ? 6 : ambient_size;
-  slot.manifold = manifold;
+  slot.spec = spec;
   slot.constant = false;
   blocks_.emplace(block, std::move(info));
 }
@@ -110,7 +108,7 @@ FactorId WindowProblem::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
   CHECK_EQ(cost->parameter_block_sizes().size(), blocks.size());
   for (size_t k = 0; k < blocks.size(); ++k) {
     CHECK(HasBlock(blocks[k])) << "factor '" << type << "' on a block not in the window";
-    CHECK_EQ(cost->parameter_block_sizes()[k], blocks_.at(blocks[k]).ambient_size);
+    CHECK_EQ(cost->parameter_block_sizes()[k], blocks_.at(blocks[k]).spec.ambient_size);
   }
   WindowFactor f;
   f.id = next_id_++;
@@ -122,7 +120,7 @@ FactorId WindowProblem::AddFactor(std::unique_ptr<ceres::CostFunction> cost,
   for (double* b : blocks) f.block_slots.push_back(blocks_.at(b).slot);
   const auto* sparsity = dynamic_cast<const TangentSparsity*>(&f.cost->inner());
   for (size_t k = 0; k < blocks.size(); ++k) {
-    const uint32_t all = AllTangentCoordinates(TangentSize(blocks[k]));
+    const uint32_t all = AllTangentCoordinates(Spec(blocks[k]).tangent_size);
     f.used_tangent_masks.push_back(
         sparsity != nullptr ? (sparsity->UsedTangentMask(static_cast<int>(k)) & all) : all);
   }
@@ -189,8 +187,11 @@ bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) c
   };
   size_t ambient_total = 0, tangent_total = 0;
   for (size_t k = 0; k < nb; ++k) {
-    ambient_total += static_cast<size_t>(nr * slot(k).ambient_size);
-    if (slot(k).manifold == BlockManifold::kPose) tangent_total += static_cast<size_t>(nr * 6);
+    const BlockSpec& spec = slot(k).spec;
+    ambient_total += static_cast<size_t>(nr * spec.ambient_size);
+    if (spec.manifold != BlockManifold::kEuclidean) {
+      tangent_total += static_cast<size_t>(nr * spec.tangent_size);
+    }
   }
   lin->ambient_.resize(ambient_total);
   lin->tangent_.resize(tangent_total);
@@ -198,31 +199,22 @@ bool WindowProblem::Linearize(const WindowFactor& f, FactorLinearization* lin) c
   for (size_t k = 0; k < nb; ++k) {
     lin->jacobian_ptrs_[k] = lin->ambient_.data() + a_off;
     lin->parameter_ptrs_[k] = f.blocks[k];
-    a_off += static_cast<size_t>(nr * slot(k).ambient_size);
+    a_off += static_cast<size_t>(nr * slot(k).spec.ambient_size);
   }
   double* r = lin->r_.data();
   if (!f.cost->Evaluate(lin->parameter_ptrs_.data(), r, lin->jacobian_ptrs_.data())) return false;
-  // Tangent Jacobians: J · PlusJacobian. For a pose PlusJacobian = diag(I₃, Q(q)), Q 4×3, so
-  // the position columns are the stored ones and the rotation columns are J_q · Q.
-  using Pose7 = Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>;
-  using Pose6 = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>;
+  // Tangent Jacobians (J · PlusJacobian); Euclidean blocks use the stored ones in place.
   for (size_t k = 0; k < nb; ++k) {
-    if (slot(k).manifold == BlockManifold::kPose) {
-      Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
-      if (!pose_manifold_->PlusJacobian(f.blocks[k], P.data())) return false;
-      const Eigen::Matrix<double, 4, 3> Q = P.bottomRightCorner<4, 3>();
-      double* t = lin->tangent_.data() + t_off;
-      t_off += static_cast<size_t>(nr * 6);
-      Eigen::Map<const Pose7> Ja(lin->jacobian_ptrs_[k], nr, 7);
-      Eigen::Map<Pose6> Jt(t, nr, 6);
-      Jt.leftCols<3>() = Ja.leftCols<3>();
-      Jt.rightCols<3>() = Ja.rightCols<4>().lazyProduct(Q);
-      lin->tangent_ptr_[k] = t;
-      lin->tangent_cols_[k] = 6;
-    } else {
+    const BlockSpec& spec = slot(k).spec;
+    if (spec.manifold == BlockManifold::kEuclidean) {
       lin->tangent_ptr_[k] = lin->jacobian_ptrs_[k];
-      lin->tangent_cols_[k] = slot(k).ambient_size;
+    } else {
+      double* t = lin->tangent_.data() + t_off;
+      t_off += static_cast<size_t>(nr * spec.tangent_size);
+      if (!spec.TangentJacobian(f.blocks[k], lin->jacobian_ptrs_[k], nr, t)) return false;
+      lin->tangent_ptr_[k] = t;
     }
+    lin->tangent_cols_[k] = spec.tangent_size;
   }
   Eigen::Map<Eigen::VectorXd> rv(r, nr);
   auto J = [&](size_t k) {
@@ -282,14 +274,7 @@ bool WindowProblem::TotalCost(double* cost) const {
   return true;
 }
 
-int WindowProblem::AmbientSize(const double* block) const { return blocks_.at(block).ambient_size; }
-int WindowProblem::TangentSize(const double* block) const {
-  const BlockInfo& b = blocks_.at(block);
-  return b.manifold == BlockManifold::kPose ? 6 : b.ambient_size;
-}
-BlockManifold WindowProblem::Manifold(const double* block) const {
-  return blocks_.at(block).manifold;
-}
+const BlockSpec& WindowProblem::Spec(const double* block) const { return blocks_.at(block).spec; }
 
 const Eigen::VectorXd* WindowProblem::LinearizationPoint(const double* block) const {
   const BlockInfo& b = blocks_.at(block);
@@ -299,7 +284,7 @@ const Eigen::VectorXd* WindowProblem::LinearizationPoint(const double* block) co
 void WindowProblem::FreezeLinearizationPoint(double* block) {
   BlockInfo& b = blocks_.at(block);
   if (!options_.first_estimate_jacobians || b.x_lin.size() > 0) return;
-  b.x_lin = Eigen::Map<const Eigen::VectorXd>(block, b.ambient_size);
+  b.x_lin = Eigen::Map<const Eigen::VectorXd>(block, b.spec.ambient_size);
   for (FactorId id : b.factors) ApplyLinearizationPoint(factors_.at(id));
 }
 

@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "vikd/estimation/window_problem.h"
 #include "vikd/factors/marginalization_prior_factor.h"
+#include "vikd/optimization/window_problem.h"
 
 namespace vikd {
 

@@ -4,7 +4,7 @@
 // robust losses in both Ceres corrector branches (Huber: α = 0, TolerantLoss: ρ'' > 0), factors
 // with structurally unused coordinates (DisplacementFactor, a marginalization prior with zero
 // columns), a constant block, blocks the caller's order does not list, and the cache.
-#include "vikd/estimation/window_solver.h"
+#include "vikd/optimization/window_solver.h"
 
 #include <ceres/ceres.h>
 #include <gtest/gtest.h>
@@ -99,10 +99,10 @@ void Build(WindowProblem& w, States& s, uint32_t seed, bool add_skip_factors = t
   std::normal_distribution<double> g(0.0, 1.0);
   const int n = static_cast<int>(s.poses.size());
   for (int i = 0; i < n; ++i) {
-    w.AddBlock(s.poses[i].data(), 7, BlockManifold::kPose);
-    w.AddBlock(s.vels[i].data(), 3, BlockManifold::kEuclidean);
+    w.AddBlock(s.poses[i].data(), BlockSpec::Pose());
+    w.AddBlock(s.vels[i].data(), BlockSpec::Euclidean(3));
   }
-  w.AddBlock(s.fixed.data(), 3, BlockManifold::kEuclidean);
+  w.AddBlock(s.fixed.data(), BlockSpec::Euclidean(3));
   w.SetBlockConstant(s.fixed.data(), true);
   for (int i = 0; i + 1 < n; ++i) {
     RelativePose m{Eigen::Vector3d(0.5 + 0.2 * g(rng), 0.1 * g(rng), 0.1 * g(rng)),
@@ -139,10 +139,8 @@ void Build(WindowProblem& w, States& s, uint32_t seed, bool add_skip_factors = t
   const double* anchors[3] = {anchor->poses[0].data(), anchor->vels[0].data(),
                               anchor->poses[1].data()};
   for (int k = 0; k < 3; ++k) {
-    blocks[k].ambient_size = k == 1 ? 3 : 7;
-    blocks[k].tangent_size = k == 1 ? 3 : 6;
-    blocks[k].manifold = k == 1 ? BlockManifold::kEuclidean : BlockManifold::kPose;
-    blocks[k].x0 = Eigen::Map<const Eigen::VectorXd>(anchors[k], blocks[k].ambient_size);
+    blocks[k].spec = k == 1 ? BlockSpec::Euclidean(3) : BlockSpec::Pose();
+    blocks[k].x0 = Eigen::Map<const Eigen::VectorXd>(anchors[k], blocks[k].spec.ambient_size);
     blocks[k].x0[0] += 0.05;  // anchored away from the current estimate
   }
   Eigen::MatrixXd J0 = Eigen::MatrixXd::Zero(15, 15);
@@ -339,7 +337,7 @@ TEST(GaussNewtonWindowSolver, RejectedOrFailedStepsLeaveTheWindowUnchanged) {
 
   double x = 3.0;
   WindowProblem w1;
-  w1.AddBlock(&x, 1, BlockManifold::kEuclidean);
+  w1.AddBlock(&x, BlockSpec::Euclidean(1));
   w1.AddFactor(std::make_unique<ceres::AutoDiffCostFunction<Arctan, 1, 1>>(new Arctan()), nullptr,
                {&x}, "atan");
   ASSERT_TRUE(solver.Solve(w1, {&x}, &summary)) << summary.message;

@@ -13,6 +13,7 @@
 #include "vikd/core/so3.h"
 #include "vikd/io/sequence.h"
 #include "vikd/legs/leg_odometry_runner.h"
+#include "vikd/runner/sequence_inputs.h"
 
 namespace vikd {
 namespace {

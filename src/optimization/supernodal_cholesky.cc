@@ -1,4 +1,4 @@
-#include "vikd/estimation/supernodal_cholesky.h"
+#include "vikd/optimization/supernodal_cholesky.h"
 
 #include <glog/logging.h>
 

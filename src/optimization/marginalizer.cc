@@ -1,4 +1,4 @@
-#include "vikd/estimation/marginalizer.h"
+#include "vikd/optimization/marginalizer.h"
 
 #include <glog/logging.h>
 
@@ -90,12 +90,12 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
   int n_m = 0;
   for (double* b : leaving) {
     offset[b] = n_m;
-    n_m += window.TangentSize(b);
+    n_m += window.Spec(b).tangent_size;
   }
   int n_k = 0;
   for (double* b : kept) {
     offset[b] = n_m + n_k;
-    n_k += window.TangentSize(b);
+    n_k += window.Spec(b).tangent_size;
   }
   result->removed_factors.assign(factor_ids.begin(), factor_ids.end());
   result->kept_blocks = kept;
@@ -198,11 +198,9 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
   for (double* b : kept) {
     window.FreezeLinearizationPoint(b);
     PriorBlock pb;
-    pb.ambient_size = window.AmbientSize(b);
-    pb.tangent_size = window.TangentSize(b);
-    pb.manifold = window.Manifold(b);
+    pb.spec = window.Spec(b);
     const Eigen::VectorXd* x_lin = window.LinearizationPoint(b);
-    pb.x0 = x_lin != nullptr ? *x_lin : Eigen::Map<const Eigen::VectorXd>(b, pb.ambient_size);
+    pb.x0 = x_lin != nullptr ? *x_lin : Eigen::Map<const Eigen::VectorXd>(b, pb.spec.ambient_size);
     if (!MarginalizationPriorFactor::BlockMinus(pb, b, delta_cur.data() + offset.at(b) - n_m,
                                                 nullptr)) {
       return false;

@@ -18,6 +18,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "vikd/core/block_spec.h"
 #include "vikd/factors/marginalization_prior_factor.h"
 
 namespace vikd {
@@ -46,9 +47,7 @@ class FejCostFunction : public ceres::CostFunction {
 /// solver can index per-block scratch by slot instead of hashing pointers.
 struct BlockSlot {
   double* block = nullptr;  // null: free slot
-  int ambient_size = 0;
-  int tangent_size = 0;
-  BlockManifold manifold = BlockManifold::kEuclidean;
+  BlockSpec spec;
   bool constant = false;
 };
 
@@ -110,7 +109,7 @@ class WindowProblem {
   explicit WindowProblem(const WindowProblemOptions& options = {});
 
   /// Adds a parameter block (no-op if present). Pose blocks get the PoseManifold.
-  void AddBlock(double* block, int ambient_size, BlockManifold manifold);
+  void AddBlock(double* block, const BlockSpec& spec);
   /// Removes a block and every factor on it.
   void RemoveBlock(double* block);
   bool HasBlock(const double* block) const;
@@ -146,9 +145,7 @@ class WindowProblem {
   /// Σ ½ρ(‖r‖²) over all factors at the current estimate (residuals only); false on failure.
   bool TotalCost(double* cost) const;
 
-  int AmbientSize(const double* block) const;
-  int TangentSize(const double* block) const;
-  BlockManifold Manifold(const double* block) const;
+  const BlockSpec& Spec(const double* block) const;
 
   /// FEJ: the frozen point of a block (nullptr if none). Setting applies it to all its factors
   /// and to factors added later. No-op when first_estimate_jacobians is off.
@@ -161,8 +158,7 @@ class WindowProblem {
 
  private:
   struct BlockInfo {
-    int ambient_size = 0;
-    BlockManifold manifold = BlockManifold::kEuclidean;
+    BlockSpec spec;
     std::vector<FactorId> factors;
     Eigen::VectorXd x_lin;  // FEJ point, empty if none
     bool constant = false;

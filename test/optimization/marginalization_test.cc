@@ -11,10 +11,10 @@
 
 #include "vikd/core/pose_manifold.h"
 #include "vikd/core/so3.h"
-#include "vikd/estimation/marginalizer.h"
-#include "vikd/estimation/window_problem.h"
 #include "vikd/factors/displacement_factor.h"
 #include "vikd/factors/marginalization_prior_factor.h"
+#include "vikd/optimization/marginalizer.h"
+#include "vikd/optimization/window_problem.h"
 
 namespace vikd {
 namespace {
@@ -155,7 +155,7 @@ TEST(Marginalization, LinearChainFixedLagEqualsFullBatch) {
   double worst = 0.0;
   for (int k = 0; k < num_nodes; ++k) {
     nodes.push_back(std::make_unique<Eigen::Vector2d>(Eigen::Vector2d::Zero()));
-    window.AddBlock(nodes.back()->data(), kDim, BlockManifold::kEuclidean);
+    window.AddBlock(nodes.back()->data(), BlockSpec::Euclidean(kDim));
     for (const Measurement& m : by_node[k]) {
       std::vector<double*> blocks{nodes[m.a - first]->data()};
       if (m.b >= 0) blocks.push_back(nodes[m.b - first]->data());
@@ -184,14 +184,12 @@ TEST(Marginalization, PriorJacobianMatchesNumericThroughManifold) {
   std::mt19937 rng(3);
   std::normal_distribution<double> n(0.0, 1.0);
   PriorBlock pose;
-  pose.ambient_size = 7;
-  pose.tangent_size = 6;
-  pose.manifold = BlockManifold::kPose;
+  pose.spec = BlockSpec::Pose();
   pose.x0.resize(7);
   pose.x0 << 1, 2, 3, 0, 0, 0, 1;
   pose.x0.tail<4>() = so3::ExpQuat(Eigen::Vector3d(0.3, -1.2, 2.0)).coeffs();
   PriorBlock vel;
-  vel.ambient_size = vel.tangent_size = 3;
+  vel.spec = BlockSpec::Euclidean(3);
   vel.x0 = Eigen::Vector3d(0.1, 0.2, 0.3);
   Eigen::MatrixXd J0(9, 9);
   for (int i = 0; i < 81; ++i) J0.data()[i] = n(rng);
@@ -228,12 +226,10 @@ TEST(Marginalization, UnreachedCoordinatesGetExactZeroColumns) {
   a << 0, 0, 0, 0, 0, 0, 1;
   b << 1, 0.2, 0, 0, 0, std::sin(0.1), std::cos(0.1);
   WindowProblem window;
-  window.AddBlock(a.data(), 7, BlockManifold::kPose);
-  window.AddBlock(b.data(), 7, BlockManifold::kPose);
+  window.AddBlock(a.data(), BlockSpec::Pose());
+  window.AddBlock(b.data(), BlockSpec::Pose());
   PriorBlock pa;
-  pa.ambient_size = 7;
-  pa.tangent_size = 6;
-  pa.manifold = BlockManifold::kPose;
+  pa.spec = BlockSpec::Pose();
   pa.x0 = a;
   window.AddFactor(std::make_unique<MarginalizationPriorFactor>(
                        std::vector<PriorBlock>{pa}, 10.0 * Eigen::MatrixXd::Identity(6, 6),
@@ -264,12 +260,10 @@ TEST(Marginalization, CholeskyFastPathGivesTheEigendecompositionPrior) {
     b << 1, 0.2, 0, 0, 0, std::sin(0.1), std::cos(0.1);
     c << 2, 0.1, 0.1, 0, std::sin(0.05), 0, std::cos(0.05);
     auto build = [&](WindowProblem& w) {
-      for (Pose* x : {&a, &b, &c}) w.AddBlock(x->data(), 7, BlockManifold::kPose);
+      for (Pose* x : {&a, &b, &c}) w.AddBlock(x->data(), BlockSpec::Pose());
       if (!deficient) {
         PriorBlock pa;
-        pa.ambient_size = 7;
-        pa.tangent_size = 6;
-        pa.manifold = BlockManifold::kPose;
+        pa.spec = BlockSpec::Pose();
         pa.x0 = a;
         // Strong on rotation, weak (1e-4 of it) on position: ill-conditioned but full rank.
         Eigen::VectorXd d(6);
@@ -321,8 +315,8 @@ TEST(Marginalization, RankRevealingDropsUnobservableDirections) {
   // about x_b's absolute value, so the prior must be empty (rank 0).
   WindowProblem window;
   Eigen::Vector2d xa(0, 0), xb(1, 1);
-  window.AddBlock(xa.data(), kDim, BlockManifold::kEuclidean);
-  window.AddBlock(xb.data(), kDim, BlockManifold::kEuclidean);
+  window.AddBlock(xa.data(), BlockSpec::Euclidean(kDim));
+  window.AddBlock(xb.data(), BlockSpec::Euclidean(kDim));
   window.AddFactor(
       std::make_unique<LinearFactor>(-Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Identity(),
                                      Eigen::Vector2d(1, 1), Eigen::Matrix2d::Identity(), true),

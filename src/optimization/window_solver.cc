@@ -1,4 +1,4 @@
-#include "vikd/estimation/window_solver.h"
+#include "vikd/optimization/window_solver.h"
 
 #include <glog/logging.h>
 
@@ -9,9 +9,8 @@
 #include <cmath>
 #include <iterator>
 
-#include "vikd/core/pose_manifold.h"
-#include "vikd/estimation/supernodal_cholesky.h"
 #include "vikd/factors/tangent_sparsity.h"
+#include "vikd/optimization/supernodal_cholesky.h"
 
 namespace vikd {
 namespace {
@@ -262,8 +261,9 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     s.first_unit[i] = static_cast<int>(s.units.size());
     // Units of 3 (a pose: position and rotation; an IMU bias: accelerometer and gyroscope),
     // which the assembly handles with fixed-size kernels; other sizes are one unit.
-    const int n = slots[static_cast<size_t>(s.blocks[i])].tangent_size;
-    CHECK_LE(n, 32) << "block too large for the solver";
+    const BlockSpec& spec = slots[static_cast<size_t>(s.blocks[i])].spec;
+    const int n = spec.tangent_size;
+    CHECK(n <= 32 && spec.ambient_size <= 32) << "block too large for the solver";
     if (n % 3 == 0) {
       for (int off = 0; off < n; off += 3) s.units.push_back({i, off, 3});
     } else {
@@ -341,7 +341,6 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
 
   double* values = s.H.valuePtr();
   const int64_t nnz = s.H.nonZeros();
-  PoseManifold pose_manifold;
   double cost = 0.0;
   bool have_linearization = false;
   for (int iter = 0; iter < options_.max_iterations; ++iter) {
@@ -428,7 +427,7 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     s.backup.clear();
     for (int slot : s.blocks) {
       const BlockSlot& bs = slots[static_cast<size_t>(slot)];
-      s.backup.insert(s.backup.end(), bs.block, bs.block + bs.ambient_size);
+      s.backup.insert(s.backup.end(), bs.block, bs.block + bs.spec.ambient_size);
     }
     bool ok = true;
     double d[32];
@@ -439,13 +438,9 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
         const double* src = delta.data() + s.col_start[s.pos_of_base[u]];
         std::copy(src, src + unit.size, d + unit.offset);
       }
-      if (bs.manifold == BlockManifold::kPose) {
-        double x_new[7];
-        ok = pose_manifold.Plus(bs.block, d, x_new);
-        std::copy(x_new, x_new + 7, bs.block);
-      } else {
-        for (int k = 0; k < bs.ambient_size; ++k) bs.block[k] += d[k];
-      }
+      double x_new[32];
+      ok = bs.spec.Plus(bs.block, d, x_new);
+      std::copy(x_new, x_new + bs.spec.ambient_size, bs.block);
     }
     double new_cost = 0.0;
     ok = ok && window.TotalCost(&new_cost);
@@ -456,8 +451,9 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
       for (int slot : s.blocks) {
         const BlockSlot& bs = slots[static_cast<size_t>(slot)];
         std::copy(s.backup.begin() + static_cast<std::ptrdiff_t>(k),
-                  s.backup.begin() + static_cast<std::ptrdiff_t>(k + bs.ambient_size), bs.block);
-        k += static_cast<size_t>(bs.ambient_size);
+                  s.backup.begin() + static_cast<std::ptrdiff_t>(k + bs.spec.ambient_size),
+                  bs.block);
+        k += static_cast<size_t>(bs.spec.ambient_size);
       }
       summary->message =
           "step rejected (actual / predicted decrease " + std::to_string(ratio) + ")";
