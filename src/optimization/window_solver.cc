@@ -90,6 +90,18 @@ struct GaussNewtonWindowSolver::Impl {
   bool Factorize();
   void Solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* x);
   int64_t FactorNonzeros() const;
+
+  // The steps of GaussNewtonWindowSolver::Solve.
+  int Prepare(const WindowProblem& window, const std::vector<double*>& order, bool fill_reducing,
+              Clock::time_point t_start, GaussNewtonSummary* summary);
+  int CollectBlocks(const WindowProblem& window, const std::vector<double*>& order);
+  void BuildUnits(const std::vector<BlockSlot>& slots, int nb);
+  bool CollectFactorUnits(const WindowProblem& window, bool same_sizes);
+  void Reanalyze(bool same_sizes, bool fill_reducing);
+  bool LinearizeAndAssemble(const WindowProblem& window, double* cost, std::string* message);
+  void AssembleFactor(size_t r_begin, size_t r_end, double* values);
+  bool ApplyStep(const std::vector<BlockSlot>& slots, const Eigen::VectorXd& delta);
+  void RestoreBlocks(const std::vector<BlockSlot>& slots);
 };
 
 void GaussNewtonWindowSolver::Impl::Analyze(bool fill_reducing) {
@@ -196,6 +208,248 @@ int64_t GaussNewtonWindowSolver::Impl::FactorNonzeros() const {
                         : ldlt.matrixL().nestedExpression().nonZeros() + H.rows();
 }
 
+// Lays out the blocks, units and used units of the factors, and redoes the analysis when the
+// cached one does not cover them. Returns the number of variable blocks (0: nothing to solve).
+int GaussNewtonWindowSolver::Impl::Prepare(const WindowProblem& window,
+                                           const std::vector<double*>& order, bool fill_reducing,
+                                           Clock::time_point t_start, GaussNewtonSummary* summary) {
+  const int nb = CollectBlocks(window, order);
+  if (nb == 0) return 0;
+  BuildUnits(window.slots(), nb);
+  const bool same_sizes = analyzed && new_sizes == sizes;
+  const bool contained = CollectFactorUnits(window, same_sizes);
+  const auto t_key = Clock::now();
+  // A pattern contained in the cached one reuses it (the missing couplings are explicit zeros):
+  // a leg-odometry gap moving through the window then does not force a new analysis per update.
+  // Otherwise the new analysis covers the union with the cached pattern when that stays small,
+  // so alternating patterns converge to one superset.
+  if (!contained) {
+    Reanalyze(same_sizes, fill_reducing);
+    summary->reanalyzed = true;
+  }
+  summary->analyze_s = Seconds(t_key, Clock::now());
+  summary->layout_s = Seconds(t_start, t_key);
+  summary->dimension = dimension;
+  for (UnitRef& r : refs) r.pos = pos_of_base[r.pos];
+  return nb;
+}
+
+// Fills `blocks` (base order) and `index_of_slot`; returns the number of variable blocks.
+int GaussNewtonWindowSolver::Impl::CollectBlocks(const WindowProblem& window,
+                                                 const std::vector<double*>& order) {
+  // Variable blocks with factors: unlisted ones first (first-seen in factor order), then
+  // `order`. Per-block scratch is indexed by the window's block slots (no pointer hashing).
+  const std::vector<BlockSlot>& slots = window.slots();
+  constexpr int kUnseen = -1, kListed = -2, kListedUsed = -3;
+  std::vector<int>& index_of = index_of_slot;
+  index_of.assign(slots.size(), kUnseen);
+  for (double* b : order) {
+    if (window.HasBlock(b)) index_of[static_cast<size_t>(window.SlotOf(b))] = kListed;
+  }
+  blocks.clear();
+  for (const auto& [id, f] : window.factors()) {
+    for (int slot : f.block_slots) {
+      int& t = index_of[static_cast<size_t>(slot)];
+      if (slots[static_cast<size_t>(slot)].constant || t >= 0 || t == kListedUsed) continue;
+      if (t == kListed) {
+        t = kListedUsed;
+      } else {
+        t = static_cast<int>(blocks.size());
+        blocks.push_back(slot);
+      }
+    }
+  }
+  for (double* b : order) {
+    if (!window.HasBlock(b)) continue;
+    const int slot = window.SlotOf(b);
+    int& t = index_of[static_cast<size_t>(slot)];
+    if (t == kListedUsed) {
+      t = static_cast<int>(blocks.size());
+      blocks.push_back(slot);
+    }
+  }
+  return static_cast<int>(blocks.size());
+}
+
+// Splits the `nb` variable blocks into units: `units`, `first_unit` and `new_sizes`.
+void GaussNewtonWindowSolver::Impl::BuildUnits(const std::vector<BlockSlot>& slots, int nb) {
+  units.clear();
+  first_unit.resize(nb + 1);
+  new_sizes.clear();
+  for (int i = 0; i < nb; ++i) {
+    first_unit[i] = static_cast<int>(units.size());
+    // Units of 3 (a pose: position and rotation; an IMU bias: accelerometer and gyroscope),
+    // which the assembly handles with fixed-size kernels; other sizes are one unit.
+    const BlockSpec& spec = slots[static_cast<size_t>(blocks[i])].spec;
+    const int n = spec.tangent_size;
+    CHECK(n <= 32 && spec.ambient_size <= 32) << "block too large for the solver";
+    if (n % 3 == 0) {
+      for (int off = 0; off < n; off += 3) units.push_back({i, off, 3});
+    } else {
+      units.push_back({i, 0, n});
+    }
+  }
+  first_unit[nb] = static_cast<int>(units.size());
+  for (const Unit& u : units) new_sizes.push_back(u.size);
+}
+
+// Fills `refs` and `factor_refs`; returns whether the cached pattern (valid when `same_sizes`)
+// contains all their couplings.
+bool GaussNewtonWindowSolver::Impl::CollectFactorUnits(const WindowProblem& window,
+                                                       bool same_sizes) {
+  // Used units of every factor (base unit indices for now), and whether the cached pattern
+  // contains all their couplings.
+  const int nu = static_cast<int>(units.size());
+  refs.clear();
+  factor_refs.clear();
+  bool contained = same_sizes;
+  for (const auto& [id, f] : window.factors()) {
+    const size_t first = refs.size();
+    factor_refs.push_back(first);
+    for (size_t k = 0; k < f.blocks.size(); ++k) {
+      const int bi = index_of_slot[static_cast<size_t>(f.block_slots[k])];
+      if (bi < 0) continue;
+      for (int u = first_unit[bi]; u < first_unit[bi + 1]; ++u) {
+        const Unit& unit = units[u];
+        const uint32_t unit_mask = AllTangentCoordinates(unit.size) << unit.offset;
+        if ((f.used_tangent_masks[k] & unit_mask) == 0) continue;
+        refs.push_back({u, unit.offset, unit.size, static_cast<int>(k)});
+      }
+    }
+    for (size_t a = first; contained && a < refs.size(); ++a) {
+      for (size_t c = a + 1; c < refs.size(); ++c) {
+        const int pa = pos_of_base[refs[a].pos], pc = pos_of_base[refs[c].pos];
+        const size_t key = static_cast<size_t>(std::min(pa, pc)) * nu + std::max(pa, pc);
+        if (pair_offset[key] < 0) {
+          contained = false;
+          break;
+        }
+      }
+    }
+  }
+  factor_refs.push_back(refs.size());
+  return contained;
+}
+
+// Makes the key of the new structure (merged with the cached pairs when that stays small) and
+// analyzes it.
+void GaussNewtonWindowSolver::Impl::Reanalyze(bool same_sizes, bool fill_reducing) {
+  const int nu = static_cast<int>(units.size());
+  std::vector<int64_t> wanted;
+  for (size_t fi = 0; fi + 1 < factor_refs.size(); ++fi) {
+    for (size_t a = factor_refs[fi]; a < factor_refs[fi + 1]; ++a) {
+      for (size_t c = a + 1; c < factor_refs[fi + 1]; ++c) {
+        const int i = std::min(refs[a].pos, refs[c].pos);
+        const int j = std::max(refs[a].pos, refs[c].pos);
+        wanted.push_back(static_cast<int64_t>(i) * nu + j);
+      }
+    }
+  }
+  std::sort(wanted.begin(), wanted.end());
+  wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
+  if (same_sizes) {
+    std::vector<int64_t> merged;
+    std::set_union(pairs.begin(), pairs.end(), wanted.begin(), wanted.end(),
+                   std::back_inserter(merged));
+    if (merged.size() <= wanted.size() + wanted.size() / 4) wanted = std::move(merged);
+  }
+  sizes = new_sizes;
+  pairs = std::move(wanted);
+  Analyze(fill_reducing);
+}
+
+// Linearizes every factor and assembles H and g; the total cost in `cost`. False, with
+// `message`, when a factor fails to evaluate.
+bool GaussNewtonWindowSolver::Impl::LinearizeAndAssemble(const WindowProblem& window, double* cost,
+                                                         std::string* message) {
+  double* values = H.valuePtr();
+  const int64_t nnz = H.nonZeros();
+  std::fill(values, values + nnz, 0.0);
+  g.setZero(dimension);
+  double c = 0.0;
+  size_t fi = 0;
+  for (const auto& [id, f] : window.factors()) {
+    const size_t r_begin = factor_refs[fi], r_end = factor_refs[fi + 1];
+    ++fi;
+    if (!window.Linearize(f, &lin)) {
+      *message = "factor '" + f.type + "' failed to evaluate or is not finite";
+      return false;
+    }
+    c += lin.cost;
+    AssembleFactor(r_begin, r_end, values);
+  }
+  *cost = c;
+  return true;
+}
+
+// Adds the linearization in `lin` (used units refs[r_begin, r_end)) to g and to the H values.
+void GaussNewtonWindowSolver::Impl::AssembleFactor(size_t r_begin, size_t r_end, double* values) {
+  const int nu = static_cast<int>(units.size());
+  const int nr = lin.num_residuals();
+  const auto r = lin.r();
+  using J3 = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>, 0,
+                        Eigen::OuterStride<>>;
+  using H3 = Eigen::Map<Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
+  for (size_t a = r_begin; a < r_end; ++a) {
+    const UnitRef& ua = refs[a];
+    const auto Ja = lin.J(ua.block).middleCols(ua.column, ua.size);
+    g.segment(col_start[ua.pos], ua.size).noalias() += Ja.transpose() * r;
+    for (size_t b = r_begin; b < r_end; ++b) {
+      const UnitRef& ub = refs[b];
+      if (ub.pos < ua.pos) continue;  // upper triangle: row position ≤ column position
+      const int off = pair_offset[static_cast<size_t>(ua.pos) * nu + ub.pos];
+      double* dst = values + base[ub.pos] + off;
+      if (ua.size == 3 && ub.size == 3) {
+        const J3 A(lin.data(ua.block) + ua.column, nr, 3, Eigen::OuterStride<>(lin.cols(ua.block)));
+        const J3 B(lin.data(ub.block) + ub.column, nr, 3, Eigen::OuterStride<>(lin.cols(ub.block)));
+        H3(dst, 3, 3, Eigen::OuterStride<>(height[ub.pos])).noalias() +=
+            A.transpose().lazyProduct(B);
+      } else {
+        Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> blk(
+            dst, ua.size, ub.size, Eigen::OuterStride<>(height[ub.pos]));
+        blk.noalias() += Ja.transpose() * lin.J(ub.block).middleCols(ub.column, ub.size);
+      }
+    }
+  }
+}
+
+// Saves the variable blocks in `backup` and moves them by `delta` (elimination positions);
+// false when a block's Plus fails.
+bool GaussNewtonWindowSolver::Impl::ApplyStep(const std::vector<BlockSlot>& slots,
+                                              const Eigen::VectorXd& delta) {
+  backup.clear();
+  for (int slot : blocks) {
+    const BlockSlot& bs = slots[static_cast<size_t>(slot)];
+    backup.insert(backup.end(), bs.block, bs.block + bs.spec.ambient_size);
+  }
+  const int nb = static_cast<int>(blocks.size());
+  bool ok = true;
+  double d[32];
+  for (int i = 0; i < nb && ok; ++i) {
+    const BlockSlot& bs = slots[static_cast<size_t>(blocks[i])];
+    for (int u = first_unit[i]; u < first_unit[i + 1]; ++u) {
+      const Unit& unit = units[u];
+      const double* src = delta.data() + col_start[pos_of_base[u]];
+      std::copy(src, src + unit.size, d + unit.offset);
+    }
+    double x_new[32];
+    ok = bs.spec.Plus(bs.block, d, x_new);
+    std::copy(x_new, x_new + bs.spec.ambient_size, bs.block);
+  }
+  return ok;
+}
+
+// Restores the variable blocks from `backup` (undoes ApplyStep).
+void GaussNewtonWindowSolver::Impl::RestoreBlocks(const std::vector<BlockSlot>& slots) {
+  size_t k = 0;
+  for (int slot : blocks) {
+    const BlockSlot& bs = slots[static_cast<size_t>(slot)];
+    std::copy(backup.begin() + static_cast<std::ptrdiff_t>(k),
+              backup.begin() + static_cast<std::ptrdiff_t>(k + bs.spec.ambient_size), bs.block);
+    k += static_cast<size_t>(bs.spec.ambient_size);
+  }
+}
+
 GaussNewtonWindowSolver::GaussNewtonWindowSolver(const GaussNewtonOptions& options)
     : options_(options), impl_(std::make_unique<Impl>()) {
   std::string why;
@@ -213,134 +467,12 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
   *summary = GaussNewtonSummary();
   Impl& s = *impl_;
   const auto t_start = Clock::now();
-  const auto& factors = window.factors();
-
-  // Variable blocks with factors: unlisted ones first (first-seen in factor order), then
-  // `order`. Per-block scratch is indexed by the window's block slots (no pointer hashing).
-  const std::vector<BlockSlot>& slots = window.slots();
-  constexpr int kUnseen = -1, kListed = -2, kListedUsed = -3;
-  std::vector<int>& index_of = s.index_of_slot;
-  index_of.assign(slots.size(), kUnseen);
-  for (double* b : order) {
-    if (window.HasBlock(b)) index_of[static_cast<size_t>(window.SlotOf(b))] = kListed;
-  }
-  s.blocks.clear();
-  for (const auto& [id, f] : factors) {
-    for (int slot : f.block_slots) {
-      int& t = index_of[static_cast<size_t>(slot)];
-      if (slots[static_cast<size_t>(slot)].constant || t >= 0 || t == kListedUsed) continue;
-      if (t == kListed) {
-        t = kListedUsed;
-      } else {
-        t = static_cast<int>(s.blocks.size());
-        s.blocks.push_back(slot);
-      }
-    }
-  }
-  for (double* b : order) {
-    if (!window.HasBlock(b)) continue;
-    const int slot = window.SlotOf(b);
-    int& t = index_of[static_cast<size_t>(slot)];
-    if (t == kListedUsed) {
-      t = static_cast<int>(s.blocks.size());
-      s.blocks.push_back(slot);
-    }
-  }
-  const int nb = static_cast<int>(s.blocks.size());
-  if (nb == 0) {
+  if (s.Prepare(window, order, options_.fill_reducing_ordering, t_start, summary) == 0) {
     summary->success = true;
     summary->message = "no variable blocks";
     return true;
   }
-  // Units.
-  s.units.clear();
-  s.first_unit.resize(nb + 1);
-  std::vector<int>& sizes = s.new_sizes;
-  sizes.clear();
-  for (int i = 0; i < nb; ++i) {
-    s.first_unit[i] = static_cast<int>(s.units.size());
-    // Units of 3 (a pose: position and rotation; an IMU bias: accelerometer and gyroscope),
-    // which the assembly handles with fixed-size kernels; other sizes are one unit.
-    const BlockSpec& spec = slots[static_cast<size_t>(s.blocks[i])].spec;
-    const int n = spec.tangent_size;
-    CHECK(n <= 32 && spec.ambient_size <= 32) << "block too large for the solver";
-    if (n % 3 == 0) {
-      for (int off = 0; off < n; off += 3) s.units.push_back({i, off, 3});
-    } else {
-      s.units.push_back({i, 0, n});
-    }
-  }
-  const int nu = static_cast<int>(s.units.size());
-  s.first_unit[nb] = nu;
-  for (const Impl::Unit& u : s.units) sizes.push_back(u.size);
-
-  // Used units of every factor (base unit indices for now), and whether the cached pattern
-  // contains all their couplings.
-  s.refs.clear();
-  s.factor_refs.clear();
-  const bool same_sizes = s.analyzed && sizes == s.sizes;
-  bool contained = same_sizes;
-  for (const auto& [id, f] : factors) {
-    const size_t first = s.refs.size();
-    s.factor_refs.push_back(first);
-    for (size_t k = 0; k < f.blocks.size(); ++k) {
-      const int bi = index_of[static_cast<size_t>(f.block_slots[k])];
-      if (bi < 0) continue;
-      for (int u = s.first_unit[bi]; u < s.first_unit[bi + 1]; ++u) {
-        const Impl::Unit& unit = s.units[u];
-        const uint32_t unit_mask = AllTangentCoordinates(unit.size) << unit.offset;
-        if ((f.used_tangent_masks[k] & unit_mask) == 0) continue;
-        s.refs.push_back({u, unit.offset, unit.size, static_cast<int>(k)});
-      }
-    }
-    for (size_t a = first; contained && a < s.refs.size(); ++a) {
-      for (size_t c = a + 1; c < s.refs.size(); ++c) {
-        const int pa = s.pos_of_base[s.refs[a].pos], pc = s.pos_of_base[s.refs[c].pos];
-        const size_t key = static_cast<size_t>(std::min(pa, pc)) * nu + std::max(pa, pc);
-        if (s.pair_offset[key] < 0) {
-          contained = false;
-          break;
-        }
-      }
-    }
-  }
-  s.factor_refs.push_back(s.refs.size());
-  const auto t_key = Clock::now();
-  // A pattern contained in the cached one reuses it (the missing couplings are explicit zeros):
-  // a leg-odometry gap moving through the window then does not force a new analysis per update.
-  // Otherwise the new analysis covers the union with the cached pattern when that stays small,
-  // so alternating patterns converge to one superset.
-  if (!contained) {
-    std::vector<int64_t> pairs;
-    for (size_t fi = 0; fi + 1 < s.factor_refs.size(); ++fi) {
-      for (size_t a = s.factor_refs[fi]; a < s.factor_refs[fi + 1]; ++a) {
-        for (size_t c = a + 1; c < s.factor_refs[fi + 1]; ++c) {
-          const int i = std::min(s.refs[a].pos, s.refs[c].pos);
-          const int j = std::max(s.refs[a].pos, s.refs[c].pos);
-          pairs.push_back(static_cast<int64_t>(i) * nu + j);
-        }
-      }
-    }
-    std::sort(pairs.begin(), pairs.end());
-    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-    if (same_sizes) {
-      std::vector<int64_t> merged;
-      std::set_union(s.pairs.begin(), s.pairs.end(), pairs.begin(), pairs.end(),
-                     std::back_inserter(merged));
-      if (merged.size() <= pairs.size() + pairs.size() / 4) pairs = std::move(merged);
-    }
-    s.sizes = sizes;
-    s.pairs = std::move(pairs);
-    s.Analyze(options_.fill_reducing_ordering);
-    summary->reanalyzed = true;
-  }
-  summary->analyze_s = Seconds(t_key, Clock::now());
-  summary->layout_s = Seconds(t_start, t_key);
-  summary->dimension = s.dimension;
-  for (Impl::UnitRef& r : s.refs) r.pos = s.pos_of_base[r.pos];
-
-  double* values = s.H.valuePtr();
-  const int64_t nnz = s.H.nonZeros();
+  const std::vector<BlockSlot>& slots = window.slots();
   double cost = 0.0;
   bool have_linearization = false;
   for (int iter = 0; iter < options_.max_iterations; ++iter) {
@@ -350,49 +482,10 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     }
     // Linearize and assemble.
     const auto t_lin = Clock::now();
-    std::fill(values, values + nnz, 0.0);
-    s.g.setZero(s.dimension);
-    double c = 0.0;
-    size_t fi = 0;
-    for (const auto& [id, f] : factors) {
-      const size_t r_begin = s.factor_refs[fi], r_end = s.factor_refs[fi + 1];
-      ++fi;
-      if (!window.Linearize(f, &s.lin)) {
-        summary->message = "factor '" + f.type + "' failed to evaluate or is not finite";
-        summary->success = iter > 0;  // earlier accepted steps stand
-        return summary->success;
-      }
-      c += s.lin.cost;
-      const int nr = s.lin.num_residuals();
-      const auto r = s.lin.r();
-      using J3 = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>, 0,
-                            Eigen::OuterStride<>>;
-      using H3 = Eigen::Map<Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
-      for (size_t a = r_begin; a < r_end; ++a) {
-        const Impl::UnitRef& ua = s.refs[a];
-        const auto Ja = s.lin.J(ua.block).middleCols(ua.column, ua.size);
-        s.g.segment(s.col_start[ua.pos], ua.size).noalias() += Ja.transpose() * r;
-        for (size_t b = r_begin; b < r_end; ++b) {
-          const Impl::UnitRef& ub = s.refs[b];
-          if (ub.pos < ua.pos) continue;  // upper triangle: row position ≤ column position
-          const int off = s.pair_offset[static_cast<size_t>(ua.pos) * nu + ub.pos];
-          double* dst = values + s.base[ub.pos] + off;
-          if (ua.size == 3 && ub.size == 3) {
-            const J3 A(s.lin.data(ua.block) + ua.column, nr, 3,
-                       Eigen::OuterStride<>(s.lin.cols(ua.block)));
-            const J3 B(s.lin.data(ub.block) + ub.column, nr, 3,
-                       Eigen::OuterStride<>(s.lin.cols(ub.block)));
-            H3(dst, 3, 3, Eigen::OuterStride<>(s.height[ub.pos])).noalias() +=
-                A.transpose().lazyProduct(B);
-          } else {
-            Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> blk(
-                dst, ua.size, ub.size, Eigen::OuterStride<>(s.height[ub.pos]));
-            blk.noalias() += Ja.transpose() * s.lin.J(ub.block).middleCols(ub.column, ub.size);
-          }
-        }
-      }
+    if (!s.LinearizeAndAssemble(window, &cost, &summary->message)) {
+      summary->success = iter > 0;  // earlier accepted steps stand
+      return summary->success;
     }
-    cost = c;
     if (!have_linearization) summary->initial_cost = cost;
     have_linearization = true;
     const auto t_fact = Clock::now();
@@ -424,37 +517,13 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
 
     // Apply the step, evaluate, accept or restore.
     const auto t_step = Clock::now();
-    s.backup.clear();
-    for (int slot : s.blocks) {
-      const BlockSlot& bs = slots[static_cast<size_t>(slot)];
-      s.backup.insert(s.backup.end(), bs.block, bs.block + bs.spec.ambient_size);
-    }
-    bool ok = true;
-    double d[32];
-    for (int i = 0; i < nb && ok; ++i) {
-      const BlockSlot& bs = slots[static_cast<size_t>(s.blocks[i])];
-      for (int u = s.first_unit[i]; u < s.first_unit[i + 1]; ++u) {
-        const Impl::Unit& unit = s.units[u];
-        const double* src = delta.data() + s.col_start[s.pos_of_base[u]];
-        std::copy(src, src + unit.size, d + unit.offset);
-      }
-      double x_new[32];
-      ok = bs.spec.Plus(bs.block, d, x_new);
-      std::copy(x_new, x_new + bs.spec.ambient_size, bs.block);
-    }
+    bool ok = s.ApplyStep(slots, delta);
     double new_cost = 0.0;
     ok = ok && window.TotalCost(&new_cost);
     const double ratio = ok ? (cost - new_cost) / model_decrease : -1.0;
     summary->step_s += Seconds(t_step, Clock::now());
     if (!(ratio >= options_.min_relative_decrease)) {
-      size_t k = 0;
-      for (int slot : s.blocks) {
-        const BlockSlot& bs = slots[static_cast<size_t>(slot)];
-        std::copy(s.backup.begin() + static_cast<std::ptrdiff_t>(k),
-                  s.backup.begin() + static_cast<std::ptrdiff_t>(k + bs.spec.ambient_size),
-                  bs.block);
-        k += static_cast<size_t>(bs.spec.ambient_size);
-      }
+      s.RestoreBlocks(slots);
       summary->message =
           "step rejected (actual / predicted decrease " + std::to_string(ratio) + ")";
       break;
