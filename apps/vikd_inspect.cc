@@ -1,4 +1,5 @@
-// vikd_inspect: validates a sequence (DESIGN §4, §9) and prints a readable summary.
+// vikd_inspect: validates a sequence (docs/formats.md, docs/conventions.md "Errors and bad input")
+// and prints a readable summary.
 //
 //   vikd_inspect --sequence=DIR            a vikd sequence directory
 //   vikd_inspect --sequence=DIR --euroc    an EuRoC ASL folder (holding mav0/, or mav0 itself)

@@ -1,4 +1,4 @@
-"""Training windows for the displacement network (DESIGN §6, docs/learning.md).
+"""Training windows for the displacement network (docs/learning.md).
 
 Input data: one directory per sequence in the *training-sequence* format written by
 `vikd_export_windows` (or by synthetic.py):

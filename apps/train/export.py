@@ -1,4 +1,4 @@
-"""ONNX export of the displacement network and its model.yaml (DESIGN §6).
+"""ONNX export of the displacement network and its model.yaml (docs/learning.md §8).
 
     imu           [N, 6, samples] float32   input (dynamic batch N)
     displacement  [N, 3] float32            d_hat in the heading frame H_i [m]

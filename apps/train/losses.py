@@ -1,4 +1,4 @@
-"""Losses of the displacement network (paper §4.1, DESIGN §6).
+"""Losses of the displacement network (paper §4.1, docs/learning.md).
 
 MSE (first `mse_epochs` epochs):  L = mean_k ||d_k - d_hat_k||^2.
 

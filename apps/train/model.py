@@ -1,4 +1,4 @@
-"""1D ResNet-18 for learned inertial displacement (DESIGN §6, docs/learning.md).
+"""1D ResNet-18 for learned inertial displacement (docs/learning.md).
 
 Layout follows TLIO's ResNet1D (Liu et al. 2020), itself ResNet-18 (He et al. 2016) in 1D:
 

@@ -8,7 +8,7 @@ lever arm). The IMU signals are exact derivatives of the trajectory (the lever-a
 central differences of the analytic rotation, error ~1e-9), plus constant biases and white noise.
 
 Writes either a vikd sequence directory (imu.csv, groundtruth.csv of B, calibration.yaml with
-imu.T_B_I, sequence.yaml; DESIGN §4) for vikd_export_windows, or the training-sequence format
+imu.T_B_I, sequence.yaml; docs/formats.md) for vikd_export_windows, or the training-sequence format
 directly (dataset.write_training_sequence).
 """
 
@@ -164,7 +164,7 @@ def write_training_format(sim, out_dir, name, tags=("synthetic",)):
 
 
 def write_sequence_dir(sim, out_dir, name, tags=("synthetic",)):
-    """A vikd sequence directory (DESIGN §4) with ground truth of the base."""
+    """A vikd sequence directory (docs/formats.md) with ground truth of the base."""
     os.makedirs(out_dir, exist_ok=True)
     t_ns = sim["t_ns"]
     with open(os.path.join(out_dir, "imu.csv"), "w") as f:

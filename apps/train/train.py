@@ -1,4 +1,4 @@
-"""Trains the learned-displacement network (DESIGN §6, docs/learning.md).
+"""Trains the learned-displacement network (docs/learning.md).
 
     /usr/bin/python3 apps/train/train.py --data out/train_data --out out/model \
         --epochs 40 --width 16 --threads 1

@@ -218,7 +218,7 @@ void WriteCalibration(const Calibration& calibration, const std::string& path) {
     throw InputError(path, 0, "", "refusing to write an invalid calibration: " + why);
   }
   const fs::path out_dir = fs::absolute(path).parent_path();
-  std::string y = "# vikd calibration (DESIGN 4), written by vikd::WriteCalibration\n";
+  std::string y = "# vikd calibration (docs/formats.md), written by vikd::WriteCalibration\n";
   if (calibration.has_robot) {
     const RobotCalibration& r = calibration.robot;
     std::string urdf = r.urdf;

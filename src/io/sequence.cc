@@ -580,7 +580,7 @@ void WriteEventsCsv(const std::vector<FootEvent>& events, const std::string& pat
 }
 
 void WriteSequenceYaml(const SequenceInfo& info, const std::string& path) {
-  std::string y = "# vikd sequence (DESIGN 4), written by vikd::WriteSequenceYaml\n";
+  std::string y = "# vikd sequence (docs/formats.md), written by vikd::WriteSequenceYaml\n";
   y += "name: " + YamlQuoted(info.name) + "\n";
   y += "description: " + YamlQuoted(info.description) + "\n";
   y += "duration_s: " + FormatDouble(info.duration_s) + "\n";

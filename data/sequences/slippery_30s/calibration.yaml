@@ -1,4 +1,4 @@
-# vikd calibration (DESIGN 4), written by vikd::WriteCalibration
+# vikd calibration (docs/formats.md), written by vikd::WriteCalibration
 robot:
   urdf: "../../robots/anymal_c_class.urdf"
   base_frame: "base"

@@ -1,4 +1,4 @@
-// Error reporting for bad input (DESIGN §9).
+// Error reporting for bad input (docs/conventions.md "Errors and bad input").
 //
 // Programmer errors are CHECKs. Bad input and configuration throw InputError, whose message
 // names the file, the line (0 when not line-based), the field and what was expected:

@@ -1,4 +1,4 @@
-// PoseManifold: the one perturbation convention of vikd (DESIGN §2).
+// PoseManifold: the one perturbation convention of vikd (docs/conventions.md).
 //
 // Stored coordinates: x = (px, py, pz, qx, qy, qz, qw), Eigen's quaternion order.
 // Tangent: δ = (δp, δθ), right perturbation, full angle:

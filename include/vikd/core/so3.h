@@ -109,7 +109,7 @@ Eigen::Matrix<T, 3, 3> Rz(const T& yaw) {
   return R;
 }
 
-/// Heading frame H = Rz(yaw(R)) (DESIGN §6).
+/// Heading frame H = Rz(yaw(R)) (docs/learning.md §1).
 template <typename T>
 Eigen::Matrix<T, 3, 3> HeadingOf(const Eigen::Matrix<T, 3, 3>& R) {
   return Rz(Yaw(R));

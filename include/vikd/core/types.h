@@ -1,7 +1,7 @@
 // Core measurement and state types shared by every vikd module.
 //
-// Time is int64 nanoseconds everywhere in data and state (DESIGN §2); double seconds are
-// used only inside the math. Frames follow the naming convention T_A_B (maps points from B
+// Time is int64 nanoseconds everywhere in data and state (docs/conventions.md); double seconds
+// are used only inside the math. Frames follow the naming convention T_A_B (maps points from B
 // to A); velocities v_W_I are of I in W, expressed in W.
 #pragma once
 
@@ -72,7 +72,7 @@ struct GroundTruthState {
   Eigen::Vector3d b_a = Eigen::Vector3d::Zero();
 };
 
-/// Estimated node state (DESIGN §2): the IMU frame in W plus biases.
+/// Estimated node state (docs/conventions.md): the IMU frame in W plus biases.
 struct NavState {
   Timestamp t_ns = 0;
   Eigen::Vector3d p_W_I = Eigen::Vector3d::Zero();

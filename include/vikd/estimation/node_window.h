@@ -1,8 +1,8 @@
 // NodeWindow: bookkeeping of the nodes in the sliding window (no Ceres, no solving).
 //
-// A node owns its Ceres parameter blocks (DESIGN §2): pose[7] = (p_W_I, q_W_I), velocity[3] =
-// v_W_I, imu_bias[6] = (b_a, b_g), leg_bias[3] = b_v. Nodes live in stable heap storage so
-// their block addresses stay valid while the window slides.
+// A node owns its Ceres parameter blocks (docs/conventions.md): pose[7] = (p_W_I, q_W_I),
+// velocity[3] = v_W_I, imu_bias[6] = (b_a, b_g), leg_bias[3] = b_v. Nodes live in stable heap
+// storage so their block addresses stay valid while the window slides.
 #pragma once
 
 #include <deque>

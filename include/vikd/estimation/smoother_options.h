@@ -1,4 +1,4 @@
-// Options of the fixed-lag smoother (DESIGN §5). Plain structs with documented defaults.
+// Options of the fixed-lag smoother (docs/estimation.md). Plain structs with documented defaults.
 #pragma once
 
 #include <ceres/types.h>
@@ -80,7 +80,7 @@ struct InitOptions {
   /// Stationarity test: std of the specific-force norm [m/s²] and mean gyro norm [rad/s].
   double max_accel_std = 0.5;
   double max_gyro_mean = 0.1;
-  /// First-node prior (DESIGN §5: yaw and position fixed by a prior on the first node).
+  /// First-node prior (docs/estimation.md: yaw and position fixed by a prior on the first node).
   double position_sigma_m = 1e-3;
   double yaw_sigma_rad = 1e-3;
   double tilt_sigma_rad = 0.02;

@@ -2,7 +2,8 @@
 //
 // A Trajectory is a list of stamped poses T_W_B (the pose of the evaluated body frame in the
 // world frame of its file). Readers are strict: a malformed file throws InputError with
-// "file:line: field 'x': what was expected" (DESIGN §9). Supported formats:
+// "file:line: field 'x': what was expected" (docs/conventions.md "Errors and bad input"). Supported
+// formats:
 //   TUM    `t tx ty tz qx qy qz qw`, t in seconds, whitespace separated, '#' comment lines.
 //   KITTI  12 numbers per line, the row-major 3x4 matrix [R | t]; no timestamps (associated by
 //          index); the reader sets t_ns = index · 1 s and has_timestamps = false.

@@ -1,4 +1,4 @@
-// DisplacementFactor: the learned displacement factor (DESIGN §6, docs/learning.md).
+// DisplacementFactor: the learned displacement factor (docs/learning.md §10 "The factor").
 //
 // Connects the poses of node i and node j (t_j − t_i = window of the network, 1 s; at 20 Hz
 // nodes it skips 19 nodes). Parameter blocks: pose_i[7], pose_j[7], stored as

@@ -1,7 +1,8 @@
 // ImuFactor: preintegrated IMU measurement between nodes i and j (Forster et al. T-RO 2017).
 //
 // Parameter blocks: pose_i[7], velocity_i[3], imu_bias_i[6] = (b_a, b_g), pose_j[7],
-// velocity_j[3] (DESIGN §2; pose (px,py,pz, qx,qy,qz,qw), use PoseManifold). Residual (9):
+// velocity_j[3] (docs/conventions.md; pose (px,py,pz, qx,qy,qz,qw), use PoseManifold).
+// Residual (9):
 //   r_R = Log(ΔR(b_g)ᵀ R_iᵀ R_j)
 //   r_v = R_iᵀ (v_j − v_i − g_W Δt) − Δv(b)
 //   r_p = R_iᵀ (p_j − p_i − v_i Δt − ½ g_W Δt²) − Δp(b)

@@ -1,7 +1,8 @@
 // LegOdometryFactor: preintegrated leg-odometry velocities between nodes i and j, with the
 // leg-odometry velocity bias b_v of node i (Wisth et al., ICRA 2020).
 //
-// Parameter blocks: pose_i[7], pose_j[7] = (p_W_I, q_W_I) (DESIGN §2), leg_bias_i[3] = b_v.
+// Parameter blocks: pose_i[7], pose_j[7] = (p_W_I, q_W_I) (docs/conventions.md),
+// leg_bias_i[3] = b_v.
 // Measurement (LegOdometryPreintegration): Δp̃ = Σ ΔR_ik (ṽ_k − b̄_v) Δt_k in the frame of I_i,
 // J_bv = ∂Δp/∂b_v = −Σ ΔR_ik Δt_k, covariance ΣΔp. Residual (3):
 //   r = W ( R_iᵀ (p_j − p_i) − Δp̃ − J_bv (b_v − b̄_v) ),   W = ΣΔp^(−1/2) (symmetric root)

@@ -1,6 +1,6 @@
-// IMU noise model and preintegration options (DESIGN §2; math in docs/imu.md).
+// IMU noise model and preintegration options (units: docs/conventions.md; math in docs/imu.md).
 //
-// Measurement model (DESIGN §2), for the IMU frame I:
+// Measurement model (docs/imu.md "Model and conventions"), for the IMU frame I:
 //   ω̃ = ω_W_I(I) + b_g + η_g,         η_g white, density gyroscope_noise_density
 //   ã = R_W_Iᵀ (a_W − g_W) + b_a + η_a, η_a white, density accelerometer_noise_density
 //   ḃ_g = η_bg, ḃ_a = η_ba (random walks with the *_random_walk densities)

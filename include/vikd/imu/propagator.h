@@ -1,9 +1,9 @@
 // High-rate IMU state propagation (strapdown integration, no covariance).
 //
-// Used by estimators to output the state at the IMU rate between solves (DESIGN §5): start
-// from the latest solved NavState and feed every new IMU sample. The step is the same as the
-// preintegrator's (imu_params.h scheme), so propagating through a span gives the same state as
-// ImuPreintegrator::Predict over it (to rounding):
+// Used by estimators to output the state at the IMU rate between solves (docs/estimation.md
+// "Outputs"): start from the latest solved NavState and feed every new IMU sample. The step is
+// the same as the preintegrator's (imu_params.h scheme), so propagating through a span gives the
+// same state as ImuPreintegrator::Predict over it (to rounding):
 //   R_k+1 = R_k Exp(ω̄ dt),  a_W = R·f̄ + g_W,  p += v dt + ½ a_W dt²,  v += a_W dt,
 // ω̄, R·f̄ the scheme's averages of the bias-corrected samples. Biases are held constant.
 #pragma once

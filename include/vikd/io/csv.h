@@ -1,6 +1,6 @@
-// CSV in vikd's EuRoC-like convention (DESIGN §4): a first line `#name,name,...`, then one
-// comma-separated row per line. Strict and fast: the whole file is read at once and cells are
-// parsed with std::from_chars, never with iostreams.
+// CSV in vikd's EuRoC-like convention (docs/formats.md "CSV conventions"): a first line
+// `#name,name,...`, then one comma-separated row per line. Strict and fast: the whole file is
+// read at once and cells are parsed with std::from_chars, never with iostreams.
 //
 // Accepted: CRLF or LF line endings, spaces/tabs around cells, empty lines at the end.
 // Rejected with InputError (file as given, 1-based line, column name, what was expected):

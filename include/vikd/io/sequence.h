@@ -1,4 +1,4 @@
-// Sequence: one logged run in vikd's directory format (DESIGN §4), fully validated.
+// Sequence: one logged run in vikd's directory format (docs/formats.md), fully validated.
 //
 // Reading is strict: a malformed file throws InputError with "file:line: field 'x': what was
 // expected". Policies for bad values are in docs/formats.md ("Bad input").

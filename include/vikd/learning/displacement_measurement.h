@@ -1,4 +1,4 @@
-// The learned displacement measurement and its residual model (DESIGN §6, docs/learning.md).
+// The learned displacement measurement and its residual model (docs/learning.md §1, §10).
 //
 // Measurement (network output for the window [t_i, t_j], t_j − t_i = 1 s):
 //   d̂ ≈ d = H_iᵀ (p_W_I(t_j) − p_W_I(t_i)),   H_i = Rz(ψ_i),  ψ_i = yaw(R_W_I(t_i))

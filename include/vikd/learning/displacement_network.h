@@ -1,6 +1,6 @@
 // DisplacementNetwork: the learned displacement model (ONNX + model.yaml) run with OpenCV dnn.
 //
-// Exchange format (DESIGN §6, docs/learning.md "Export format"):
+// Exchange format (docs/learning.md §8 "Exchange format"):
 //   <name>.onnx   input `imu` [N, 6, S] float32 (S = samples, 400), outputs `displacement`
 //                 [N, 3] and `log_sigma` [N, 3], dynamic batch N
 //   model.yaml    window_s, rate_hz, samples, frame, channels, units, log_sigma_clamp, and the

@@ -1,4 +1,4 @@
-// ImuWindowBuffer: the input of the displacement network (DESIGN §6, docs/learning.md).
+// ImuWindowBuffer: the input of the displacement network (docs/learning.md §2 "Network input").
 //
 // The buffer keeps the most recent IMU samples together with the estimator's orientation
 // R_W_I at each sample (from the propagated estimate). For a window end t_j it builds the

@@ -1,5 +1,6 @@
-// Leg odometry: the velocity of the IMU frame from the legs in stance (DESIGN §2: the estimated
-// body is I, so measurements are the velocity of I expressed in I, comparable with R_W_Iᵀ v_W_I).
+// Leg odometry: the velocity of the IMU frame from the legs in stance (docs/conventions.md: the
+// estimated body is I, so measurements are the velocity of I expressed in I, comparable with
+// R_W_Iᵀ v_W_I).
 //
 // Per stance leg (foot fixed in W, r_I(q) the foot position in I, ω_I the bias-corrected gyro):
 //   v_I = −R_B_Iᵀ J(q) q̇ − ω_I × r_I(q),        r_I = R_B_Iᵀ (p_B_foot(q) − p_B_I)

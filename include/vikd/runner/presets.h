@@ -1,4 +1,5 @@
-// The paper's estimators as named presets (DESIGN §5) and the estimator configuration file.
+// The paper's estimators as named presets (docs/estimation.md "Presets") and the estimator
+// configuration file.
 #pragma once
 
 #include <string>

@@ -1,4 +1,4 @@
-// The quadruped sequence simulator behind `vikd_simulate` (DESIGN §8): generates a complete
+// The quadruped sequence simulator behind `vikd_simulate` (docs/simulator.md): generates a complete
 // sequence (IMU, joints, contacts, camera features, ground truth, terrain and foot events) for
 // one of the paper's scenarios, deterministically from a seed. docs/simulator.md documents
 // every model and parameter.
@@ -28,7 +28,7 @@
 namespace vikd {
 namespace sim {
 
-/// Gravity magnitude of the simulated world [m/s²] (DESIGN §2 default).
+/// Gravity magnitude of the simulated world [m/s²] (the default of docs/conventions.md).
 constexpr double kGravity = 9.81;
 
 struct SimulatorOptions {

@@ -1,6 +1,6 @@
 // Pinhole camera with radial-tangential (plumb bob / OpenCV "radtan", Kalibr "pinhole-radtan")
-// distortion: the camera model of calibration.yaml (DESIGN §4), shared by the simulator and the
-// visual estimator.
+// distortion: the camera model of calibration.yaml (docs/formats.md), shared by the simulator
+// and the visual estimator.
 //
 // A point p_C = (X, Y, Z) in the camera frame C (z forward, x right, y down) projects to
 //   x = X/Z, y = Y/Z,  r² = x² + y²,  radial = 1 + k1 r² + k2 r⁴
