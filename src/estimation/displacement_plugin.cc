@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "vikd/core/chi_square.h"
 #include "vikd/core/so3.h"
@@ -260,15 +259,6 @@ std::vector<std::pair<std::string, double>> DisplacementPlugin::Counters() const
           {"inflation_x", inflation_.x()},
           {"inflation_y", inflation_.y()},
           {"inflation_z", inflation_.z()}};
-}
-
-std::string DisplacementPlugin::Summary() const {
-  std::ostringstream os;
-  os << "displacement factors " << added_ << ", gated " << gated_ << ", skipped (no start node) "
-     << skipped_no_start_node_ << ", skipped (IMU window) " << skipped_window_
-     << ", skipped (inference) " << skipped_inference_;
-  if (options_.oracle.enabled) os << ", skipped (no ground truth) " << skipped_no_truth_;
-  return os.str();
 }
 
 }  // namespace vikd

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "vikd/core/quantiles.h"
 #include "vikd/core/so3.h"
 #include "vikd/factors/imu_bias_random_walk_factor.h"
 #include "vikd/factors/imu_factor.h"
@@ -240,6 +241,13 @@ void FixedLagSmoother::AddImu(const ImuSample& sample) {
     if (high_rate_callback_) high_rate_callback_(propagator_.state());
   }
   TrimBuffers();
+}
+
+bool FixedLagSmoother::AddMeasurement(const Measurement& measurement) {
+  bool consumed = false;
+  for (auto& p : plugins_) consumed = p->OnMeasurement(measurement, *this) || consumed;
+  if (!consumed) ++stats_.unused_measurements;
+  return consumed;
 }
 
 void FixedLagSmoother::AddLegVelocity(const LegVelocityMeasurement& measurement) {
@@ -500,6 +508,7 @@ void FixedLagSmoother::MarginalizeOld() {
     final_trajectory_.push_back(old.State());
     std::vector<double*> leaving;
     for (const NodeBlock& b : old.Blocks()) leaving.push_back(b.data);
+    for (auto& p : plugins_) p->OnNodeLeaving(old, *this, &leaving);
     bool cholesky = false;
     if (!marginalizer_.MarginalizeAndReplace(*problem_, leaving, nullptr, &cholesky)) {
       // Numerical failure: drop the node without a prior rather than corrupt the window.
@@ -606,6 +615,50 @@ bool FixedLagSmoother::OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) con
   if (t_prev < t) return false;
   *q_W_I = q.normalized();
   return true;
+}
+
+EstimatorStatistics FixedLagSmoother::Statistics() const {
+  EstimatorStatistics out;
+  const SmootherStats& st = stats_;
+  out.update_ms = st.update_ms;
+  out.events = st.events;
+  const std::pair<const char*, double> timing[] = {
+      {"solve_ms_median", ComputeQuantiles(st.solve_ms).median},
+      {"marginalize_ms_median", ComputeQuantiles(st.marginalize_ms).median},
+      {"ceres_preprocessor_s", st.ceres_preprocessor_s},
+      {"ceres_linear_solver_s", st.ceres_linear_solver_s},
+      {"ceres_jacobian_s", st.ceres_jacobian_s},
+      {"ceres_residual_s", st.ceres_residual_s},
+      {"ceres_minimizer_s", st.ceres_minimizer_s},
+      {"ceres_iterations", static_cast<double>(st.ceres_iterations)},
+      {"gn_layout_s", st.gn_layout_s},
+      {"gn_linearize_s", st.gn_linearize_s},
+      {"gn_analyze_s", st.gn_analyze_s},
+      {"gn_factorize_s", st.gn_factorize_s},
+      {"gn_step_s", st.gn_step_s},
+      {"gn_iterations", static_cast<double>(st.gn_iterations)},
+      {"gn_rejected_steps", static_cast<double>(st.gn_rejected_steps)},
+      {"gn_analyses", static_cast<double>(st.gn_analyses)},
+      {"gauss_newton_fallbacks", static_cast<double>(st.gauss_newton_fallbacks)},
+      {"marginalization_cholesky", static_cast<double>(st.marginalization_cholesky)}};
+  for (const auto& [name, value] : timing) out.Add(std::string("timing/") + name, value);
+  const std::pair<const char*, int64_t> counts[] = {
+      {"nodes", st.nodes},
+      {"updates", st.updates},
+      {"marginalized_nodes", st.marginalized_nodes},
+      {"reinitializations", st.reinitializations},
+      {"failed_solves", st.failed_solves},
+      {"imu_factors", st.imu_factors},
+      {"imu_repropagations", st.imu_repropagations},
+      {"leg_factors", st.leg_factors},
+      {"leg_intervals_without_legs", st.leg_intervals_without_legs},
+      {"unused_measurements", st.unused_measurements}};
+  for (const auto& [name, value] : counts) out.Add(name, static_cast<double>(value));
+  for (const auto& p : plugins_) {
+    for (const auto& [key, value] : p->Counters())
+      out.Add("plugins/" + p->name() + "." + key, value);
+  }
+  return out;
 }
 
 }  // namespace vikd

@@ -112,7 +112,6 @@ class DisplacementPlugin : public FactorPlugin {
   void OnImu(const ImuSample& sample) override;
   void OnNodeAdded(Node& node, SmootherContext& context) override;
   void OnReset() override;
-  std::string Summary() const override;
   std::vector<std::pair<std::string, double>> Counters() const override;
 
   /// Ground truth for the records (and for the oracle, which needs it).

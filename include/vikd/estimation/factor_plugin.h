@@ -2,7 +2,11 @@
 // without touching its core (vision landmarks, learned displacements spanning many nodes).
 //
 // The smoother calls the hooks in time order. A plugin adds factors to the window problem on
-// blocks of nodes still in the window; the smoother marginalizes them with everything else.
+// blocks of nodes still in the window, and may own blocks of its own (landmarks): it keeps their
+// storage, adds them with problem().AddBlock(block, spec) and decides what happens to them when
+// the nodes that see them leave (OnNodeLeaving: marginalize them with the node, drop them, or
+// keep them). Blocks that belong to no node are eliminated first by both solvers. The smoother
+// marginalizes every factor on a leaving block, the plugin's included.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -11,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "vikd/core/measurement.h"
 #include "vikd/core/types.h"
 #include "vikd/estimation/node_window.h"
 #include "vikd/imu/imu_params.h"
@@ -38,13 +43,24 @@ class FactorPlugin {
   virtual std::string name() const = 0;
   /// Every IMU sample, before any node it triggers is created.
   virtual void OnImu(const ImuSample& /*sample*/) {}
+  /// A measurement of a kind the smoother does not handle (Estimator::AddMeasurement), in time
+  /// order with the IMU. Returns true when the plugin consumed it.
+  virtual bool OnMeasurement(const Measurement& /*measurement*/, SmootherContext& /*context*/) {
+    return false;
+  }
   /// A new node was added (its IMU and leg factors too), before the solve.
   virtual void OnNodeAdded(Node& node, SmootherContext& context) = 0;
-  /// The window was reset after divergence: drop any state that refers to nodes.
+  /// `node` is about to be marginalized (it is the oldest in the window). Append to
+  /// `marginalize` the plugin's own blocks that should leave with it: their information stays
+  /// in the prior. A block the plugin wants gone without a trace it removes itself
+  /// (context.problem().RemoveBlock, which removes its factors). Blocks still seen by later
+  /// nodes can stay; they join the prior's Markov blanket, so keep that set small.
+  virtual void OnNodeLeaving(const Node& /*node*/, SmootherContext& /*context*/,
+                             std::vector<double*>* /*marginalize*/) {}
+  /// The window was reset after divergence (a new, empty problem): drop any state that refers
+  /// to nodes or to blocks of the old problem.
   virtual void OnReset() {}
-  /// Counters for metrics ("factors added", "skipped: ...").
-  virtual std::string Summary() const { return ""; }
-  /// The same counters as named values (metrics.json "plugins": {"<name>.<counter>": value}).
+  /// Counters as named values (metrics.json "plugins": {"<name>.<counter>": value}).
   virtual std::vector<std::pair<std::string, double>> Counters() const { return {}; }
 };
 

@@ -1,4 +1,5 @@
-// FixedLagSmoother: the paper's factor-graph estimator (FG-IK, FG-IKD, FG-VIK(D)), DESIGN §5.
+// FixedLagSmoother: the paper's factor-graph estimator (FG-IK, FG-IKD, FG-VIK(D)),
+// docs/estimation.md.
 //
 // Nodes at a fixed rate (or on an external trigger), IMU preintegration and bias random-walk
 // factors between consecutive nodes, preintegrated leg odometry with velocity bias, plus any
@@ -19,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "vikd/estimation/estimator.h"
 #include "vikd/estimation/factor_plugin.h"
 #include "vikd/estimation/node_window.h"
 #include "vikd/estimation/smoother_options.h"
@@ -62,10 +64,11 @@ struct SmootherStats {
   int64_t gn_analyses = 0;             // structure changes (ordering and symbolic analysis redone)
   int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
   int64_t marginalization_cholesky = 0;  // priors from the Cholesky fast path (Marginalizer)
+  int64_t unused_measurements = 0;       // AddMeasurement calls no plugin consumed
   std::vector<std::string> events;       // human-readable warnings (divergence, resets)
 };
 
-class FixedLagSmoother : public SmootherContext {
+class FixedLagSmoother : public Estimator, public SmootherContext {
  public:
   FixedLagSmoother(const SmootherOptions& options, const ImuNoiseParams& imu_params);
   ~FixedLagSmoother() override;
@@ -79,27 +82,31 @@ class FixedLagSmoother : public SmootherContext {
 
   /// Starts the window at `state` (IMU frame) with the first-node prior of options.init. Used by
   /// kGroundTruth initialization and tests; kStationary initializes itself from the IMU.
-  void InitializeFromState(const NavState& state);
-  bool initialized() const { return initialized_; }
+  void InitializeFromState(const NavState& state) override;
+  bool initialized() const override { return initialized_; }
 
   /// Measurements, in non-decreasing time order across all Add* calls.
-  void AddImu(const ImuSample& sample);
-  void AddLegVelocity(const LegVelocityMeasurement& measurement);
+  void AddImu(const ImuSample& sample) override;
+  void AddLegVelocity(const LegVelocityMeasurement& measurement) override;
+  /// Handed to the plugins (OnMeasurement); counted as unused when none consumes it.
+  bool AddMeasurement(const Measurement& measurement) override;
   /// External node trigger (camera keyframe) at time t (≤ the latest IMU time + one sample).
-  void RequestNode(Timestamp t_ns);
+  void RequestNode(Timestamp t_ns) override;
 
   /// Moves the nodes still in the window to the final trajectory.
-  void Finish();
+  void Finish() override;
 
   /// Per-node smoothed states: each node's estimate when it left the window (and after Finish,
   /// the remaining window), IMU frame, time order.
-  const std::vector<NavState>& final_trajectory() const { return final_trajectory_; }
+  const std::vector<NavState>& final_trajectory() const override { return final_trajectory_; }
   /// The latest node after each update (what an online user sees at node rate).
-  const std::vector<NavState>& online_trajectory() const { return online_trajectory_; }
+  const std::vector<NavState>& online_trajectory() const override { return online_trajectory_; }
   /// Callback for the high-rate (IMU-rate) propagated state.
-  void SetHighRateCallback(std::function<void(const NavState&)> callback) {
+  void SetHighRateCallback(std::function<void(const NavState&)> callback) override {
     high_rate_callback_ = std::move(callback);
   }
+  /// SmootherStats and the plugins' counters as named values (docs/formats.md "metrics.json").
+  EstimatorStatistics Statistics() const override;
   std::vector<NavState> WindowStates() const;
   const SmootherStats& stats() const { return stats_; }
   const SmootherOptions& options() const { return options_; }
