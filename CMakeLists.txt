@@ -63,7 +63,7 @@ set(VIKD_THIRD_PARTY_PRIVATE_robot ${urdfdom_LIBRARIES})
 set(VIKD_THIRD_PARTY_io yaml-cpp)
 set(VIKD_THIRD_PARTY_PRIVATE_learning yaml-cpp ${OpenCV_LIBS})
 set(VIKD_THIRD_PARTY_PRIVATE_runner yaml-cpp nlohmann_json::nlohmann_json)
-set(VIKD_THIRD_PARTY_PRIVATE_evaluation nlohmann_json::nlohmann_json)
+set(VIKD_THIRD_PARTY_evaluation nlohmann_json::nlohmann_json)
 set(VIKD_MODULE_TARGETS "")
 foreach(module IN LISTS VIKD_MODULES)
   if(module STREQUAL "factors")
@@ -102,6 +102,8 @@ foreach(module IN LISTS VIKD_MODULES)
 endforeach()
 target_include_directories(vikd_robot SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
 target_include_directories(vikd_learning SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# The build tree's data/ and apps/ are the last place FindResource looks (runner/resources.h).
+target_compile_definitions(vikd_runner PRIVATE VIKD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 add_library(vikd INTERFACE)
 add_library(vikd::vikd ALIAS vikd)
@@ -126,6 +128,7 @@ install(TARGETS vikd ${VIKD_MODULE_TARGETS} EXPORT vikdTargets
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY include/vikd DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vikd)
+install(FILES apps/plot_results.py DESTINATION ${CMAKE_INSTALL_DATADIR}/vikd)
 install(EXPORT vikdTargets NAMESPACE vikd:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vikd)
 configure_package_config_file(cmake/vikdConfig.cmake.in
   "${CMAKE_CURRENT_BINARY_DIR}/vikdConfig.cmake"

@@ -5,7 +5,6 @@ foreach(src IN LISTS app_sources)
   add_executable(${name} ${src})
   target_compile_options(${name} PRIVATE ${VIKD_WARNINGS})
   target_link_libraries(${name} PRIVATE vikd gflags)
-  target_compile_definitions(${name} PRIVATE VIKD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                             VIKD_PYTHON="${VIKD_PYTHON}")
+  target_compile_definitions(${name} PRIVATE VIKD_PYTHON="${VIKD_PYTHON}")
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endforeach()

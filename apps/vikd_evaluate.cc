@@ -1,4 +1,4 @@
-// vikd_evaluate: APE and RPE of an estimated trajectory against a reference (DESIGN §7, §8).
+// vikd_evaluate: APE and RPE of an estimated trajectory against a reference (docs/evaluation.md).
 //
 //   vikd_evaluate --reference=groundtruth.csv --estimate=trajectory.tum [--align=se3]
 //                 [--rpe_delta_m=5] [--json_out=metrics.json]
@@ -101,7 +101,7 @@ int Run() {
   if (!FLAGS_json_out.empty()) {
     std::ofstream out(FLAGS_json_out, std::ios::out | std::ios::trunc);
     if (!out) throw vikd::InputError(FLAGS_json_out, 0, "", "cannot open for writing");
-    out << ev::ToJson(result) << "\n";
+    out << ev::ToJson(result).dump(2) << "\n";
     out.flush();
     if (!out.good()) throw vikd::InputError(FLAGS_json_out, 0, "", "writing failed");
   }

@@ -1,4 +1,4 @@
-// vikd_simulate: writes a simulated quadruped sequence (DESIGN §4 format) for one of the
+// vikd_simulate: writes a simulated quadruped sequence (docs/formats.md) for one of the
 // paper's scenarios. See docs/simulator.md.
 //
 //   vikd_simulate --scenario=slippery --duration_s=30 --seed=1 --out=/tmp/slippery_30s
@@ -16,6 +16,7 @@
 
 #include "vikd/core/error.h"
 #include "vikd/io/sequence.h"
+#include "vikd/runner/resources.h"
 #include "vikd/simulation/simulator.h"
 
 DEFINE_string(scenario, "flat", "flat | slippery | soft | obstacle | mine");
@@ -23,7 +24,7 @@ DEFINE_double(duration_s, 120.0,
               "sequence length [s] (default 120; 600 for --scenario=mine unless given)");
 DEFINE_int64(seed, 1, "random seed (0 .. 4294967295); the same seed gives identical files");
 DEFINE_string(out, "", "output sequence directory (required)");
-DEFINE_string(robot, VIKD_SOURCE_DIR "/data/robots/anymal_c_class.urdf", "robot URDF");
+DEFINE_string(robot, "", "robot URDF (default: the shipped data/robots/anymal_c_class.urdf)");
 DEFINE_string(gait, "trot", "trot | walk");
 DEFINE_bool(camera, true, "simulate camera 0 feature tracks (features.csv)");
 DEFINE_bool(noise, true, "sensor noise, biases, vibration, delays and outliers (false: exact)");
@@ -108,8 +109,9 @@ int main(int argc, char** argv) {
     return Fail("--seed: expected 0 .. 4294967295, got " + std::to_string(FLAGS_seed), 2);
   }
   if (FLAGS_out.empty()) return Fail("--out: expected an output directory", 2);
+  if (FLAGS_robot.empty()) FLAGS_robot = vikd::FindResource("robots/anymal_c_class.urdf");
   if (!fs::is_regular_file(FLAGS_robot)) {
-    return Fail("--robot: no such URDF file: " + FLAGS_robot, 2);
+    return Fail("--robot: no such URDF file: '" + FLAGS_robot + "' (set VIKD_DATA_DIR?)", 2);
   }
   options.scenario.duration_s = duration;
   options.scenario.seed = static_cast<uint32_t>(FLAGS_seed);

@@ -23,6 +23,13 @@ add_test(NAME cmake_consumer_find_package
     -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_consumer/run_consumer_test.cmake)
 set_tests_properties(cmake_consumer_find_package PROPERTIES LABELS packaging TIMEOUT 600)
 
+# The installed programs work from the install prefix, from any working directory.
+add_test(NAME install_prefix_vikd_run
+  COMMAND ${CMAKE_COMMAND} -DVIKD_BINARY_DIR=${PROJECT_BINARY_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_work -DPYTHON=${VIKD_PYTHON}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run_install_test.cmake)
+set_tests_properties(install_prefix_vikd_run PROPERTIES LABELS packaging TIMEOUT 600)
+
 # Training pipeline (apps/train): a tiny training run, ONNX export, C++ load (needs torch).
 if(VIKD_PYTHON)
   add_test(NAME python_training_pipeline

@@ -20,8 +20,6 @@ StampedPose Normalized(const StampedPose& pose) {
   return out;
 }
 
-std::string JsonNumber(double value) { return std::isfinite(value) ? FormatDouble(value) : "null"; }
-
 std::string Fixed(double value, int width, int precision) {
   if (std::abs(value) < 0.5 * std::pow(10.0, -precision)) value = 0.0;  // no "-0.0000"
   char buf[64];
@@ -39,35 +37,6 @@ std::string StatsRow(const std::string& label, const ErrorStatistics& s) {
 }
 
 }  // namespace
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(c));
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
-}
 
 std::string ToString(RpePairsFrom from) {
   return from == RpePairsFrom::kReference ? "reference" : "estimate";
@@ -171,41 +140,42 @@ EvaluationResult Evaluate(const Trajectory& reference, const Trajectory& estimat
   return result;
 }
 
-std::string ToJson(const ErrorStatistics& s) {
-  return "{\"rmse\": " + JsonNumber(s.rmse) + ", \"mean\": " + JsonNumber(s.mean) +
-         ", \"median\": " + JsonNumber(s.median) + ", \"std\": " + JsonNumber(s.std) +
-         ", \"min\": " + JsonNumber(s.min) + ", \"max\": " + JsonNumber(s.max) +
-         ", \"n\": " + std::to_string(s.n) + "}";
+Json JsonNumber(double value) { return std::isfinite(value) ? Json(value) : Json(nullptr); }
+
+Json ToJson(const ErrorStatistics& s) {
+  Json j = Json::object();
+  j["rmse"] = JsonNumber(s.rmse);
+  j["mean"] = JsonNumber(s.mean);
+  j["median"] = JsonNumber(s.median);
+  j["std"] = JsonNumber(s.std);
+  j["min"] = JsonNumber(s.min);
+  j["max"] = JsonNumber(s.max);
+  j["n"] = s.n;
+  return j;
 }
 
-std::string ToJson(const EvaluationResult& r, int indent) {
-  const std::string pad(static_cast<size_t>(std::max(indent, 0)), ' ');
-  const std::string in = pad + "  ";
+Json ToJson(const EvaluationResult& r) {
   const Sim3& S = r.alignment;
-  std::string rotation = "[";
-  for (int k = 0; k < 9; ++k) rotation += (k ? ", " : "") + JsonNumber(S.R(k / 3, k % 3));
-  rotation += "]";
-  std::string translation = "[";
-  for (int k = 0; k < 3; ++k) translation += (k ? ", " : "") + JsonNumber(S.t(k));
-  translation += "]";
-  std::ostringstream json;
-  json << "{\n"
-       << in << "\"ape\": " << ToJson(r.ape) << ",\n"
-       << in << "\"rpe\": " << ToJson(r.rpe) << ",\n"
-       << in << "\"rpe_delta_m\": " << JsonNumber(r.options.rpe_delta_m) << ",\n"
-       << in << "\"rpe_pairs_from\": " << JsonString(ToString(r.options.rpe_pairs_from)) << ",\n"
-       << in << "\"rpe_aligned\": " << (r.options.align_rpe ? "true" : "false") << ",\n"
-       << in << "\"alignment\": {\"method\": " << JsonString(ToString(r.options.alignment))
-       << ", \"scale\": " << JsonNumber(S.s) << ", \"rotation\": " << rotation
-       << ", \"translation\": " << translation << "},\n"
-       << in << "\"association\": {\"pairs\": " << r.association.size()
-       << ", \"reference_poses\": " << r.num_reference_poses
-       << ", \"estimate_poses\": " << r.num_estimate_poses
-       << ", \"max_diff_s\": " << JsonNumber(r.options.association.max_diff_s)
-       << ", \"by_index\": " << (r.association.by_index ? "true" : "false") << "},\n"
-       << in << "\"reference_path_length_m\": " << JsonNumber(r.reference_path_length_m) << "\n"
-       << pad << "}";
-  return json.str();
+  Json rotation = Json::array(), translation = Json::array();
+  for (int k = 0; k < 9; ++k) rotation.push_back(JsonNumber(S.R(k / 3, k % 3)));
+  for (int k = 0; k < 3; ++k) translation.push_back(JsonNumber(S.t(k)));
+  Json j = Json::object();
+  j["ape"] = ToJson(r.ape);
+  j["rpe"] = ToJson(r.rpe);
+  j["rpe_delta_m"] = JsonNumber(r.options.rpe_delta_m);
+  j["rpe_pairs_from"] = ToString(r.options.rpe_pairs_from);
+  j["rpe_aligned"] = r.options.align_rpe;
+  j["alignment"] = {{"method", ToString(r.options.alignment)},
+                    {"scale", JsonNumber(S.s)},
+                    {"rotation", rotation},
+                    {"translation", translation}};
+  j["association"] = {{"pairs", r.association.size()},
+                      {"reference_poses", r.num_reference_poses},
+                      {"estimate_poses", r.num_estimate_poses},
+                      {"max_diff_s", JsonNumber(r.options.association.max_diff_s)},
+                      {"by_index", r.association.by_index}};
+  j["reference_path_length_m"] = JsonNumber(r.reference_path_length_m);
+  return j;
 }
 
 void WriteRpeCsv(const std::vector<RpePair>& pairs, const std::string& path) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
@@ -157,85 +158,88 @@ Eigen::Isometry3d ImuToGroundTruthFrame(const Calibration& calibration) {
   return calibration.imu.T_B_I.inverse() * calibration.T_B_G;
 }
 
-RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
-                       const ProgressCallback& progress) {
-  std::string why;
-  if (!config.IsValid(&why)) throw InputError("estimator configuration", 0, "", why);
-  if (seq.imu.size() < 2) throw InputError(seq.dir + "/imu.csv", 0, "", "needs IMU samples");
+namespace {
+
+// Contact detection from what the sequence has: contacts.csv (probability or force), else the
+// joint torques. Throws InputError when it has neither.
+void SetContactSource(const Sequence& seq, ContactOptions* contact) {
   const Calibration& calib = seq.calibration;
-  const Eigen::Isometry3d T_I_G = ImuToGroundTruthFrame(calib);
-  const auto t_start = std::chrono::steady_clock::now();
-
-  RunResult result;
-  // Leg odometry (causal, per joint sample).
-  std::vector<LegVelocityMeasurement> leg_measurements;
-  if (config.smoother.use_leg_odometry) {
-    if (!calib.has_robot || !seq.HasJoints()) {
-      throw InputError(seq.dir, 0, "joints.csv",
-                       "preset " + config.preset + " needs leg kinematics (robot and joints.csv)");
-    }
-    const RobotModel robot =
-        RobotModel::FromUrdfFile(calib.robot.urdf, calib.robot.base_frame, calib.robot.feet);
-    LegOdometryRunOptions lo;
-    lo.odometry = config.leg_odometry;
-    lo.odometry.noise.joint_position = calib.joints.position_noise;
-    lo.odometry.noise.joint_velocity = calib.joints.velocity_noise;
-    lo.tracker.accelerometer_noise_density =
-        calib.imu.accelerometer_noise_density * config.imu_accel_noise_scale;
-    lo.contact.touchdown_debounce_s = config.leg_touchdown_debounce_s;
-    lo.contact.impact_window_s = config.leg_impact_window_s;
-    if (seq.HasContacts()) {
-      if (calib.contacts.type == ContactCalibration::Type::kProbability) {
-        lo.contact.source = ContactOptions::Source::kProbability;
-        lo.contact.probability_threshold = calib.contacts.threshold;
-      } else {
-        lo.contact.source = ContactOptions::Source::kForce;
-        lo.contact.force_threshold_n = calib.contacts.threshold_n;
-        lo.contact.force_hysteresis_n = calib.contacts.hysteresis_n;
-      }
-    } else if (seq.joints.has_torque) {
-      lo.contact.source = ContactOptions::Source::kTorque;
-      lo.contact.force_threshold_n = calib.contacts.threshold_n;
-      lo.contact.force_hysteresis_n = calib.contacts.hysteresis_n;
+  if (seq.HasContacts()) {
+    if (calib.contacts.type == ContactCalibration::Type::kProbability) {
+      contact->source = ContactOptions::Source::kProbability;
+      contact->probability_threshold = calib.contacts.threshold;
     } else {
-      throw InputError(seq.dir, 0, "contacts.csv",
-                       "leg odometry needs contacts.csv or tau_ columns in joints.csv");
+      contact->source = ContactOptions::Source::kForce;
+      contact->force_threshold_n = calib.contacts.threshold_n;
+      contact->force_hysteresis_n = calib.contacts.hysteresis_n;
     }
-    // The ω×r term uses the gyro; its bias is taken from the first (stationary) half second.
-    Eigen::Vector3d w_mean = Eigen::Vector3d::Zero();
-    int n = 0;
-    const Timestamp t_init =
-        seq.imu.front().t_ns + FromSeconds(config.smoother.init.stationary_window_s);
-    for (const ImuSample& s : seq.imu) {
-      if (s.t_ns > t_init) break;
-      w_mean += s.gyro;
-      ++n;
-    }
-    if (config.smoother.init.mode == InitOptions::Mode::kStationary && n > 0) {
-      lo.gyro_bias = w_mean / n;
-    }
-    LegOdometryRun run = RunLegOdometry(robot, calib.imu.T_B_I, LegLogsOf(seq), lo);
-    leg_measurements = std::move(run.measurements);
-    result.leg_stats = run.stats;
+  } else if (seq.joints.has_torque) {
+    contact->source = ContactOptions::Source::kTorque;
+    contact->force_threshold_n = calib.contacts.threshold_n;
+    contact->force_hysteresis_n = calib.contacts.hysteresis_n;
+  } else {
+    throw InputError(seq.dir, 0, "contacts.csv",
+                     "leg odometry needs contacts.csv or tau_ columns in joints.csv");
   }
+}
 
-  ImuNoiseParams imu_params = ImuParamsFrom(calib.imu);
-  imu_params.gyroscope_noise_density *= config.imu_gyro_noise_scale;
-  imu_params.accelerometer_noise_density *= config.imu_accel_noise_scale;
-  FixedLagSmoother smoother(config.smoother, imu_params);
-  std::vector<FactorPlugin*> plugins;
-  DisplacementPlugin* displacement = nullptr;
+// Leg odometry over the whole sequence (causal, per joint sample): the base-velocity
+// measurements the estimator consumes.
+std::vector<LegVelocityMeasurement> LegMeasurementsOf(const Sequence& seq,
+                                                      const EstimatorConfig& config,
+                                                      LegOdometryStats* stats) {
+  const Calibration& calib = seq.calibration;
+  if (!calib.has_robot || !seq.HasJoints()) {
+    throw InputError(seq.dir, 0, "joints.csv",
+                     "preset " + config.preset + " needs leg kinematics (robot and joints.csv)");
+  }
+  const RobotModel robot =
+      RobotModel::FromUrdfFile(calib.robot.urdf, calib.robot.base_frame, calib.robot.feet);
+  LegOdometryRunOptions lo;
+  lo.odometry = config.leg_odometry;
+  lo.odometry.noise.joint_position = calib.joints.position_noise;
+  lo.odometry.noise.joint_velocity = calib.joints.velocity_noise;
+  lo.tracker.accelerometer_noise_density =
+      calib.imu.accelerometer_noise_density * config.imu_accel_noise_scale;
+  lo.contact.touchdown_debounce_s = config.leg_touchdown_debounce_s;
+  lo.contact.impact_window_s = config.leg_impact_window_s;
+  SetContactSource(seq, &lo.contact);
+  // The ω×r term uses the gyro; its bias is taken from the first (stationary) half second.
+  Eigen::Vector3d w_mean = Eigen::Vector3d::Zero();
+  int n = 0;
+  const Timestamp t_init =
+      seq.imu.front().t_ns + FromSeconds(config.smoother.init.stationary_window_s);
+  for (const ImuSample& s : seq.imu) {
+    if (s.t_ns > t_init) break;
+    w_mean += s.gyro;
+    ++n;
+  }
+  if (config.smoother.init.mode == InitOptions::Mode::kStationary && n > 0) {
+    lo.gyro_bias = w_mean / n;
+  }
+  LegOdometryRun run = RunLegOdometry(robot, calib.imu.T_B_I, LegLogsOf(seq), lo);
+  *stats = run.stats;
+  return std::move(run.measurements);
+}
+
+// The FG preset's smoother with its plugins; `displacement` receives the learned-displacement
+// plugin (or nullptr) so that its records can be collected after the run.
+std::unique_ptr<Estimator> MakeSmoother(const Sequence& seq, const EstimatorConfig& config,
+                                        const Eigen::Isometry3d& T_I_G,
+                                        const DisplacementPlugin** displacement) {
+  auto smoother =
+      std::make_unique<FixedLagSmoother>(config.smoother, ImuParamsOf(seq.calibration.imu, config));
+  *displacement = nullptr;
   for (auto& plugin : MakePlugins(config)) {
-    plugins.push_back(plugin.get());
-    if (auto* d = dynamic_cast<DisplacementPlugin*>(plugin.get()); d && seq.HasGroundTruth()) {
-      d->SetGroundTruth(GroundTruthImuPose(seq, T_I_G));
+    if (auto* d = dynamic_cast<DisplacementPlugin*>(plugin.get())) {
+      if (seq.HasGroundTruth()) d->SetGroundTruth(GroundTruthImuPose(seq, T_I_G));
+      *displacement = d;
     }
-    if (auto* d = dynamic_cast<DisplacementPlugin*>(plugin.get())) displacement = d;
-    smoother.AddPlugin(std::move(plugin));
+    smoother->AddPlugin(std::move(plugin));
   }
   if (!config.initial_guess.empty()) {
     const std::vector<NavState>* guess = &config.initial_guess;
-    smoother.SetInitialGuess([guess](Timestamp t, NavState* s) {
+    smoother->SetInitialGuess([guess](Timestamp t, NavState* s) {
       auto it = std::lower_bound(guess->begin(), guess->end(), t - 1000000,
                                  [](const NavState& a, Timestamp x) { return a.t_ns < x; });
       if (it == guess->end() || std::llabs(it->t_ns - t) > 1000000) return false;
@@ -243,35 +247,41 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
       return true;
     });
   }
-  smoother.SetHighRateCallback(
-      [&](const NavState& s) { result.high_rate_G.push_back(ToGroundTruthFrame(s, T_I_G)); });
-  if (config.smoother.init.mode == InitOptions::Mode::kGroundTruth) {
-    if (!seq.HasGroundTruth()) {
-      throw InputError(seq.dir, 0, "groundtruth.csv",
-                       "ground-truth initialization needs groundtruth.csv");
-    }
-    Timestamp t0 = std::max(seq.imu.front().t_ns, seq.groundtruth.front().t_ns + FromSeconds(0.05));
-    auto it = std::lower_bound(seq.imu.begin(), seq.imu.end(), t0,
-                               [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
-    if (it == seq.imu.end()) throw InputError(seq.dir, 0, "groundtruth.csv", "no IMU overlap");
-    smoother.AddImu(*it);  // first sample: the node needs a sample at or before it
-    smoother.InitializeFromState(GroundTruthInitialState(seq, T_I_G, it->t_ns));
-    t0 = it->t_ns;
-  }
+  return smoother;
+}
 
+// kGroundTruth initialization: feeds the first IMU sample with ground truth before it and
+// starts the estimator at the true state there. Returns that sample's time.
+Timestamp InitializeAtGroundTruth(const Sequence& seq, const Eigen::Isometry3d& T_I_G,
+                                  Estimator* estimator) {
+  if (!seq.HasGroundTruth()) {
+    throw InputError(seq.dir, 0, "groundtruth.csv",
+                     "ground-truth initialization needs groundtruth.csv");
+  }
+  const Timestamp t0 =
+      std::max(seq.imu.front().t_ns, seq.groundtruth.front().t_ns + FromSeconds(0.05));
+  auto it = std::lower_bound(seq.imu.begin(), seq.imu.end(), t0,
+                             [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
+  if (it == seq.imu.end()) throw InputError(seq.dir, 0, "groundtruth.csv", "no IMU overlap");
+  estimator->AddImu(*it);  // first sample: the node needs a sample at or before it
+  estimator->InitializeFromState(GroundTruthInitialState(seq, T_I_G, it->t_ns));
+  return it->t_ns;
+}
+
+// Feeds IMU and leg measurements in time order (legs up to each IMU sample first), skipping
+// IMU samples at or before `fed_until`.
+void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasurement>& legs,
+                     Timestamp fed_until, const ProgressCallback& progress, Estimator* estimator) {
   size_t leg_i = 0;
   const Timestamp t_first = seq.imu.front().t_ns;
   const double total = DeltaSeconds(t_first, seq.imu.back().t_ns);
   int last_percent = -1;
   for (const ImuSample& s : seq.imu) {
-    if (smoother.initialized() && !smoother.imu_history().empty() &&
-        s.t_ns <= smoother.imu_history().back().t_ns) {
-      continue;
+    if (s.t_ns <= fed_until) continue;
+    while (leg_i < legs.size() && legs[leg_i].t_ns <= s.t_ns) {
+      estimator->AddLegVelocity(legs[leg_i++]);
     }
-    while (leg_i < leg_measurements.size() && leg_measurements[leg_i].t_ns <= s.t_ns) {
-      smoother.AddLegVelocity(leg_measurements[leg_i++]);
-    }
-    smoother.AddImu(s);
+    estimator->AddImu(s);
     if (progress) {
       const int percent = static_cast<int>(100.0 * DeltaSeconds(t_first, s.t_ns) / total);
       if (percent != last_percent) {
@@ -280,23 +290,49 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
       }
     }
   }
-  smoother.Finish();
+}
+
+}  // namespace
+
+ImuNoiseParams ImuParamsOf(const ImuCalibration& calibration, const EstimatorConfig& config) {
+  ImuNoiseParams p = ImuParamsFrom(calibration);
+  p.gyroscope_noise_density *= config.imu_gyro_noise_scale;
+  p.accelerometer_noise_density *= config.imu_accel_noise_scale;
+  return p;
+}
+
+RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
+                       const ProgressCallback& progress) {
+  std::string why;
+  if (!config.IsValid(&why)) throw InputError("estimator configuration", 0, "", why);
+  if (seq.imu.size() < 2) throw InputError(seq.dir + "/imu.csv", 0, "", "needs IMU samples");
+  const Eigen::Isometry3d T_I_G = ImuToGroundTruthFrame(seq.calibration);
+  const auto t_start = std::chrono::steady_clock::now();
+
+  RunResult result;
+  std::vector<LegVelocityMeasurement> legs;
+  if (config.smoother.use_leg_odometry) legs = LegMeasurementsOf(seq, config, &result.leg_stats);
+  const DisplacementPlugin* displacement = nullptr;
+  std::unique_ptr<Estimator> estimator = MakeSmoother(seq, config, T_I_G, &displacement);
+  estimator->SetHighRateCallback(
+      [&](const NavState& s) { result.high_rate_G.push_back(ToGroundTruthFrame(s, T_I_G)); });
+  Timestamp fed_until = std::numeric_limits<Timestamp>::min();
+  if (config.smoother.init.mode == InitOptions::Mode::kGroundTruth) {
+    fed_until = InitializeAtGroundTruth(seq, T_I_G, estimator.get());
+  }
+  FeedInTimeOrder(seq, legs, fed_until, progress, estimator.get());
+  estimator->Finish();
+
   result.processing_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  result.duration_s = total;
-  result.final_I = smoother.final_trajectory();
-  result.online_I = smoother.online_trajectory();
+  result.duration_s = DeltaSeconds(seq.imu.front().t_ns, seq.imu.back().t_ns);
+  result.final_I = estimator->final_trajectory();
+  result.online_I = estimator->online_trajectory();
   for (const NavState& s : result.final_I) result.final_G.push_back(ToGroundTruthFrame(s, T_I_G));
   for (const NavState& s : result.online_I) {
     result.online_G.push_back(ToGroundTruthFrame(s, T_I_G));
   }
-  result.stats = smoother.stats();
-  for (const FactorPlugin* p : plugins) {
-    result.plugin_summaries.push_back(p->Summary());
-    for (const auto& [key, value] : p->Counters()) {
-      result.plugin_counters.emplace_back(p->name() + "." + key, value);
-    }
-  }
+  result.statistics = estimator->Statistics();
   if (displacement != nullptr) result.displacement_records = displacement->records();
   return result;
 }

@@ -17,8 +17,6 @@ namespace vikd::evaluation {
 namespace {
 
 using ::testing::HasSubstr;
-using testing::JsonParser;
-using testing::JsonValue;
 using testing::MakeSpiral;
 using testing::ReadTextFile;
 using testing::RunCommand;
@@ -65,14 +63,11 @@ TEST_F(EvaluateCliTest, EvaluatesAndWritesJsonRpeCsvAndTheAlignedEstimate) {
   EXPECT_THAT(Out(), HasSubstr("[euroc] (600 poses)"));
   EXPECT_THAT(Out(), HasSubstr("[tum] (600 poses)"));
   EXPECT_THAT(Out(), HasSubstr("\nAPE "));
-  JsonValue json;
-  std::string error;
-  const std::string text = ReadTextFile(Path("m.json"));
-  ASSERT_TRUE(JsonParser(text).Parse(&json, &error)) << error;
-  EXPECT_LT(json["ape"]["max"].number, 1e-9);
-  EXPECT_EQ(json["ape"]["n"].number, 600.0);
-  EXPECT_GE(json["rpe"]["n"].number, 8.0);
-  EXPECT_EQ(json["alignment"]["method"].string, "se3");
+  const Json json = Json::parse(ReadTextFile(Path("m.json")));
+  EXPECT_LT(json["ape"]["max"].get<double>(), 1e-9);
+  EXPECT_EQ(json["ape"]["n"], 600);
+  EXPECT_GE(json["rpe"]["n"].get<int>(), 8);
+  EXPECT_EQ(json["alignment"]["method"], "se3");
   EXPECT_THAT(ReadTextFile(Path("rpe.csv")), HasSubstr("#distance_m,t_s,error_m\n"));
   const Trajectory aligned = ReadTumTrajectory(Path("aligned.tum"));
   ASSERT_EQ(aligned.size(), 600u);

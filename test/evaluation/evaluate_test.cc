@@ -17,8 +17,6 @@ namespace vikd::evaluation {
 namespace {
 
 using ::testing::HasSubstr;
-using testing::JsonParser;
-using testing::JsonValue;
 using testing::MakeSpiral;
 using testing::Rz;
 using ::testing::ThrowsMessage;
@@ -64,13 +62,6 @@ Sim3 Inverse(const Sim3& S) {
   inv.s = 1.0 / S.s;
   inv.t = -inv.s * (inv.R * S.t);
   return inv;
-}
-
-JsonValue ParseJsonOrFail(const std::string& text) {
-  JsonValue value;
-  std::string error;
-  EXPECT_TRUE(JsonParser(text).Parse(&value, &error)) << error << "\n" << text;
-  return value;
 }
 
 TEST(EvaluateTest, HandComputedApeOnFourPoses) {
@@ -262,9 +253,9 @@ TEST(EvaluateTest, APathShorterThanDeltaGivesAnEmptyRpeNotAnError) {
   EXPECT_EQ(r.rpe.n, 0u);
   EXPECT_TRUE(std::isnan(r.rpe.rmse));
   EXPECT_EQ(r.ape.n, 50u);
-  const JsonValue json = ParseJsonOrFail(ToJson(r));
-  EXPECT_EQ(json["rpe"]["rmse"].type, JsonValue::Type::kNull);
-  EXPECT_EQ(json["rpe"]["n"].number, 0.0);
+  const Json json = ToJson(r);
+  EXPECT_TRUE(json["rpe"]["rmse"].is_null());
+  EXPECT_EQ(json["rpe"]["n"], 0);
   EXPECT_THAT(FormatReport(r, "a", "b"), HasSubstr("RPE       no pairs"));
 }
 
@@ -344,39 +335,27 @@ TEST(JsonTest, OutputIsValidJsonWithTheDocumentedFields) {
   options.alignment = AlignmentMethod::kNone;
   options.rpe_delta_m = 1.0;
   const EvaluationResult r = Evaluate(ref, est, options);
-  for (int indent : {0, 4}) {
-    const JsonValue json = ParseJsonOrFail(ToJson(r, indent));
-    ASSERT_EQ(json.type, JsonValue::Type::kObject);
-    for (const char* key : {"rmse", "mean", "median", "std", "min", "max", "n"}) {
-      EXPECT_EQ(json["ape"][key].type, JsonValue::Type::kNumber) << key;
-      EXPECT_EQ(json["rpe"][key].type, JsonValue::Type::kNumber) << key;
-    }
-    EXPECT_NEAR(json["ape"]["rmse"].number, std::sqrt(5.5), 1e-12);
-    EXPECT_EQ(json["ape"]["n"].number, 4.0);
-    EXPECT_EQ(json["rpe"]["n"].number, 3.0);
-    EXPECT_EQ(json["rpe_delta_m"].number, 1.0);
-    EXPECT_EQ(json["rpe_pairs_from"].string, "reference");
-    EXPECT_EQ(json["alignment"]["method"].string, "none");
-    EXPECT_EQ(json["alignment"]["rotation"].array.size(), 9u);
-    EXPECT_EQ(json["alignment"]["translation"].array.size(), 3u);
-    EXPECT_EQ(json["association"]["pairs"].number, 4.0);
-    EXPECT_EQ(json["association"]["by_index"].type, JsonValue::Type::kBool);
-    EXPECT_NEAR(json["reference_path_length_m"].number, 3.0, 1e-12);
+  // Through text and back: what a reader of the written file sees.
+  const Json json = Json::parse(ToJson(r).dump(2));
+  ASSERT_TRUE(json.is_object());
+  for (const char* key : {"rmse", "mean", "median", "std", "min", "max", "n"}) {
+    EXPECT_TRUE(json["ape"][key].is_number()) << key;
+    EXPECT_TRUE(json["rpe"][key].is_number()) << key;
   }
-  // ToJson(stats) nests into other documents (vikd_run's metrics.json).
-  const JsonValue nested = ParseJsonOrFail("{\"ape\": " + ToJson(r.ape) + ", \"x\": 1}");
-  EXPECT_EQ(nested["ape"]["max"].number, r.ape.max);
-  EXPECT_EQ(ParseJsonOrFail(ToJson(ErrorStatistics()))["mean"].type, JsonValue::Type::kNull);
-}
-
-TEST(JsonTest, TheTestParserRejectsInvalidJson) {
-  // The check above is only as good as the parser: it must reject what JSON forbids.
-  for (const char* bad : {"{\"a\": nan}", "{\"a\": 1,}", "{a: 1}", "{\"a\": inf}", "[1 2]",
-                          "{\"a\": 01}", "{\"a\": 1} x", "{\"a\": \"b}", "{\"a\": 1, \"a\": 2}"}) {
-    JsonValue value;
-    std::string error;
-    EXPECT_FALSE(JsonParser(bad).Parse(&value, &error)) << bad;
-  }
+  EXPECT_NEAR(json["ape"]["rmse"].get<double>(), std::sqrt(5.5), 1e-12);
+  EXPECT_EQ(json["ape"]["n"], 4);
+  EXPECT_EQ(json["rpe"]["n"], 3);
+  EXPECT_EQ(json["rpe_delta_m"], 1.0);
+  EXPECT_EQ(json["rpe_pairs_from"], "reference");
+  EXPECT_EQ(json["alignment"]["method"], "none");
+  EXPECT_EQ(json["alignment"]["rotation"].size(), 9u);
+  EXPECT_EQ(json["alignment"]["translation"].size(), 3u);
+  EXPECT_EQ(json["association"]["pairs"], 4);
+  EXPECT_TRUE(json["association"]["by_index"].is_boolean());
+  EXPECT_NEAR(json["reference_path_length_m"].get<double>(), 3.0, 1e-12);
+  // Numbers survive the text round trip exactly; empty statistics are null, not NaN.
+  EXPECT_EQ(json["ape"]["max"].get<double>(), r.ape.max);
+  EXPECT_TRUE(Json::parse(ToJson(ErrorStatistics()).dump())["mean"].is_null());
 }
 
 TEST(RpeCsvTest, WritesOneRowPerPair) {

@@ -52,7 +52,7 @@ TEST(FgIk, FlatSequenceTracksGroundTruth) {
   const RunResult r = RunEstimator(seq, FgIk());
   ASSERT_GT(r.final_I.size(), 500u);
   EXPECT_TRUE(AllFinite(r));
-  EXPECT_EQ(r.stats.reinitializations, 0);
+  EXPECT_EQ(r.statistics.Get("reinitializations"), 0);
   const double ape = ApeRmse(seq, r);
   RecordProperty("ape_rmse_m", std::to_string(ape));
   std::cout << "FG-IK flat 30 s: APE rmse " << ape << " m\n";
@@ -95,12 +95,12 @@ TEST(FgIk, GaussNewtonBackendMatchesCeres) {
   EstimatorConfig gn = FgIk();
   ASSERT_EQ(gn.smoother.solver.backend, SolverBackend::kGaussNewton);
   const RunResult a = RunEstimator(seq, gn);
-  EXPECT_EQ(a.stats.gauss_newton_fallbacks, 0);
-  EXPECT_EQ(a.stats.reinitializations, 0);
-  EXPECT_GT(a.stats.gn_iterations, 300);
+  EXPECT_EQ(a.statistics.Get("timing/gauss_newton_fallbacks"), 0);
+  EXPECT_EQ(a.statistics.Get("reinitializations"), 0);
+  EXPECT_GT(a.statistics.Get("timing/gn_iterations"), 300);
   // Steady state reuses the analysis: one per window size while the window fills, then only
   // when the pattern outgrows the cached one.
-  EXPECT_LT(a.stats.gn_analyses, 0.4 * a.stats.updates);
+  EXPECT_LT(a.statistics.Get("timing/gn_analyses"), 0.4 * a.statistics.Get("updates"));
   for (double function_tolerance : {0.0, 1e-6}) {
     EstimatorConfig ceres = FgIk();
     ceres.smoother.solver.backend = SolverBackend::kCeres;
@@ -116,8 +116,8 @@ TEST(FgIk, GaussNewtonBackendMatchesCeres) {
     }
     std::cout << "GN vs Ceres (function_tolerance " << function_tolerance
               << "): max position difference " << max_dp << " m, rotation " << max_dq
-              << " rad; analyses " << a.stats.gn_analyses << " / " << a.stats.updates
-              << " updates\n";
+              << " rad; analyses " << a.statistics.Get("timing/gn_analyses") << " / "
+              << a.statistics.Get("updates") << " updates\n";
     const double bound = function_tolerance == 0.0 ? 1e-5 : 1e-3;
     EXPECT_LT(max_dp, bound);
     EXPECT_LT(max_dq, bound);

@@ -75,7 +75,7 @@ TEST(FgIkd, HeldOutSlipperyGroundNoWorseThanFgIkAndHeadingHolds) {
   const Sequence seq = Simulate(sim::Scenario::kSlippery, 280.0, 7301);
   const RunResult r_ik = RunPreset(seq, "FG-IK");
   const RunResult r_ikd = RunPreset(seq, "FG-IKD");
-  EXPECT_EQ(r_ikd.stats.reinitializations, 0);
+  EXPECT_EQ(r_ikd.statistics.Get("reinitializations"), 0);
   const Scores ik = Score(seq, r_ik), ikd = Score(seq, r_ikd);
   std::printf(
       "[ slippery 280 s seed 7301 ] FG-IK APE %.4f RPE5 %.4f yaw %.2f°; FG-IKD APE %.4f RPE5 "
@@ -85,11 +85,8 @@ TEST(FgIkd, HeldOutSlipperyGroundNoWorseThanFgIkAndHeadingHolds) {
   EXPECT_LE(ikd.ape, 1.1 * ik.ape);
   EXPECT_LE(ikd.rpe, 1.1 * ik.rpe);
   EXPECT_LT(ikd.final_yaw_deg, 1.5);
-  double added = 0, gated = 0;
-  for (const auto& [key, value] : r_ikd.plugin_counters) {
-    if (key == "displacement.factors_added") added = value;
-    if (key == "displacement.gated") gated = value;
-  }
+  const double added = r_ikd.statistics.Get("plugins/displacement.factors_added");
+  const double gated = r_ikd.statistics.Get("plugins/displacement.gated");
   EXPECT_GT(added, 4000);
   EXPECT_LT(gated, 0.05 * (added + gated));
 }

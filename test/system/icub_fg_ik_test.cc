@@ -89,7 +89,7 @@ void CheckSequence(const std::string& name, double bound_m) {
       "[ %s ] APE: leg dead reckoning %.4f m, FG-IK defaults %.4f m, FG-IK with "
       "data/config/icub_walking.yaml %.4f m\n",
       name.c_str(), dr, fg_plain, fg);
-  EXPECT_EQ(r.stats.reinitializations, 0);
+  EXPECT_EQ(r.statistics.Get("reinitializations"), 0);
   EXPECT_LT(fg, bound_m);
   EXPECT_LT(fg, 0.9 * dr) << "fusion must beat plain leg odometry";
 }

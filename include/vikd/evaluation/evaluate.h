@@ -1,5 +1,5 @@
 // Evaluate: association → alignment → APE and RPE, as evo_ape / evo_rpe compute them
-// (DESIGN §7, docs/evaluation.md). Also the JSON and CSV outputs used by vikd_evaluate and
+// (docs/evaluation.md). Also the JSON and CSV outputs used by vikd_evaluate and
 // vikd_run.
 //
 // Pipeline (evo's order):
@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstddef>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -85,18 +86,19 @@ struct EvaluationResult {
 EvaluationResult Evaluate(const Trajectory& reference, const Trajectory& estimate,
                           const EvaluationOptions& options);
 
-/// {"rmse": .., "mean": .., "median": .., "std": .., "min": .., "max": .., "n": ..}, one line;
-/// non-finite numbers (empty statistics) are written as null.
-std::string ToJson(const ErrorStatistics& stats);
+/// JSON documents keep their keys in insertion order (the documented field order).
+using Json = nlohmann::ordered_json;
 
-/// A JSON string literal with quotes, backslashes and control characters escaped.
-std::string JsonString(const std::string& s);
-/// A pretty-printed JSON object: {"ape": {..}, "rpe": {..}, "rpe_delta_m", "rpe_pairs_from",
+/// A number as JSON: null when not finite (JSON has no NaN or infinity).
+Json JsonNumber(double value);
+/// {"rmse": .., "mean": .., "median": .., "std": .., "min": .., "max": .., "n": ..}; non-finite
+/// numbers (empty statistics) are null.
+Json ToJson(const ErrorStatistics& stats);
+/// {"ape": {..}, "rpe": {..}, "rpe_delta_m", "rpe_pairs_from", "rpe_aligned",
 /// "alignment": {"method", "scale", "rotation" (row-major 3x3), "translation"},
 /// "association": {"pairs", "reference_poses", "estimate_poses", "max_diff_s", "by_index"},
-/// "reference_path_length_m"}. `indent` spaces are prefixed to every line but the first, so the
-/// object can be nested in a larger document.
-std::string ToJson(const EvaluationResult& result, int indent = 0);
+/// "reference_path_length_m"}.
+Json ToJson(const EvaluationResult& result);
 
 /// Per-pair RPE CSV for plots: `#distance_m,t_s,error_m`, t_s the reference time of the pair's
 /// end pose in seconds (same clock as the trajectory files). Throws InputError on I/O failure.

@@ -1,7 +1,7 @@
 // Runs one estimator configuration over a logged Sequence (the batch runner's engine).
 //
 // Leg odometry is computed per joint sample (causal), then IMU and leg measurements are fed to
-// the FixedLagSmoother in time order. Output trajectories are converted from the estimated IMU
+// the preset's Estimator in time order. Output trajectories are converted from the estimated IMU
 // frame to the frame the ground truth describes: T_W_G = T_W_I · T_B_I⁻¹ · T_B_G.
 #pragma once
 
@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "vikd/estimation/displacement_plugin.h"
+#include "vikd/estimation/estimator.h"
 #include "vikd/estimation/factor_plugin.h"
 #include "vikd/estimation/fixed_lag_smoother.h"
 #include "vikd/io/sequence.h"
@@ -49,11 +50,9 @@ struct RunResult {
   std::vector<PoseSample> high_rate_G;  // IMU-rate propagated output, ground-truth frame
   double duration_s = 0.0;              // sequence time processed
   double processing_s = 0.0;            // wall time of the estimator (incl. leg odometry)
-  SmootherStats stats;
+  /// The estimator's named statistics (Estimator::Statistics), plugin counters included.
+  EstimatorStatistics statistics;
   LegOdometryStats leg_stats;
-  std::vector<std::string> plugin_summaries;
-  /// "<plugin>.<counter>" → value, from FactorPlugin::Counters().
-  std::vector<std::pair<std::string, double>> plugin_counters;
   /// Every learned-displacement measurement (FG-IKD), with the truth when the sequence has it.
   std::vector<DisplacementRecord> displacement_records;
 };
@@ -63,6 +62,10 @@ using ProgressCallback = std::function<void(double fraction)>;
 /// Builds the plugins of a configuration (learned displacement). Throws InputError for a missing
 /// or malformed model.
 std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& config);
+
+/// The IMU noise model of a configuration: the calibration's densities times the preset's
+/// noise scales.
+ImuNoiseParams ImuParamsOf(const ImuCalibration& calibration, const EstimatorConfig& config);
 
 /// Runs `config` over `sequence`. Throws InputError when the sequence lacks what the preset
 /// needs (e.g. joints for IK presets, ground truth for kGroundTruth initialization).

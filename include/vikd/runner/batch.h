@@ -1,0 +1,63 @@
+// The batch runner behind vikd_run: presets × sequences, with every output file of a run
+// (docs/formats.md "Run outputs"): trajectories, metrics.json, rpe.csv, states.csv,
+// displacements.csv, plots, and the summary tables summary.md / summary.json.
+#pragma once
+
+#include <iosfwd>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "vikd/evaluation/evaluate.h"
+#include "vikd/runner/estimator_runner.h"
+
+namespace vikd {
+
+struct BatchOptions {
+  std::vector<std::string> sequences;  // sequence directories
+  std::vector<std::string> presets;    // KnownPresets() names
+  std::string out_dir;
+  std::string config_path;  // optional estimator configuration YAML
+  std::string model_path;   // empty: the shipped model (FindResource)
+  std::string init;         // "", "stationary" or "groundtruth"
+  double rpe_delta_m = 5.0;
+  bool plots = true;
+  std::string python;  // interpreter with matplotlib; empty: no plots
+  bool IsValid(std::string* why) const;
+};
+
+/// One cell of the summary table.
+struct BatchCell {
+  bool ok = false;
+  bool has_metrics = false;
+  std::string error;
+  evaluation::ErrorStatistics ape, rpe;
+  double realtime_factor = 0;
+  double update_median_ms = 0;
+};
+
+struct BatchSummary {
+  std::vector<std::string> sequences;  // names, in run order (unreadable ones left out)
+  std::vector<std::string> presets;
+  std::map<std::string, std::map<std::string, BatchCell>> cells;  // [sequence][preset]
+  bool all_ok = true;  // every sequence read and every preset ran
+  std::string markdown;
+};
+
+/// The configuration of each preset: MakePreset, then the YAML file, the --init override and
+/// the model path. Throws InputError (unknown preset, bad config file, missing model).
+std::map<std::string, EstimatorConfig> MakeBatchConfigs(const BatchOptions& options);
+
+/// metrics.json of one run (docs/formats.md "metrics.json"). `evaluation` may be null (no
+/// ground truth); `evaluation_error` is set when evaluating failed.
+evaluation::Json MetricsJson(const std::string& sequence, const std::string& preset,
+                             const RunResult& result,
+                             const evaluation::EvaluationResult* evaluation, double rpe_delta_m,
+                             const std::string& evaluation_error);
+
+/// Runs every preset on every sequence, writing OUT/<sequence>/<preset>/... and
+/// OUT/summary.{md,json}. Progress and per-run errors go to `log`; a run that fails is a
+/// "failed" cell, never a crash. Throws InputError for invalid options or configs.
+BatchSummary RunBatch(const BatchOptions& options, std::ostream& log);
+
+}  // namespace vikd

@@ -1,0 +1,336 @@
+#include "vikd/runner/batch.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <ostream>
+#include <sstream>
+
+#include "vikd/core/error.h"
+#include "vikd/core/quantiles.h"
+#include "vikd/evaluation/trajectory.h"
+#include "vikd/io/sequence.h"
+#include "vikd/runner/presets.h"
+#include "vikd/runner/resources.h"
+
+namespace vikd {
+namespace {
+
+namespace fs = std::filesystem;
+namespace ev = evaluation;
+using Json = ev::Json;
+
+// A number with `precision` significant digits, as text (tables, logs); `missing` if not finite.
+std::string Num(double v, int precision = 6, const char* missing = "null") {
+  if (!std::isfinite(v)) return missing;
+  std::ostringstream os;
+  os << std::setprecision(precision) << v;
+  return os.str();
+}
+
+// A statistic as JSON: integers as integers, other numbers to 6 significant digits (run
+// statistics are not worth more, and stable digits keep files comparable), null if not finite.
+Json StatNumber(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  if (v == std::floor(v) && std::abs(v) < 1e15) return static_cast<int64_t>(v);
+  return std::stod(Num(v));
+}
+
+// Sets j[a][b]...[name] for a path "a/b/name", creating the objects on the way.
+void SetPath(Json* j, const std::string& path, Json value) {
+  Json* node = j;
+  size_t start = 0;
+  for (size_t slash = path.find('/'); slash != std::string::npos;
+       start = slash + 1, slash = path.find('/', start)) {
+    node = &(*node)[path.substr(start, slash - start)];
+  }
+  (*node)[path.substr(start)] = std::move(value);
+}
+
+void WriteFile(const fs::path& path, const std::string& text) {
+  std::ofstream f(path);
+  if (!f) throw InputError(path.string(), 0, "", "cannot write file");
+  f << text;
+  if (!f) throw InputError(path.string(), 0, "", "write failed");
+}
+
+}  // namespace
+
+bool BatchOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& what) {
+    if (why) *why = what;
+    return false;
+  };
+  if (sequences.empty()) return fail("--sequence is required");
+  if (presets.empty()) return fail("--estimators is empty");
+  if (out_dir.empty()) return fail("--out is required");
+  if (!(rpe_delta_m > 0) || !std::isfinite(rpe_delta_m)) return fail("rpe_delta_m must be > 0");
+  if (!init.empty() && init != "stationary" && init != "groundtruth") {
+    return fail("--init must be stationary or groundtruth, got '" + init + "'");
+  }
+  return true;
+}
+
+std::map<std::string, EstimatorConfig> MakeBatchConfigs(const BatchOptions& options) {
+  std::map<std::string, EstimatorConfig> configs;
+  for (const auto& name : options.presets) {
+    EstimatorConfig cfg;
+    std::string why;
+    if (!MakePreset(name, &cfg, &why)) throw InputError("--estimators", 0, "", why);
+    if (!options.config_path.empty()) ApplyConfigYaml(options.config_path, &cfg);
+    if (options.init == "groundtruth") {
+      cfg.smoother.init.mode = InitOptions::Mode::kGroundTruth;
+    } else if (options.init == "stationary") {
+      cfg.smoother.init.mode = InitOptions::Mode::kStationary;
+    }
+    if (cfg.use_displacement) {
+      cfg.model_path = options.model_path.empty() ? DefaultModelPath() : options.model_path;
+      if (cfg.model_path.empty() || !fs::exists(cfg.model_path)) {
+        throw InputError(
+            options.model_path.empty() ? "models/displacement.onnx" : options.model_path, 0, "",
+            "preset " + name +
+                " needs the displacement model, which does not exist (pass "
+                "--model=FILE or set VIKD_DATA_DIR)");
+      }
+    }
+    configs[name] = cfg;
+  }
+  return configs;
+}
+
+Json MetricsJson(const std::string& sequence, const std::string& preset, const RunResult& result,
+                 const ev::EvaluationResult* evaluation, double rpe_delta_m,
+                 const std::string& evaluation_error) {
+  Json j = Json::object();
+  j["sequence"] = sequence;
+  j["preset"] = preset;
+  if (evaluation != nullptr) {
+    j["ape"] = ev::ToJson(evaluation->ape);
+    j["rpe"] = ev::ToJson(evaluation->rpe);
+    j["rpe_delta_m"] = StatNumber(rpe_delta_m);
+  } else if (!evaluation_error.empty()) {
+    j["evaluation_error"] = evaluation_error;
+  }
+  const EstimatorStatistics& st = result.statistics;
+  j["duration_s"] = StatNumber(result.duration_s);
+  j["processing_s"] = StatNumber(result.processing_s);
+  j["realtime_factor"] = StatNumber(result.duration_s / std::max(result.processing_s, 1e-9));
+  const Quantiles q = ComputeQuantiles(st.update_ms);
+  j["update_ms"] = {{"median", StatNumber(q.median)}, {"p90", StatNumber(q.p90)},
+                    {"p95", StatNumber(q.p95)},       {"p99", StatNumber(q.p99)},
+                    {"max", StatNumber(q.max)},       {"n", q.n}};
+  for (const auto& [name, value] : st.values) SetPath(&j, name, StatNumber(value));
+  const LegOdometryStats& legs = result.leg_stats;
+  j["leg_slip_rejection_rate"] =
+      StatNumber(legs.leg_samples_evaluated > 0
+                     ? static_cast<double>(legs.leg_samples_rejected) / legs.leg_samples_evaluated
+                     : 0.0);
+  if (!j.contains("plugins")) j["plugins"] = Json::object();
+  j["events"] = st.events;
+  return j;
+}
+
+namespace {
+
+// Everything one run writes into `out`, and its summary cell. Returns the aligned trajectory
+// for the plots ("" without ground truth).
+std::string WriteRunFiles(const fs::path& out, const std::string& seq_name,
+                          const std::string& preset, const RunResult& result,
+                          const ev::Trajectory* gt, double rpe_delta_m, BatchCell* cell) {
+  const ev::Trajectory est = ev::TrajectoryFromPoses(result.final_G, preset);
+  ev::WriteTumTrajectory(est, (out / "trajectory.tum").string());
+  ev::WriteTumTrajectory(ev::TrajectoryFromPoses(result.online_G, preset + " online"),
+                         (out / "trajectory_online.tum").string());
+  ev::WriteTumTrajectory(ev::TrajectoryFromPoses(result.high_rate_G, preset + " high rate"),
+                         (out / "trajectory_imu_rate.tum").string());
+  cell->ok = true;
+  cell->realtime_factor = result.duration_s / std::max(result.processing_s, 1e-9);
+  cell->update_median_ms = ComputeQuantiles(result.statistics.update_ms).median;
+  std::string aligned, evaluation_error;
+  ev::EvaluationResult r;
+  if (gt != nullptr) {
+    ev::EvaluationOptions eo;
+    eo.rpe_delta_m = rpe_delta_m;
+    try {
+      r = ev::Evaluate(*gt, est, eo);
+      cell->has_metrics = true;
+      cell->ape = r.ape;
+      cell->rpe = r.rpe;
+      ev::WriteRpeCsv(r.rpe_pairs, (out / "rpe.csv").string());
+      aligned = (out / "trajectory_aligned.tum").string();
+      ev::WriteTumTrajectory(r.estimate_aligned, aligned);
+    } catch (const InputError& e) {
+      evaluation_error = e.what();
+    }
+  }
+  const Json metrics = MetricsJson(seq_name, preset, result, cell->has_metrics ? &r : nullptr,
+                                   rpe_delta_m, evaluation_error);
+  WriteFile(out / "metrics.json", metrics.dump(2) + "\n");
+  WriteNavStatesCsv(result.final_I, (out / "states.csv").string());
+  if (!result.displacement_records.empty()) {
+    WriteDisplacementRecordsCsv(result.displacement_records, (out / "displacements.csv").string());
+  }
+  return aligned;
+}
+
+// Runs one preset on one sequence into `out`. A run that throws InputError is a failed cell.
+std::string RunOne(const Sequence& seq, const std::string& seq_name, const std::string& preset,
+                   const EstimatorConfig& config, const ev::Trajectory* gt, const fs::path& out,
+                   double rpe_delta_m, std::ostream& log, BatchCell* cell) {
+  fs::create_directories(out);
+  log << "[" << seq_name << "] " << preset << ": running";
+  if (config.use_displacement) log << " (model " << config.model_path << ")";
+  log << "\n";
+  RunResult result;
+  try {
+    int last_decile = -1;
+    result = RunEstimator(seq, config, [&](double f) {
+      const int decile = static_cast<int>(10 * f);
+      if (decile == last_decile) return;
+      last_decile = decile;
+      log << "\r[" << seq_name << "] " << preset << ": " << std::setw(3) << 10 * decile << " %"
+          << std::flush;
+    });
+    log << "\n";
+  } catch (const InputError& e) {
+    log << "\nvikd_run: [" << seq_name << "] " << preset << ": " << e.what() << "\n";
+    cell->error = e.what();
+    return "";
+  }
+  const std::string aligned = WriteRunFiles(out, seq_name, preset, result, gt, rpe_delta_m, cell);
+  log << "[" << seq_name << "] " << preset << ": APE rmse "
+      << (cell->has_metrics ? Num(cell->ape.rmse, 4, "n/a") : "n/a") << " m, RPE rmse "
+      << (cell->has_metrics ? Num(cell->rpe.rmse, 4, "n/a") : "n/a") << " m, "
+      << Num(cell->realtime_factor, 3) << "x real time\n";
+  return aligned;
+}
+
+// The plots of one sequence (plot_results.py); a failure is reported, not fatal.
+void RunPlots(const Sequence& seq, const std::string& seq_name, const fs::path& seq_out,
+              const std::vector<std::pair<std::string, std::string>>& aligned,
+              const BatchOptions& options, std::ostream& log) {
+  const std::string script = FindResource("plot_results.py");
+  if (script.empty()) {
+    log << "vikd_run: plot_results.py not found (set VIKD_DATA_DIR); no plots\n";
+    return;
+  }
+  std::ostringstream cmd;
+  cmd << options.python << " " << script << " --out " << seq_out.string() << " --reference "
+      << (seq_out / "groundtruth.tum").string() << " --title " << seq_name;
+  for (const auto& [preset, path] : aligned) cmd << " --estimate " << preset << "=" << path;
+  if (!seq.terrain.empty()) cmd << " --terrain " << seq.dir << "/terrain.csv";
+  for (const auto& preset : options.presets) {
+    if (fs::exists(seq_out / preset / "rpe.csv")) {
+      cmd << " --rpe " << preset << "=" << (seq_out / preset / "rpe.csv").string();
+    }
+  }
+  cmd << " > " << (seq_out / "plots.log").string() << " 2>&1";
+  log << "[" << seq_name << "] plots (" << script << ")\n";
+  if (std::system(cmd.str().c_str()) != 0) {
+    log << "vikd_run: plotting failed, see " << (seq_out / "plots.log").string() << "\n";
+  }
+}
+
+// Runs every preset on one sequence directory; false when the sequence cannot be read.
+bool RunSequence(const std::string& dir, const BatchOptions& options,
+                 const std::map<std::string, EstimatorConfig>& configs, std::ostream& log,
+                 BatchSummary* summary) {
+  Sequence seq;
+  try {
+    seq = ReadSequence(dir);
+  } catch (const InputError& e) {
+    log << "vikd_run: " << e.what() << "\n";
+    return false;
+  }
+  const std::string seq_name =
+      seq.info.name.empty() ? fs::path(dir).filename().string() : seq.info.name;
+  summary->sequences.push_back(seq_name);
+  const fs::path seq_out = fs::path(options.out_dir) / seq_name;
+  fs::create_directories(seq_out);
+  ev::Trajectory gt;
+  if (seq.HasGroundTruth()) {
+    gt = ev::TrajectoryFromGroundTruth(seq.groundtruth, seq.dir + "/groundtruth.csv");
+    ev::WriteTumTrajectory(gt, (seq_out / "groundtruth.tum").string());
+  }
+  std::vector<std::pair<std::string, std::string>> aligned;
+  for (const auto& preset : options.presets) {
+    BatchCell& cell = summary->cells[seq_name][preset];
+    const std::string path =
+        RunOne(seq, seq_name, preset, configs.at(preset), seq.HasGroundTruth() ? &gt : nullptr,
+               seq_out / preset, options.rpe_delta_m, log, &cell);
+    if (!cell.ok) summary->all_ok = false;
+    if (!path.empty()) aligned.emplace_back(preset, path);
+  }
+  if (options.plots && seq.HasGroundTruth() && !aligned.empty() && !options.python.empty()) {
+    RunPlots(seq, seq_name, seq_out, aligned, options, log);
+  }
+  return true;
+}
+
+// summary.md: sequences × presets (APE, RPE, real-time factor), like the paper's tables.
+std::string SummaryMarkdown(const BatchSummary& s, double rpe_delta_m) {
+  std::ostringstream md;
+  md << "| sequence |";
+  for (const auto& p : s.presets) md << " " << p << " APE [m] |";
+  for (const auto& p : s.presets) md << " " << p << " RPE " << Num(rpe_delta_m) << " m [m] |";
+  for (const auto& p : s.presets) md << " " << p << " RTF |";
+  md << "\n|---|";
+  for (size_t i = 0; i < 3 * s.presets.size(); ++i) md << "---|";
+  md << "\n";
+  auto metric = [](const BatchCell& c, double v) {
+    return c.has_metrics ? Num(v, 3, "n/a") : (c.ok ? "n/a" : "failed");
+  };
+  for (const auto& seq : s.sequences) {
+    const auto& row = s.cells.at(seq);
+    md << "| " << seq << " |";
+    for (const auto& p : s.presets) md << " " << metric(row.at(p), row.at(p).ape.rmse) << " |";
+    for (const auto& p : s.presets) md << " " << metric(row.at(p), row.at(p).rpe.rmse) << " |";
+    for (const auto& p : s.presets) {
+      md << " " << (row.at(p).ok ? Num(row.at(p).realtime_factor, 3) : "failed") << " |";
+    }
+    md << "\n";
+  }
+  return md.str();
+}
+
+Json SummaryJson(const BatchSummary& s, double rpe_delta_m) {
+  Json results = Json::array();
+  for (const auto& seq : s.sequences) {
+    for (const auto& p : s.presets) {
+      const BatchCell& c = s.cells.at(seq).at(p);
+      Json row = {{"sequence", seq}, {"preset", p}, {"ok", c.ok}};
+      if (c.has_metrics) {
+        row["ape"] = ev::ToJson(c.ape);
+        row["rpe"] = ev::ToJson(c.rpe);
+      }
+      if (!c.error.empty()) row["error"] = c.error;
+      row["realtime_factor"] = StatNumber(c.realtime_factor);
+      row["update_ms_median"] = StatNumber(c.update_median_ms);
+      results.push_back(std::move(row));
+    }
+  }
+  return {{"rpe_delta_m", StatNumber(rpe_delta_m)}, {"results", std::move(results)}};
+}
+
+}  // namespace
+
+BatchSummary RunBatch(const BatchOptions& options, std::ostream& log) {
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError("vikd_run options", 0, "", why);
+  const std::map<std::string, EstimatorConfig> configs = MakeBatchConfigs(options);
+  fs::create_directories(options.out_dir);
+  BatchSummary summary;
+  summary.presets = options.presets;
+  for (const auto& dir : options.sequences) {
+    if (!RunSequence(dir, options, configs, log, &summary)) summary.all_ok = false;
+  }
+  summary.markdown = SummaryMarkdown(summary, options.rpe_delta_m);
+  WriteFile(fs::path(options.out_dir) / "summary.md", summary.markdown);
+  WriteFile(fs::path(options.out_dir) / "summary.json",
+            SummaryJson(summary, options.rpe_delta_m).dump(2) + "\n");
+  return summary;
+}
+
+}  // namespace vikd
