@@ -105,6 +105,24 @@ target_include_directories(vikd_learning SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # The build tree's data/ and apps/ are the last place FindResource looks (runner/resources.h).
 target_compile_definitions(vikd_runner PRIVATE VIKD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
+# The module map as data for the include check (test module_map_includes): each module with
+# every module it may include (its dependencies, transitively).
+set(VIKD_MODULE_MAP "")
+foreach(module IN LISTS VIKD_MODULES)
+  set(closure ${module})
+  set(frontier ${VIKD_DEPS_${module}} ${VIKD_PRIVATE_DEPS_${module}})
+  while(frontier)
+    list(POP_FRONT frontier dep)
+    if(NOT dep IN_LIST closure)
+      list(APPEND closure ${dep})
+      list(APPEND frontier ${VIKD_DEPS_${dep}})
+    endif()
+  endwhile()
+  list(JOIN closure " " closure_text)
+  string(APPEND VIKD_MODULE_MAP "${module}: ${closure_text}\n")
+endforeach()
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/module_map.txt" "${VIKD_MODULE_MAP}")
+
 add_library(vikd INTERFACE)
 add_library(vikd::vikd ALIAS vikd)
 target_link_libraries(vikd INTERFACE ${VIKD_MODULE_TARGETS})

@@ -23,6 +23,13 @@ add_test(NAME cmake_consumer_find_package
     -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_consumer/run_consumer_test.cmake)
 set_tests_properties(cmake_consumer_find_package PROPERTIES LABELS packaging TIMEOUT 600)
 
+# Every module includes only the modules it depends on (docs/architecture.md).
+add_test(NAME module_map_includes
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DMODULE_MAP=${PROJECT_BINARY_DIR}/module_map.txt
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/check_module_includes.cmake)
+set_tests_properties(module_map_includes PROPERTIES LABELS packaging)
+
 # The installed programs work from the install prefix, from any working directory.
 add_test(NAME install_prefix_vikd_run
   COMMAND ${CMAKE_COMMAND} -DVIKD_BINARY_DIR=${PROJECT_BINARY_DIR}

@@ -1,0 +1,38 @@
+# Fails when a module includes a header of a module it may not depend on (docs/architecture.md).
+# The allowed set of each module comes from the build's module map (MODULE_MAP, written by the
+# top-level CMakeLists.txt), so the include rules and the link rules cannot drift apart.
+#   cmake -DSOURCE_DIR=... -DMODULE_MAP=.../module_map.txt -P check_module_includes.cmake
+cmake_minimum_required(VERSION 3.16)
+file(STRINGS "${MODULE_MAP}" lines)
+set(violations "")
+set(checked 0)
+foreach(line IN LISTS lines)
+  string(REGEX MATCH "^([a-z]+): (.*)$" _ "${line}")
+  set(module ${CMAKE_MATCH_1})
+  string(REPLACE " " ";" allowed "${CMAKE_MATCH_2}")
+  if(module STREQUAL "factors")
+    file(GLOB files "${SOURCE_DIR}/factors/*.cc" "${SOURCE_DIR}/factors/*.h"
+         "${SOURCE_DIR}/include/vikd/factors/*.h")
+  else()
+    file(GLOB files "${SOURCE_DIR}/src/${module}/*.cc" "${SOURCE_DIR}/src/${module}/*.h"
+         "${SOURCE_DIR}/include/vikd/${module}/*.h")
+  endif()
+  foreach(f IN LISTS files)
+    math(EXPR checked "${checked} + 1")
+    file(STRINGS "${f}" includes REGEX "^#include \"vikd/[a-z_]+/")
+    foreach(inc IN LISTS includes)
+      string(REGEX MATCH "vikd/([a-z_]+)/" _ "${inc}")
+      if(NOT CMAKE_MATCH_1 IN_LIST allowed)
+        file(RELATIVE_PATH rel "${SOURCE_DIR}" "${f}")
+        string(APPEND violations "  ${rel}: ${inc} (module ${module} may include: ${allowed})\n")
+      endif()
+    endforeach()
+  endforeach()
+endforeach()
+if(checked LESS 50)
+  message(FATAL_ERROR "only ${checked} files checked: is ${MODULE_MAP} complete?")
+endif()
+if(violations)
+  message(FATAL_ERROR "includes across the module map:\n${violations}")
+endif()
+message(STATUS "module map: ${checked} files include only modules they depend on")
