@@ -60,15 +60,10 @@ int Fail(const std::string& message, int code = 1) {
   return code;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  gflags::SetUsageMessage(
-      "writes a simulated quadruped sequence\n"
-      "  vikd_simulate --scenario=flat|slippery|soft|obstacle|mine --duration_s=120 --seed=1 "
-      "--out=DIR [--robot=URDF] [--gait=trot|walk] [--camera=true]");
-  // Recorded in sequence.yaml; the output location is left out so that the same seed gives the
-  // same files wherever they are written.
+// The command line recorded in sequence.yaml, read before gflags consumes the arguments. The
+// output location is left out so that the same seed gives the same files wherever they are
+// written.
+std::string RecordedCommandLine(int argc, char** argv) {
   std::string command_line = "vikd_simulate";
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -82,22 +77,22 @@ int main(int argc, char** argv) {
     }
     command_line += " " + arg;
   }
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  google::InitGoogleLogging(argv[0]);
-  FLAGS_logtostderr = true;
-  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
+  return command_line;
+}
 
-  vikd::sim::SimulatorOptions options;
-  if (!vikd::sim::ParseScenario(FLAGS_scenario, &options.scenario.scenario)) {
+// Parses --scenario and --gait into *options, resolves the duration and checks the other flags
+// (filling in the shipped robot); returns 0, or the exit code after printing the message.
+int CheckFlags(vikd::sim::SimulatorOptions* options, double* duration_s) {
+  if (!vikd::sim::ParseScenario(FLAGS_scenario, &options->scenario.scenario)) {
     return Fail(
         "--scenario: expected flat, slippery, soft, obstacle or mine, got '" + FLAGS_scenario + "'",
         2);
   }
-  if (!vikd::sim::ParseGait(FLAGS_gait, &options.scenario.gait.type)) {
+  if (!vikd::sim::ParseGait(FLAGS_gait, &options->scenario.gait.type)) {
     return Fail("--gait: expected trot or walk, got '" + FLAGS_gait + "'", 2);
   }
   double duration = FLAGS_duration_s;
-  if (options.scenario.scenario == vikd::sim::Scenario::kMine &&
+  if (options->scenario.scenario == vikd::sim::Scenario::kMine &&
       gflags::GetCommandLineFlagInfoOrDie("duration_s").is_default) {
     duration = 600.0;
   }
@@ -113,27 +108,35 @@ int main(int argc, char** argv) {
   if (!fs::is_regular_file(FLAGS_robot)) {
     return Fail("--robot: no such URDF file: '" + FLAGS_robot + "' (set VIKD_DATA_DIR?)", 2);
   }
-  options.scenario.duration_s = duration;
-  options.scenario.seed = static_cast<uint32_t>(FLAGS_seed);
-  options.urdf = FLAGS_robot;
-  options.base_frame = FLAGS_base_frame;
-  options.feet = SplitList(FLAGS_feet);
-  options.imu_frame = FLAGS_imu_frame;
-  options.camera_frame = FLAGS_camera_frame;
-  options.name = FLAGS_name;
-  options.command_line = command_line;
-  options.keep_sample_truth = false;
-  if (!FLAGS_noise) {
-    const bool camera = options.sensors.camera.enabled;
-    options.sensors = vikd::sim::SensorOptions::NoiseFree();
-    options.sensors.camera.enabled = camera;
-  }
-  options.sensors.camera.enabled = FLAGS_camera;
-  if (!FLAGS_vibration) options.sensors.imu.touchdown_vibration = false;
-  options.sensors.joints.torques = FLAGS_torques;
-  std::string why;
-  if (!options.IsValid(&why)) return Fail("invalid options: " + why, 2);
+  *duration_s = duration;
+  return 0;
+}
 
+// Fills the rest of *options from the checked flags.
+void ApplyFlags(double duration_s, const std::string& command_line,
+                vikd::sim::SimulatorOptions* options) {
+  options->scenario.duration_s = duration_s;
+  options->scenario.seed = static_cast<uint32_t>(FLAGS_seed);
+  options->urdf = FLAGS_robot;
+  options->base_frame = FLAGS_base_frame;
+  options->feet = SplitList(FLAGS_feet);
+  options->imu_frame = FLAGS_imu_frame;
+  options->camera_frame = FLAGS_camera_frame;
+  options->name = FLAGS_name;
+  options->command_line = command_line;
+  options->keep_sample_truth = false;
+  if (!FLAGS_noise) {
+    const bool camera = options->sensors.camera.enabled;
+    options->sensors = vikd::sim::SensorOptions::NoiseFree();
+    options->sensors.camera.enabled = camera;
+  }
+  options->sensors.camera.enabled = FLAGS_camera;
+  if (!FLAGS_vibration) options->sensors.imu.touchdown_vibration = false;
+  options->sensors.joints.torques = FLAGS_torques;
+}
+
+// Readies --out for the sequence files; returns 0, or the exit code after printing the message.
+int PrepareOutputDirectory() {
   // Never mix the files of two runs: refuse a non-empty directory unless --overwrite.
   std::error_code ec;
   if (fs::exists(FLAGS_out, ec)) {
@@ -149,26 +152,54 @@ int main(int argc, char** argv) {
       for (const char* f : kSequenceFiles) fs::remove(fs::path(FLAGS_out) / f, ec);
     }
   }
+  return 0;
+}
+
+// Prints the one-line summary of a written sequence, and a warning for IK misses.
+void PrintSummary(const vikd::sim::SimulationResult& result) {
+  const vikd::sim::SimulationStats& s = result.truth.stats;
+  std::printf(
+      "wrote %s: '%s', %.1f s, %zu IMU samples, %.1f m walked (max %.2f m/s), %d stances, "
+      "%d slips, %d sinks, %d standstills, ground %.2f..%.2f m, %lld features in %lld tracks, "
+      "%.1f s blackout, IK failures %d (max error %.1e m); simulated in %.2f s\n",
+      FLAGS_out.c_str(), result.sequence.info.name.c_str(), result.sequence.info.duration_s,
+      result.sequence.imu.size(), s.distance_m, s.max_speed_mps, s.num_stances, s.num_slips,
+      s.num_sinks, s.num_stands, s.min_height_m, s.max_height_m,
+      static_cast<long long>(s.num_features), static_cast<long long>(s.num_tracks), s.blackout_s,
+      s.ik_failures, s.max_ik_error_m, s.wall_time_s);
+  if (s.ik_failures > 0) {
+    std::fprintf(stderr,
+                 "vikd_simulate: warning: %d samples missed the IK tolerance (worst %.2e m); "
+                 "the kinematics of those samples are not exact\n",
+                 s.ik_failures, s.max_ik_error_m);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gflags::SetUsageMessage(
+      "writes a simulated quadruped sequence\n"
+      "  vikd_simulate --scenario=flat|slippery|soft|obstacle|mine --duration_s=120 --seed=1 "
+      "--out=DIR [--robot=URDF] [--gait=trot|walk] [--camera=true]");
+  const std::string command_line = RecordedCommandLine(argc, argv);
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  google::InitGoogleLogging(argv[0]);
+  FLAGS_logtostderr = true;
+  if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
+
+  vikd::sim::SimulatorOptions options;
+  double duration_s = 0.0;
+  if (const int code = CheckFlags(&options, &duration_s); code != 0) return code;
+  ApplyFlags(duration_s, command_line, &options);
+  std::string why;
+  if (!options.IsValid(&why)) return Fail("invalid options: " + why, 2);
+  if (const int code = PrepareOutputDirectory(); code != 0) return code;
 
   try {
     const vikd::sim::SimulationResult result = vikd::sim::Simulate(options);
     vikd::WriteSequence(result.sequence, FLAGS_out);
-    const vikd::sim::SimulationStats& s = result.truth.stats;
-    std::printf(
-        "wrote %s: '%s', %.1f s, %zu IMU samples, %.1f m walked (max %.2f m/s), %d stances, "
-        "%d slips, %d sinks, %d standstills, ground %.2f..%.2f m, %lld features in %lld tracks, "
-        "%.1f s blackout, IK failures %d (max error %.1e m); simulated in %.2f s\n",
-        FLAGS_out.c_str(), result.sequence.info.name.c_str(), result.sequence.info.duration_s,
-        result.sequence.imu.size(), s.distance_m, s.max_speed_mps, s.num_stances, s.num_slips,
-        s.num_sinks, s.num_stands, s.min_height_m, s.max_height_m,
-        static_cast<long long>(s.num_features), static_cast<long long>(s.num_tracks), s.blackout_s,
-        s.ik_failures, s.max_ik_error_m, s.wall_time_s);
-    if (s.ik_failures > 0) {
-      std::fprintf(stderr,
-                   "vikd_simulate: warning: %d samples missed the IK tolerance (worst %.2e m); "
-                   "the kinematics of those samples are not exact\n",
-                   s.ik_failures, s.max_ik_error_m);
-    }
+    PrintSummary(result);
   } catch (const vikd::InputError& e) {
     return Fail(e.what());
   } catch (const std::exception& e) {

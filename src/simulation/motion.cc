@@ -209,169 +209,242 @@ class CommandGenerator {
   double speed_cap_ = 1.0;
 };
 
+// Integrates the operator's commands knot by knot with acceleration limits; holds the state
+// that PlanMotion carries from one knot to the next.
+class MotionPlanner {
+ public:
+  // Also starts the first segment (which may draw from rng).
+  MotionPlanner(const ScenarioOptions& o, const MineRoute* route, double t_last, Random* rng,
+                MotionPlan* plan)
+      : m_(o.motion),
+        mine_(o.scenario == Scenario::kMine),
+        route_(route),
+        rng_(rng),
+        plan_(plan),
+        gen_(o, rng),
+        t_last_(t_last) {
+    // Time after which no new motion starts, so the final standstill fits.
+    const double final_decel = gen_.speed_cap() / m_.linear_acceleration_mps2 + 0.3;
+    t_final_ = m_.final_stand_s > 0.0
+                   ? o.duration_s - m_.final_stand_s - m_.gait_ramp_s - final_decel
+                   : std::numeric_limits<double>::infinity();
+    StartFirstSegment();
+  }
+
+  const Eigen::Vector3d& pose() const { return pose_; }
+  const Eigen::Vector3d& twist() const { return v_; }
+  const CommandSegment& segment() const { return seg_; }
+
+  // Advances the pose and twist from knot k (at time t) to knot k + 1.
+  void Step(int k, double t) {
+    // Next segment.
+    if (!final_segment_ &&
+        (t >= seg_.t_end || (seg_.type == SegmentType::kReturn && t >= t_final_))) {
+      NextSegment(t);
+    }
+
+    const Eigen::Vector2d p = pose_.head<2>();
+    const double c = std::cos(pose_.z()), s = std::sin(pose_.z());
+    const Eigen::Vector2d v_W(c * v_.x() - s * v_.y(), s * v_.x() + c * v_.y());
+
+    // Lab: turn back before the walls.
+    if (!mine_ && seg_.type != SegmentType::kStop && seg_.type != SegmentType::kReturn &&
+        !final_segment_) {
+      TurnBackAtWalls(t, p, v_W);
+    }
+
+    // Mine: side steps, back-ups and turns end before they reach a wall; pursuit takes over.
+    if (mine_ && seg_.type != SegmentType::kForward && seg_.type != SegmentType::kStop &&
+        !final_segment_) {
+      KeepOffMineWalls(t, p);
+    }
+
+    Track(Command(t, p));
+
+    // A standing stop: still from when the velocity reached zero plus a gait ramp.
+    if (seg_.type == SegmentType::kStop && seg_.stand && !stand_recorded_ && v_.isZero(0.0)) {
+      RecordStand(k);
+    }
+  }
+
+ private:
+  // The first segment: the initial standstill, or a drawn command.
+  void StartFirstSegment() {
+    if (m_.initial_stand_s > 0.0) {
+      seg_.type = SegmentType::kStop;
+      seg_.stand = true;
+      seg_.t_start = plan_->t0;
+      seg_.t_end = m_.initial_stand_s + m_.gait_ramp_s;
+      plan_->stands.push_back({plan_->t0, m_.initial_stand_s});
+      stand_recorded_ = true;
+    } else {
+      seg_ = gen_.Draw(plan_->t0, 0.0, SegmentType::kForward);
+    }
+  }
+
+  // Closes the current segment at t and records it in the plan.
+  void EndSegment(double t) {
+    seg_.t_end = t;
+    plan_->segments.push_back(seg_);
+  }
+
+  // Ends the current segment at t; the next is the final standstill or a drawn command.
+  void NextSegment(double t) {
+    EndSegment(t);
+    if (t >= t_final_) {
+      seg_ = CommandSegment();
+      seg_.type = SegmentType::kStop;
+      seg_.stand = true;
+      seg_.t_start = t;
+      seg_.t_end = t_last_ + 1.0;
+      final_segment_ = true;
+    } else {
+      seg_ = gen_.Draw(t, v_.head<2>().norm(), seg_.type);
+      seg_.t_end = std::min(seg_.t_end, t_final_);
+      if (mine_) {
+        int si = 0;
+        route_->Project(pose_.head<2>(), &si, route_hint_);
+        const double half = 0.5 * route_->segments[si].width;
+        lateral_offset_ = rng_->Uniform(-0.3, 0.3) * std::max(0.0, half - 1.0);
+      }
+    }
+    stand_recorded_ = false;
+  }
+
+  // Starts a forward segment of 3–6 s (ending by t_final) at 0.3–0.8 m/s.
+  void StartForward(double t) {
+    seg_ = CommandSegment();
+    seg_.type = SegmentType::kForward;
+    seg_.t_start = t;
+    seg_.t_end = std::min(t + rng_->Uniform(3.0, 6.0), t_final_);
+    seg_.command = Eigen::Vector3d(rng_->Uniform(0.3, std::min(0.8, gen_.speed_cap())), 0.0, 0.0);
+  }
+
+  // Lab: past the room margin and moving outwards, switches to a return to the room centre.
+  void TurnBackAtWalls(double t, const Eigen::Vector2d& p, const Eigen::Vector2d& v_W) {
+    const double hx = 0.5 * m_.room_length_m - m_.room_margin_m;
+    const double hy = 0.5 * m_.room_width_m - m_.room_margin_m;
+    const bool outside = std::abs(p.x()) > hx || std::abs(p.y()) > hy;
+    if (outside && p.dot(v_W) > 0.0) {
+      EndSegment(t);
+      seg_ = CommandSegment();
+      seg_.type = SegmentType::kReturn;
+      seg_.t_start = t;
+      seg_.t_end = std::numeric_limits<double>::infinity();
+    }
+  }
+
+  // Mine: close to a wall, ends the segment and walks on along the route.
+  void KeepOffMineWalls(double t, const Eigen::Vector2d& p) {
+    int si = 0;
+    const double s_now = route_->Project(p, &si, route_hint_);
+    const double off = (route_->PointAt(s_now) - p).norm();
+    if (off > 0.5 * route_->segments[si].width - 1.2) {
+      EndSegment(t);
+      StartForward(t);
+      lateral_offset_ = 0.0;
+    }
+  }
+
+  // The command to track at t: the segment's own, or steering for a return or the mine route.
+  Eigen::Vector3d Command(double t, const Eigen::Vector2d& p) {
+    if (seg_.type == SegmentType::kReturn) return ReturnCommand(t, p);
+    if (mine_ && seg_.type == SegmentType::kForward) return PursuitCommand(p);
+    return seg_.command;
+  }
+
+  // Lab return: turns towards the room centre, then starts a forward segment.
+  Eigen::Vector3d ReturnCommand(double t, const Eigen::Vector2d& p) {
+    const double err = WrapAngle(std::atan2(-p.y(), -p.x()) - pose_.z());
+    if (std::abs(err) < 0.25) {
+      // Facing the room centre: walk towards it.
+      EndSegment(t);
+      StartForward(t);
+      return seg_.command;
+    }
+    return Eigen::Vector3d(0.15, 0.0, std::clamp(1.5 * err, -0.7, 0.7));
+  }
+
+  // Pure pursuit of a point 2.5 m ahead on the route (plus a lateral offset).
+  Eigen::Vector3d PursuitCommand(const Eigen::Vector2d& p) {
+    int si = 0;
+    const double s_now = route_->Project(p, &si, route_hint_);
+    route_hint_ = si;
+    int ti = 0;
+    const Eigen::Vector2d on_route = route_->PointAt(s_now + 2.5, &ti);
+    const Eigen::Vector2d dir = (route_->segments[ti].b - route_->segments[ti].a).normalized();
+    const Eigen::Vector2d target = on_route + lateral_offset_ * Eigen::Vector2d(-dir.y(), dir.x());
+    const Eigen::Vector2d d = target - p;
+    const double err = WrapAngle(std::atan2(d.y(), d.x()) - pose_.z());
+    return Eigen::Vector3d(seg_.command.x() * std::max(0.3, std::cos(err)), 0.0,
+                           std::clamp(1.2 * err, -m_.max_yaw_rate_radps, m_.max_yaw_rate_radps));
+  }
+
+  // Tracks cmd over one knot interval and integrates the pose at the mid-interval yaw.
+  void Track(const Eigen::Vector3d& cmd) {
+    // Acceleration-limited tracking of the command (exactly zero once stopped).
+    Eigen::Vector2d dv = cmd.head<2>() - v_.head<2>();
+    const double lim = m_.linear_acceleration_mps2 * plan_->dt;
+    if (dv.norm() > lim) dv *= lim / dv.norm();
+    v_.head<2>() += dv;
+    const double lim_w = m_.yaw_acceleration_radps2 * plan_->dt;
+    v_.z() += std::clamp(cmd.z() - v_.z(), -lim_w, lim_w);
+    if (cmd.isZero(0.0) && v_.norm() < 1e-12) v_.setZero();
+
+    const double yaw_mid = pose_.z() + 0.5 * v_.z() * plan_->dt;
+    pose_.x() += (std::cos(yaw_mid) * v_.x() - std::sin(yaw_mid) * v_.y()) * plan_->dt;
+    pose_.y() += (std::sin(yaw_mid) * v_.x() + std::cos(yaw_mid) * v_.y()) * plan_->dt;
+    pose_.z() += v_.z() * plan_->dt;
+  }
+
+  // Records the stand window of a standing stop whose velocity reached zero at knot k + 1.
+  void RecordStand(int k) {
+    const double t_zero = plan_->KnotTime(k + 1);
+    const double t_a = t_zero + m_.gait_ramp_s;
+    const double t_b = final_segment_ ? t_last_ + 1.0 : seg_.t_end - m_.gait_ramp_s;
+    if (t_b - t_a >= 0.5) plan_->stands.push_back({t_a, t_b});
+    stand_recorded_ = true;
+  }
+
+  const MotionOptions& m_;
+  const bool mine_;
+  const MineRoute* route_;
+  Random* rng_;
+  MotionPlan* plan_;
+  CommandGenerator gen_;
+  const double t_last_;
+  double t_final_ = 0.0;
+  Eigen::Vector3d pose_ = Eigen::Vector3d::Zero();  // x, y, yaw
+  Eigen::Vector3d v_ = Eigen::Vector3d::Zero();     // vx, vy, ωz (heading frame)
+  CommandSegment seg_;
+  bool stand_recorded_ = false;
+  bool final_segment_ = false;
+  double lateral_offset_ = 0.0;  // mine: preferred offset from the route centre line
+  int route_hint_ = 0;
+};
+
 }  // namespace
 
 MotionPlan PlanMotion(const ScenarioOptions& o, const MineRoute* route, Random* rng) {
-  const MotionOptions& m = o.motion;
   const bool mine = o.scenario == Scenario::kMine;
   CHECK(!mine || (route != nullptr && !route->segments.empty()));
   MotionPlan plan;
-  plan.dt = m.knot_spacing_s;
+  plan.dt = o.motion.knot_spacing_s;
   plan.t0 = -1.0;
   const double t_last = o.duration_s + 1.0;
   const int n = static_cast<int>(std::ceil((t_last - plan.t0) / plan.dt)) + 1;
-  CommandGenerator gen(o, rng);
-
-  // Time after which no new motion starts, so the final standstill fits.
-  const double final_decel = gen.speed_cap() / m.linear_acceleration_mps2 + 0.3;
-  const double t_final = m.final_stand_s > 0.0
-                             ? o.duration_s - m.final_stand_s - m.gait_ramp_s - final_decel
-                             : std::numeric_limits<double>::infinity();
-
-  Eigen::Vector3d pose = Eigen::Vector3d::Zero();  // x, y, yaw
-  Eigen::Vector3d v = Eigen::Vector3d::Zero();     // vx, vy, ωz (heading frame)
-  CommandSegment seg;
-  bool stand_recorded = false;
-  if (m.initial_stand_s > 0.0) {
-    seg.type = SegmentType::kStop;
-    seg.stand = true;
-    seg.t_start = plan.t0;
-    seg.t_end = m.initial_stand_s + m.gait_ramp_s;
-    plan.stands.push_back({plan.t0, m.initial_stand_s});
-    stand_recorded = true;
-  } else {
-    seg = gen.Draw(plan.t0, 0.0, SegmentType::kForward);
-  }
-  bool final_segment = false;
-  double lateral_offset = 0.0;  // mine: preferred offset from the route centre line
-  int route_hint = 0;
+  MotionPlanner planner(o, route, t_last, rng, &plan);
 
   plan.pose.reserve(n);
   plan.twist.reserve(n);
   for (int k = 0; k < n; ++k) {
     const double t = plan.KnotTime(k);
-    plan.pose.push_back(pose);
-    plan.twist.push_back(v);
+    plan.pose.push_back(planner.pose());
+    plan.twist.push_back(planner.twist());
     if (k == n - 1) break;
-
-    // Next segment.
-    if (!final_segment && (t >= seg.t_end || (seg.type == SegmentType::kReturn && t >= t_final))) {
-      seg.t_end = t;
-      plan.segments.push_back(seg);
-      if (t >= t_final) {
-        seg = CommandSegment();
-        seg.type = SegmentType::kStop;
-        seg.stand = true;
-        seg.t_start = t;
-        seg.t_end = t_last + 1.0;
-        final_segment = true;
-      } else {
-        seg = gen.Draw(t, v.head<2>().norm(), seg.type);
-        seg.t_end = std::min(seg.t_end, t_final);
-        if (mine) {
-          int si = 0;
-          route->Project(pose.head<2>(), &si, route_hint);
-          const double half = 0.5 * route->segments[si].width;
-          lateral_offset = rng->Uniform(-0.3, 0.3) * std::max(0.0, half - 1.0);
-        }
-      }
-      stand_recorded = false;
-    }
-
-    const Eigen::Vector2d p = pose.head<2>();
-    const double c = std::cos(pose.z()), s = std::sin(pose.z());
-    const Eigen::Vector2d v_W(c * v.x() - s * v.y(), s * v.x() + c * v.y());
-
-    // Lab: turn back before the walls.
-    if (!mine && seg.type != SegmentType::kStop && seg.type != SegmentType::kReturn &&
-        !final_segment) {
-      const double hx = 0.5 * m.room_length_m - m.room_margin_m;
-      const double hy = 0.5 * m.room_width_m - m.room_margin_m;
-      const bool outside = std::abs(p.x()) > hx || std::abs(p.y()) > hy;
-      if (outside && p.dot(v_W) > 0.0) {
-        seg.t_end = t;
-        plan.segments.push_back(seg);
-        seg = CommandSegment();
-        seg.type = SegmentType::kReturn;
-        seg.t_start = t;
-        seg.t_end = std::numeric_limits<double>::infinity();
-      }
-    }
-
-    // Mine: side steps, back-ups and turns end before they reach a wall; pursuit takes over.
-    if (mine && seg.type != SegmentType::kForward && seg.type != SegmentType::kStop &&
-        !final_segment) {
-      int si = 0;
-      const double s_now = route->Project(p, &si, route_hint);
-      const double off = (route->PointAt(s_now) - p).norm();
-      if (off > 0.5 * route->segments[si].width - 1.2) {
-        seg.t_end = t;
-        plan.segments.push_back(seg);
-        const double t_end = std::min(t + rng->Uniform(3.0, 6.0), t_final);
-        seg = CommandSegment();
-        seg.type = SegmentType::kForward;
-        seg.t_start = t;
-        seg.t_end = t_end;
-        seg.command = Eigen::Vector3d(rng->Uniform(0.3, std::min(0.8, gen.speed_cap())), 0.0, 0.0);
-        lateral_offset = 0.0;
-      }
-    }
-
-    Eigen::Vector3d cmd = seg.command;
-    if (seg.type == SegmentType::kReturn) {
-      const double err = WrapAngle(std::atan2(-p.y(), -p.x()) - pose.z());
-      if (std::abs(err) < 0.25) {
-        // Facing the room centre: walk towards it.
-        seg.t_end = t;
-        plan.segments.push_back(seg);
-        seg = CommandSegment();
-        seg.type = SegmentType::kForward;
-        seg.t_start = t;
-        seg.t_end = std::min(t + rng->Uniform(3.0, 6.0), t_final);
-        seg.command = Eigen::Vector3d(rng->Uniform(0.3, std::min(0.8, gen.speed_cap())), 0.0, 0.0);
-        cmd = seg.command;
-      } else {
-        cmd = Eigen::Vector3d(0.15, 0.0, std::clamp(1.5 * err, -0.7, 0.7));
-      }
-    } else if (mine && seg.type == SegmentType::kForward) {
-      // Pure pursuit of a point 2.5 m ahead on the route (plus a lateral offset).
-      int si = 0;
-      const double s_now = route->Project(p, &si, route_hint);
-      route_hint = si;
-      int ti = 0;
-      const Eigen::Vector2d on_route = route->PointAt(s_now + 2.5, &ti);
-      const Eigen::Vector2d dir = (route->segments[ti].b - route->segments[ti].a).normalized();
-      const Eigen::Vector2d target = on_route + lateral_offset * Eigen::Vector2d(-dir.y(), dir.x());
-      const Eigen::Vector2d d = target - p;
-      const double err = WrapAngle(std::atan2(d.y(), d.x()) - pose.z());
-      cmd = Eigen::Vector3d(seg.command.x() * std::max(0.3, std::cos(err)), 0.0,
-                            std::clamp(1.2 * err, -m.max_yaw_rate_radps, m.max_yaw_rate_radps));
-    }
-
-    // Acceleration-limited tracking of the command (exactly zero once stopped).
-    Eigen::Vector2d dv = cmd.head<2>() - v.head<2>();
-    const double lim = m.linear_acceleration_mps2 * plan.dt;
-    if (dv.norm() > lim) dv *= lim / dv.norm();
-    v.head<2>() += dv;
-    const double lim_w = m.yaw_acceleration_radps2 * plan.dt;
-    v.z() += std::clamp(cmd.z() - v.z(), -lim_w, lim_w);
-    if (cmd.isZero(0.0) && v.norm() < 1e-12) v.setZero();
-
-    const double yaw_mid = pose.z() + 0.5 * v.z() * plan.dt;
-    pose.x() += (std::cos(yaw_mid) * v.x() - std::sin(yaw_mid) * v.y()) * plan.dt;
-    pose.y() += (std::sin(yaw_mid) * v.x() + std::cos(yaw_mid) * v.y()) * plan.dt;
-    pose.z() += v.z() * plan.dt;
-
-    // A standing stop: still from when the velocity reached zero plus a gait ramp.
-    if (seg.type == SegmentType::kStop && seg.stand && !stand_recorded && v.isZero(0.0)) {
-      const double t_zero = plan.KnotTime(k + 1);
-      const double t_a = t_zero + m.gait_ramp_s;
-      const double t_b = final_segment ? t_last + 1.0 : seg.t_end - m.gait_ramp_s;
-      if (t_b - t_a >= 0.5) plan.stands.push_back({t_a, t_b});
-      stand_recorded = true;
-    }
+    planner.Step(k, t);
   }
-  plan.segments.push_back(seg);
+  plan.segments.push_back(planner.segment());
   return plan;
 }
 
