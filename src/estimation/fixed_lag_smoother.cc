@@ -10,6 +10,7 @@
 
 #include "vikd/core/quantiles.h"
 #include "vikd/core/so3.h"
+#include "vikd/estimation/stationary_init.h"
 #include "vikd/factors/imu_bias_random_walk_factor.h"
 #include "vikd/factors/imu_factor.h"
 #include "vikd/factors/leg_bias_random_walk_factor.h"
@@ -168,47 +169,14 @@ void FixedLagSmoother::StartAt(const NavState& state, const Eigen::Vector3d& gyr
 
 void FixedLagSmoother::TryStationaryInit(const ImuSample& sample) {
   if (options_.init.mode != InitOptions::Mode::kStationary) return;
-  const Timestamp span = FromSeconds(options_.init.stationary_window_s);
-  if (sample.t_ns - imu_.front().t_ns < span) return;
-  Eigen::Vector3d a_mean = Eigen::Vector3d::Zero(), w_mean = Eigen::Vector3d::Zero();
-  for (const ImuSample& s : imu_) {
-    a_mean += s.accel;
-    w_mean += s.gyro;
+  StationaryStart start;
+  if (!TryStationaryStart(imu_, options_.init, &start)) return;
+  if (!start.warning.empty()) {
+    stats_.events.push_back(start.warning);
+    LOG(WARNING) << start.warning;
   }
-  a_mean /= static_cast<double>(imu_.size());
-  w_mean /= static_cast<double>(imu_.size());
-  double var = 0;
-  for (const ImuSample& s : imu_) var += std::pow(s.accel.norm() - a_mean.norm(), 2);
-  const double accel_std = std::sqrt(var / static_cast<double>(imu_.size()));
-  const bool stationary =
-      accel_std <= options_.init.max_accel_std && w_mean.norm() <= options_.init.max_gyro_mean;
-  if (!stationary) {
-    std::ostringstream os;
-    os << "stationary initialization: the IMU does not look stationary over the first "
-       << options_.init.stationary_window_s << " s (specific-force std " << accel_std
-       << " m/s², mean rate " << w_mean.norm() << " rad/s); initializing anyway";
-    stats_.events.push_back(os.str());
-    LOG(WARNING) << os.str();
-  }
-  // At rest R_W_I ã = −g_W = (0, 0, g): align the mean specific force with +z, yaw zero.
-  Eigen::Matrix3d R =
-      Eigen::Quaterniond::FromTwoVectors(a_mean, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  R = so3::Rz(-so3::Yaw(R)) * R;
-  NavState s;
-  s.t_ns = sample.t_ns;
-  s.q_W_I = Eigen::Quaterniond(R);
-  s.b_g = w_mean;
-  Eigen::Vector3d sigma = Eigen::Vector3d::Constant(options_.init.gyro_bias_sigma);
-  if (stationary && options_.init.stationary_gyro_bias_sigma_factor > 0) {
-    Eigen::Vector3d w_var = Eigen::Vector3d::Zero();
-    for (const ImuSample& x : imu_) w_var += (x.gyro - w_mean).cwiseAbs2();
-    const double n = static_cast<double>(imu_.size());
-    const Eigen::Vector3d std_of_mean = (w_var / std::max(n - 1, 1.0) / n).cwiseSqrt();
-    sigma = (options_.init.stationary_gyro_bias_sigma_factor * std_of_mean)
-                .cwiseMax(options_.init.stationary_gyro_bias_sigma_min)
-                .cwiseMin(options_.init.gyro_bias_sigma);
-  }
-  StartAt(s, sigma);
+  CHECK_EQ(start.state.t_ns, sample.t_ns);
+  StartAt(start.state, start.gyro_bias_sigma);
 }
 
 void FixedLagSmoother::AddImu(const ImuSample& sample) {
