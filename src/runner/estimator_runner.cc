@@ -97,6 +97,13 @@ NavState GroundTruthInitialState(const Sequence& seq, const Eigen::Isometry3d& T
 
 bool EstimatorConfig::IsValid(std::string* why) const {
   if (!smoother.IsValid(why)) return false;
+  if (family == Family::kFilter) {
+    if (!FilterOptionsOf(*this).IsValid(why)) return false;
+    if (use_displacement) {
+      if (why) *why = "the learned displacement is not implemented in the filter yet";
+      return false;
+    }
+  }
   if (use_displacement && model_path.empty()) {
     if (why) *why = "use_displacement needs model_path";
     return false;
@@ -294,6 +301,16 @@ void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasureme
 
 }  // namespace
 
+EkfOptions FilterOptionsOf(const EstimatorConfig& config) {
+  EkfOptions o;
+  o.init = config.smoother.init;
+  o.use_leg_odometry = config.smoother.use_leg_odometry;
+  o.leg_velocity_sigma_floor = config.smoother.leg_velocity_sigma_floor;
+  o.output_rate_hz = config.smoother.node_rate_hz;
+  o.gate_probability = config.filter_gate_probability;
+  return o;
+}
+
 ImuNoiseParams ImuParamsOf(const ImuCalibration& calibration, const EstimatorConfig& config) {
   ImuNoiseParams p = ImuParamsFrom(calibration);
   p.gyroscope_noise_density *= config.imu_gyro_noise_scale;
@@ -313,7 +330,11 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
   std::vector<LegVelocityMeasurement> legs;
   if (config.smoother.use_leg_odometry) legs = LegMeasurementsOf(seq, config, &result.leg_stats);
   const DisplacementPlugin* displacement = nullptr;
-  std::unique_ptr<Estimator> estimator = MakeSmoother(seq, config, T_I_G, &displacement);
+  std::unique_ptr<Estimator> estimator =
+      config.family == EstimatorConfig::Family::kFilter
+          ? std::make_unique<ErrorStateEkf>(FilterOptionsOf(config),
+                                            ImuParamsOf(seq.calibration.imu, config))
+          : MakeSmoother(seq, config, T_I_G, &displacement);
   estimator->SetHighRateCallback(
       [&](const NavState& s) { result.high_rate_G.push_back(ToGroundTruthFrame(s, T_I_G)); });
   Timestamp fed_until = std::numeric_limits<Timestamp>::min();

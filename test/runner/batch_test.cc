@@ -11,6 +11,7 @@
 
 #include "test_paths.h"
 #include "vikd/core/error.h"
+#include "vikd/runner/presets.h"
 
 namespace vikd {
 namespace {
@@ -77,6 +78,29 @@ TEST(RunBatch, ShippedSampleWritesEveryOutputAndAFailedRowForABadSequence) {
   EXPECT_EQ(summary["results"][0]["ok"], true);
   EXPECT_EQ(summary["results"][0]["ape"]["rmse"], m["ape"]["rmse"]);
   EXPECT_THAT(s.markdown, HasSubstr("| " + s.sequences[0] + " |"));
+}
+
+TEST(RunBatch, FilterAndSmootherPresetsRunSideBySide) {
+  EstimatorConfig c;
+  std::string why;
+  ASSERT_TRUE(MakePreset("EKF-IK", &c, &why)) << why;
+  EXPECT_EQ(c.family, EstimatorConfig::Family::kFilter);
+  EXPECT_FALSE(MakePreset("EKF-IKD", &c, &why));
+  EXPECT_THAT(why, HasSubstr("not implemented"));
+  const fs::path out = testing::TempDir("runner_batch_ekf");
+  BatchOptions o;
+  o.sequences = {testing::SourcePath("data/sequences/slippery_30s")};
+  o.presets = {"FG-IK", "EKF-IK"};
+  o.out_dir = out.string();
+  o.plots = false;
+  std::ostringstream log;
+  const BatchSummary s = RunBatch(o, log);
+  ASSERT_TRUE(s.all_ok) << log.str();
+  const Json m = ReadJson(out / s.sequences[0] / "EKF-IK" / "metrics.json");
+  EXPECT_LT(m["ape"]["rmse"].get<double>(), 0.05);
+  EXPECT_GT(m["leg_updates"].get<int>(), 10000);
+  EXPECT_TRUE(m["leg_updates_rejected"].is_number_integer());
+  EXPECT_THAT(s.markdown, HasSubstr("EKF-IK APE"));
 }
 
 TEST(RunBatch, ConfigurationErrorsThrowBeforeAnyRun) {

@@ -14,6 +14,7 @@
 #include "vikd/estimation/estimator.h"
 #include "vikd/estimation/factor_plugin.h"
 #include "vikd/estimation/fixed_lag_smoother.h"
+#include "vikd/filter/error_state_ekf.h"
 #include "vikd/io/sequence.h"
 #include "vikd/legs/leg_odometry_runner.h"
 
@@ -21,7 +22,15 @@ namespace vikd {
 
 struct EstimatorConfig {
   std::string preset = "FG-IK";
+  /// Which estimator runs: the fixed-lag smoother (FG-*) or the error-state EKF (EKF-*).
+  enum class Family { kSmoother, kFilter };
+  Family family = Family::kSmoother;
+  /// Smoother options; the filter takes from them what the two share: init, use_leg_odometry,
+  /// leg_velocity_sigma_floor and node_rate_hz (its output rate), so one config file serves
+  /// both families.
   SmootherOptions smoother;
+  /// The filter's χ² gate on every update (EKF-*).
+  double filter_gate_probability = 0.99;
   /// Contact and leg-velocity options; contact thresholds come from the calibration.
   LegOdometryOptions leg_odometry;
   double leg_touchdown_debounce_s = 0.0;
@@ -62,6 +71,9 @@ using ProgressCallback = std::function<void(double fraction)>;
 /// Builds the plugins of a configuration (learned displacement). Throws InputError for a missing
 /// or malformed model.
 std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& config);
+
+/// The filter options of an EKF-* configuration (see EstimatorConfig::smoother).
+EkfOptions FilterOptionsOf(const EstimatorConfig& config);
 
 /// The IMU noise model of a configuration: the calibration's densities times the preset's
 /// noise scales.
