@@ -2,6 +2,9 @@
 
 #include <filesystem>
 #include <optional>
+#include <set>
+#include <string>
+#include <vector>
 
 #include "vikd/core/error.h"
 #include "vikd/io/csv.h"
@@ -57,6 +60,150 @@ void ReadExtrinsic(const YamlMap& map, const std::string& transform_key, const R
   }
 }
 
+// The robot section (optional): URDF, base frame and feet, and the model built from them.
+std::optional<RobotModel> ReadRobotSection(const YamlMap& top, const fs::path& dir,
+                                           const std::string& path, Calibration* calibration) {
+  std::optional<RobotModel> model;
+  const auto robot = top.OptionalMap("robot");
+  if (!robot) return model;
+  robot->RejectUnknownKeys({"urdf", "base_frame", "feet"});
+  calibration->has_robot = true;
+  RobotCalibration& r = calibration->robot;
+  const std::string urdf = robot->Required<std::string>("urdf");
+  if (urdf.empty()) robot->Fail("urdf", "expected a path to a URDF file, got an empty string");
+  fs::path urdf_path(urdf);
+  if (urdf_path.is_relative()) urdf_path = dir / urdf_path;
+  r.urdf = fs::weakly_canonical(urdf_path).string();
+  if (!fs::is_regular_file(r.urdf)) {
+    robot->Fail("urdf", "URDF file does not exist: " + r.urdf +
+                            " (relative paths are relative to the calibration file's folder)");
+  }
+  r.base_frame = robot->Required<std::string>("base_frame");
+  if (r.base_frame.empty()) {
+    robot->Fail("base_frame", "expected a URDF link name, got an empty string");
+  }
+  r.feet = robot->Required<std::vector<std::string>>("feet");
+  std::string why;
+  if (!r.IsValid(&why)) robot->Fail("feet", why);
+  try {
+    model.emplace(RobotModel::FromUrdfFile(r.urdf, r.base_frame, r.feet));
+  } catch (const InputError& e) {
+    throw InputError(path, robot->Line("urdf"), robot->path(),
+                     std::string("cannot build the robot model: ") + e.what());
+  }
+  return model;
+}
+
+// imu (required): extrinsic, rate and the four Kalibr noise parameters have no defaults.
+void ReadImuSection(const YamlMap& top, const RobotModel* model, const std::string& urdf,
+                    ImuCalibration* c) {
+  const YamlMap imu = top.RequiredMap("imu");
+  imu.RejectUnknownKeys({"frame", "T_B_I", "rate_hz", "gyroscope_noise_density",
+                         "gyroscope_random_walk", "accelerometer_noise_density",
+                         "accelerometer_random_walk"});
+  ReadExtrinsic(imu, "T_B_I", model, urdf, &c->frame, &c->T_B_I);
+  c->rate_hz = imu.RequiredPositive("rate_hz");
+  c->gyroscope_noise_density = imu.RequiredPositive("gyroscope_noise_density");
+  c->gyroscope_random_walk = imu.RequiredPositive("gyroscope_random_walk");
+  c->accelerometer_noise_density = imu.RequiredPositive("accelerometer_noise_density");
+  c->accelerometer_random_walk = imu.RequiredPositive("accelerometer_random_walk");
+}
+
+// joints (optional, documented defaults).
+void ReadJointsSection(const YamlMap& top, JointNoiseCalibration* c) {
+  const auto joints = top.OptionalMap("joints");
+  if (!joints) return;
+  joints->RejectUnknownKeys({"position_noise", "velocity_noise"});
+  c->position_noise = joints->OptionalPositive("position_noise", c->position_noise);
+  c->velocity_noise = joints->OptionalPositive("velocity_noise", c->velocity_noise);
+}
+
+// contacts (optional; when present the type is required, force thresholds too).
+void ReadContactsSection(const YamlMap& top, ContactCalibration* c) {
+  const auto contacts = top.OptionalMap("contacts");
+  if (!contacts) return;
+  const std::string type = contacts->Required<std::string>("type");
+  if (type == "probability") {
+    contacts->RejectUnknownKeys({"type", "threshold"});
+    c->type = ContactCalibration::Type::kProbability;
+    c->threshold = contacts->Optional<double>("threshold", c->threshold);
+    if (!(c->threshold > 0.0 && c->threshold < 1.0)) {
+      contacts->Fail("threshold",
+                     "expected a probability in (0, 1), got " + FormatDouble(c->threshold));
+    }
+  } else if (type == "force") {
+    contacts->RejectUnknownKeys({"type", "threshold_n", "hysteresis_n"});
+    c->type = ContactCalibration::Type::kForce;
+    c->threshold_n = contacts->RequiredPositive("threshold_n");
+    c->hysteresis_n = contacts->Required<double>("hysteresis_n");
+    if (!(c->hysteresis_n >= 0.0)) {
+      contacts->Fail("hysteresis_n",
+                     "expected a number >= 0 [N], got " + FormatDouble(c->hysteresis_n));
+    }
+  } else {
+    contacts->Fail("type", "expected 'probability' or 'force', got '" + type + "'");
+  }
+}
+
+// One element of the cameras list; `ids` holds the ids seen so far (each must be unique).
+CameraCalibration ReadCamera(const YamlMap& cam, const RobotModel* model, const std::string& urdf,
+                             std::set<int>* ids) {
+  cam.RejectUnknownKeys(
+      {"id", "model", "resolution", "intrinsics", "distortion", "frame", "T_B_C", "pixel_noise"});
+  CameraCalibration c;
+  c.id = cam.Required<int>("id");
+  if (c.id < 0) cam.Fail("id", "expected an integer >= 0, got " + std::to_string(c.id));
+  if (!ids->insert(c.id).second) {
+    cam.Fail("id", "camera id " + std::to_string(c.id) + " appears twice");
+  }
+  c.model = cam.Required<std::string>("model");
+  if (c.model != "pinhole-radtan") {
+    cam.Fail("model", "expected 'pinhole-radtan', got '" + c.model + "'");
+  }
+  const std::vector<int> resolution = cam.RequiredFixedList<int>("resolution", 2);
+  c.width = resolution[0];
+  c.height = resolution[1];
+  if (c.width <= 0 || c.height <= 0) {
+    cam.Fail("resolution", "expected [width, height] > 0 [px]");
+  }
+  const std::vector<double> k = cam.RequiredFixedList<double>("intrinsics", 4);
+  c.fx = k[0];
+  c.fy = k[1];
+  c.cx = k[2];
+  c.cy = k[3];
+  if (!(c.fx > 0.0 && c.fy > 0.0)) {
+    cam.Fail("intrinsics", "expected [fx, fy, cx, cy] with fx, fy > 0 [px]");
+  }
+  const std::vector<double> d =
+      cam.OptionalFixedList<double>("distortion", 4, {0.0, 0.0, 0.0, 0.0});
+  c.distortion = Eigen::Vector4d(d[0], d[1], d[2], d[3]);
+  ReadExtrinsic(cam, "T_B_C", model, urdf, &c.frame, &c.T_B_C);
+  c.pixel_noise = cam.OptionalPositive("pixel_noise", c.pixel_noise);
+  return c;
+}
+
+// groundtruth (optional): which frame groundtruth.csv describes; sets T_B_G (identity if absent).
+void ReadGroundTruthSection(const YamlMap& top, const RobotModel* model, Calibration* calibration) {
+  calibration->T_B_G.setIdentity();
+  const auto gt = top.OptionalMap("groundtruth");
+  if (!gt) return;
+  gt->RejectUnknownKeys({"frame"});
+  calibration->has_groundtruth = true;
+  const std::string frame = gt->Required<std::string>("frame");
+  calibration->groundtruth.frame = frame;
+  if (frame.empty()) {
+    gt->Fail("frame", "expected 'base', 'imu' or a URDF link, got an empty string");
+  } else if (frame == "base" ||
+             (calibration->has_robot && frame == calibration->robot.base_frame)) {
+    calibration->T_B_G.setIdentity();
+  } else if (frame == "imu") {
+    calibration->T_B_G = calibration->imu.T_B_I;
+  } else {
+    calibration->T_B_G =
+        ResolveLink(*gt, "frame", frame, model, calibration->robot.urdf, "'base' or 'imu'");
+  }
+}
+
 }  // namespace
 
 Calibration LoadCalibration(const std::string& path) {
@@ -69,143 +216,23 @@ Calibration LoadCalibration(const std::string& path) {
   calibration.path = absolute.lexically_normal().string();
   const fs::path dir = absolute.parent_path();
 
-  std::optional<RobotModel> model;
-  if (const auto robot = top.OptionalMap("robot")) {
-    robot->RejectUnknownKeys({"urdf", "base_frame", "feet"});
-    calibration.has_robot = true;
-    const std::string urdf = robot->Required<std::string>("urdf");
-    if (urdf.empty()) robot->Fail("urdf", "expected a path to a URDF file, got an empty string");
-    fs::path urdf_path(urdf);
-    if (urdf_path.is_relative()) urdf_path = dir / urdf_path;
-    calibration.robot.urdf = fs::weakly_canonical(urdf_path).string();
-    if (!fs::is_regular_file(calibration.robot.urdf)) {
-      robot->Fail("urdf", "URDF file does not exist: " + calibration.robot.urdf +
-                              " (relative paths are relative to the calibration file's folder)");
-    }
-    calibration.robot.base_frame = robot->Required<std::string>("base_frame");
-    if (calibration.robot.base_frame.empty()) {
-      robot->Fail("base_frame", "expected a URDF link name, got an empty string");
-    }
-    calibration.robot.feet = robot->Required<std::vector<std::string>>("feet");
-    std::string why;
-    if (!calibration.robot.IsValid(&why)) robot->Fail("feet", why);
-    try {
-      model.emplace(RobotModel::FromUrdfFile(calibration.robot.urdf, calibration.robot.base_frame,
-                                             calibration.robot.feet));
-    } catch (const InputError& e) {
-      throw InputError(path, robot->Line("urdf"), robot->path(),
-                       std::string("cannot build the robot model: ") + e.what());
-    }
-  }
+  const std::optional<RobotModel> model = ReadRobotSection(top, dir, path, &calibration);
   const RobotModel* robot_model = model ? &*model : nullptr;
   const std::string& urdf = calibration.robot.urdf;
 
-  // imu (required): extrinsic, rate and the four Kalibr noise parameters have no defaults.
-  {
-    const YamlMap imu = top.RequiredMap("imu");
-    imu.RejectUnknownKeys({"frame", "T_B_I", "rate_hz", "gyroscope_noise_density",
-                           "gyroscope_random_walk", "accelerometer_noise_density",
-                           "accelerometer_random_walk"});
-    ImuCalibration& c = calibration.imu;
-    ReadExtrinsic(imu, "T_B_I", robot_model, urdf, &c.frame, &c.T_B_I);
-    c.rate_hz = imu.RequiredPositive("rate_hz");
-    c.gyroscope_noise_density = imu.RequiredPositive("gyroscope_noise_density");
-    c.gyroscope_random_walk = imu.RequiredPositive("gyroscope_random_walk");
-    c.accelerometer_noise_density = imu.RequiredPositive("accelerometer_noise_density");
-    c.accelerometer_random_walk = imu.RequiredPositive("accelerometer_random_walk");
-  }
-
-  // joints (optional, documented defaults).
-  if (const auto joints = top.OptionalMap("joints")) {
-    joints->RejectUnknownKeys({"position_noise", "velocity_noise"});
-    JointNoiseCalibration& c = calibration.joints;
-    c.position_noise = joints->OptionalPositive("position_noise", c.position_noise);
-    c.velocity_noise = joints->OptionalPositive("velocity_noise", c.velocity_noise);
-  }
-
-  // contacts (optional; when present the type is required, force thresholds too).
-  if (const auto contacts = top.OptionalMap("contacts")) {
-    ContactCalibration& c = calibration.contacts;
-    const std::string type = contacts->Required<std::string>("type");
-    if (type == "probability") {
-      contacts->RejectUnknownKeys({"type", "threshold"});
-      c.type = ContactCalibration::Type::kProbability;
-      c.threshold = contacts->Optional<double>("threshold", c.threshold);
-      if (!(c.threshold > 0.0 && c.threshold < 1.0)) {
-        contacts->Fail("threshold",
-                       "expected a probability in (0, 1), got " + FormatDouble(c.threshold));
-      }
-    } else if (type == "force") {
-      contacts->RejectUnknownKeys({"type", "threshold_n", "hysteresis_n"});
-      c.type = ContactCalibration::Type::kForce;
-      c.threshold_n = contacts->RequiredPositive("threshold_n");
-      c.hysteresis_n = contacts->Required<double>("hysteresis_n");
-      if (!(c.hysteresis_n >= 0.0)) {
-        contacts->Fail("hysteresis_n",
-                       "expected a number >= 0 [N], got " + FormatDouble(c.hysteresis_n));
-      }
-    } else {
-      contacts->Fail("type", "expected 'probability' or 'force', got '" + type + "'");
-    }
-  }
+  ReadImuSection(top, robot_model, urdf, &calibration.imu);
+  ReadJointsSection(top, &calibration.joints);
+  ReadContactsSection(top, &calibration.contacts);
 
   // cameras (optional list).
   if (top.Has("cameras") && !top.node()["cameras"].IsNull()) {
     std::set<int> ids;
     for (const YamlMap& cam : top.RequiredMapList("cameras")) {
-      cam.RejectUnknownKeys({"id", "model", "resolution", "intrinsics", "distortion", "frame",
-                             "T_B_C", "pixel_noise"});
-      CameraCalibration c;
-      c.id = cam.Required<int>("id");
-      if (c.id < 0) cam.Fail("id", "expected an integer >= 0, got " + std::to_string(c.id));
-      if (!ids.insert(c.id).second) {
-        cam.Fail("id", "camera id " + std::to_string(c.id) + " appears twice");
-      }
-      c.model = cam.Required<std::string>("model");
-      if (c.model != "pinhole-radtan") {
-        cam.Fail("model", "expected 'pinhole-radtan', got '" + c.model + "'");
-      }
-      const std::vector<int> resolution = cam.RequiredFixedList<int>("resolution", 2);
-      c.width = resolution[0];
-      c.height = resolution[1];
-      if (c.width <= 0 || c.height <= 0) {
-        cam.Fail("resolution", "expected [width, height] > 0 [px]");
-      }
-      const std::vector<double> k = cam.RequiredFixedList<double>("intrinsics", 4);
-      c.fx = k[0];
-      c.fy = k[1];
-      c.cx = k[2];
-      c.cy = k[3];
-      if (!(c.fx > 0.0 && c.fy > 0.0)) {
-        cam.Fail("intrinsics", "expected [fx, fy, cx, cy] with fx, fy > 0 [px]");
-      }
-      const std::vector<double> d =
-          cam.OptionalFixedList<double>("distortion", 4, {0.0, 0.0, 0.0, 0.0});
-      c.distortion = Eigen::Vector4d(d[0], d[1], d[2], d[3]);
-      ReadExtrinsic(cam, "T_B_C", robot_model, urdf, &c.frame, &c.T_B_C);
-      c.pixel_noise = cam.OptionalPositive("pixel_noise", c.pixel_noise);
-      calibration.cameras.push_back(c);
+      calibration.cameras.push_back(ReadCamera(cam, robot_model, urdf, &ids));
     }
   }
 
-  // groundtruth (optional): which frame groundtruth.csv describes.
-  calibration.T_B_G.setIdentity();
-  if (const auto gt = top.OptionalMap("groundtruth")) {
-    gt->RejectUnknownKeys({"frame"});
-    calibration.has_groundtruth = true;
-    const std::string frame = gt->Required<std::string>("frame");
-    calibration.groundtruth.frame = frame;
-    if (frame.empty()) {
-      gt->Fail("frame", "expected 'base', 'imu' or a URDF link, got an empty string");
-    } else if (frame == "base" ||
-               (calibration.has_robot && frame == calibration.robot.base_frame)) {
-      calibration.T_B_G.setIdentity();
-    } else if (frame == "imu") {
-      calibration.T_B_G = calibration.imu.T_B_I;
-    } else {
-      calibration.T_B_G = ResolveLink(*gt, "frame", frame, robot_model, urdf, "'base' or 'imu'");
-    }
-  }
+  ReadGroundTruthSection(top, robot_model, &calibration);
 
   std::string why;
   if (!calibration.IsValid(&why)) throw InputError(path, 0, "", why);

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
-#include <optional>
 #include <set>
 #include <utility>
 
@@ -592,6 +591,131 @@ void WriteSequenceYaml(const SequenceInfo& info, const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 // Whole sequences
 
+namespace {
+
+// Checks the joint columns against the URDF: every joint known, every leg joint logged.
+void CheckJointsAgainstUrdf(const JointTable& joints, const Calibration& calib,
+                            const std::string& path, const std::string& calibration_path) {
+  if (!calib.has_robot) {
+    throw InputError(
+        path, 0, "",
+        "joints need a robot section (robot.urdf, base_frame, feet) in " + calibration_path);
+  }
+  const RobotModel robot =
+      RobotModel::FromUrdfFile(calib.robot.urdf, calib.robot.base_frame, calib.robot.feet);
+  for (const std::string& joint : joints.names) {
+    if (!robot.HasJoint(joint)) {
+      throw InputError(path, 1, "q_" + joint,
+                       "expected a joint of the URDF " + calib.robot.urdf + ", got '" + joint +
+                           "' (unknown joint)");
+    }
+  }
+  // Every movable joint on a chain base -> configured foot must be logged (q_ and, when
+  // present, dq_/tau_ columns come as complete groups). Checked here to name line 1.
+  for (const std::string& joint : robot.AllLegJointNames()) {
+    if (joints.IndexOf(joint) < 0) {
+      throw InputError(path, 1, "q_" + joint,
+                       "missing column: joint '" + joint +
+                           "' lies on a chain from the base to a configured foot");
+    }
+  }
+  robot.MapJoints(joints.names, path);  // the authoritative mapping; throws too
+}
+
+// Checks that the contact columns are exactly the configured feet.
+void CheckContactFeet(const ContactTable& contacts, const Calibration& calib,
+                      const std::string& path, const std::string& calibration_path) {
+  if (!calib.has_robot) {
+    throw InputError(path, 0, "", "contacts need a robot section with feet in " + calibration_path);
+  }
+  const std::set<std::string> feet(calib.robot.feet.begin(), calib.robot.feet.end());
+  for (const std::string& foot : contacts.feet) {
+    if (!feet.count(foot)) {
+      std::string list;
+      for (const std::string& f : calib.robot.feet) list += (list.empty() ? "" : ", ") + f;
+      throw InputError(path, 1, foot,
+                       "expected a configured foot (robot.feet: " + list + "), got '" + foot +
+                           "' (unknown foot)");
+    }
+  }
+  for (const std::string& foot : calib.robot.feet) {
+    if (std::find(contacts.feet.begin(), contacts.feet.end(), foot) == contacts.feet.end()) {
+      throw InputError(path, 1, foot,
+                       "missing column: every configured foot needs a contact column");
+    }
+  }
+}
+
+// Checks that every contact value is a probability (contacts.type probability).
+void CheckContactProbabilities(const ContactTable& contacts, const std::string& path) {
+  for (size_t i = 0; i < contacts.samples.size(); ++i) {
+    const Eigen::VectorXd& v = contacts.samples[i].values;
+    for (Eigen::Index k = 0; k < v.size(); ++k) {
+      if (!(v[k] >= 0.0 && v[k] <= 1.0)) {
+        throw InputError(path, LineOfRow(i), contacts.feet[k],
+                         "expected a contact probability in [0, 1] (contacts.type is "
+                         "probability in the calibration), got " +
+                             FormatDouble(v[k]));
+      }
+    }
+  }
+}
+
+// Checks that every feature names a configured camera and lies inside its image.
+void CheckFeatures(const std::vector<FeatureObservation>& features,
+                   const std::vector<CameraCalibration>& calibrated, const std::string& path) {
+  std::map<int, const CameraCalibration*> cameras;
+  for (const CameraCalibration& c : calibrated) cameras[c.id] = &c;
+  for (size_t i = 0; i < features.size(); ++i) {
+    const FeatureObservation& f = features[i];
+    const auto it = cameras.find(f.camera_id);
+    if (it == cameras.end()) {
+      throw InputError(path, LineOfRow(i), "camera_id",
+                       "expected the id of a configured camera, got " +
+                           std::to_string(f.camera_id) + " (unknown camera)");
+    }
+    const CameraCalibration& c = *it->second;
+    if (f.uv.x() < -1.0 || f.uv.x() > c.width || f.uv.y() < -1.0 || f.uv.y() > c.height) {
+      throw InputError(path, LineOfRow(i), "u",
+                       "expected a pixel inside the " + std::to_string(c.width) + "x" +
+                           std::to_string(c.height) + " image of camera " + std::to_string(c.id) +
+                           " (1 px margin), got (" + FormatDouble(f.uv.x()) + ", " +
+                           FormatDouble(f.uv.y()) + ")");
+    }
+  }
+}
+
+// The cam<k>/data.csv image lists of the calibrated cameras that have one, sorted by time.
+std::vector<CameraFrame> ReadImages(const std::string& dir,
+                                    const std::vector<CameraCalibration>& cameras) {
+  std::vector<CameraFrame> images;
+  for (const CameraCalibration& c : cameras) {
+    const std::string path = JoinedPath(dir, "cam" + std::to_string(c.id) + "/data.csv");
+    if (!fs::exists(path)) continue;
+    std::vector<CameraFrame> frames = ReadCameraCsv(path, c.id);
+    images.insert(images.end(), frames.begin(), frames.end());
+  }
+  std::stable_sort(images.begin(), images.end(), [](const CameraFrame& a, const CameraFrame& b) {
+    return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.camera_id < b.camera_id;
+  });
+  return images;
+}
+
+// Checks that every foot event names a configured foot.
+void CheckEventFeet(const std::vector<FootEvent>& events, const Calibration& calib,
+                    const std::string& path) {
+  const std::set<std::string> feet(calib.robot.feet.begin(), calib.robot.feet.end());
+  for (size_t i = 0; i < events.size(); ++i) {
+    if (!feet.count(events[i].foot)) {
+      throw InputError(
+          path, LineOfRow(i), "foot",
+          "expected a configured foot (robot.feet), got '" + events[i].foot + "' (unknown foot)");
+    }
+  }
+}
+
+}  // namespace
+
 Sequence ReadSequence(const std::string& dir, const ReadOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError("ReadOptions", 0, "", why);
@@ -615,136 +739,35 @@ Sequence ReadSequence(const std::string& dir, const ReadOptions& options) {
   seq.imu = ReadImuCsv(imu_path);
   io_internal::CheckImuStream(seq.imu, options.max_imu_gap_s, imu_path, "t_ns");
 
-  std::optional<RobotModel> model;
-  auto robot = [&]() -> const RobotModel& {
-    if (!model) {
-      model.emplace(
-          RobotModel::FromUrdfFile(calib.robot.urdf, calib.robot.base_frame, calib.robot.feet));
-    }
-    return *model;
-  };
-  const std::set<std::string> feet(calib.robot.feet.begin(), calib.robot.feet.end());
-
   if (exists("joints.csv")) {
     const std::string path = file("joints.csv");
     seq.joints = ReadJointsCsv(path);
-    if (options.check_urdf_names) {
-      if (!calib.has_robot) {
-        throw InputError(
-            path, 0, "",
-            "joints need a robot section (robot.urdf, base_frame, feet) in " + calibration_path);
-      }
-      for (const std::string& joint : seq.joints.names) {
-        if (!robot().HasJoint(joint)) {
-          throw InputError(path, 1, "q_" + joint,
-                           "expected a joint of the URDF " + calib.robot.urdf + ", got '" + joint +
-                               "' (unknown joint)");
-        }
-      }
-      // Every movable joint on a chain base -> configured foot must be logged (q_ and, when
-      // present, dq_/tau_ columns come as complete groups). Checked here to name line 1.
-      for (const std::string& joint : robot().AllLegJointNames()) {
-        if (seq.joints.IndexOf(joint) < 0) {
-          throw InputError(path, 1, "q_" + joint,
-                           "missing column: joint '" + joint +
-                               "' lies on a chain from the base to a configured foot");
-        }
-      }
-      robot().MapJoints(seq.joints.names, path);  // the authoritative mapping; throws too
-    }
+    if (options.check_urdf_names) CheckJointsAgainstUrdf(seq.joints, calib, path, calibration_path);
   }
 
   if (exists("contacts.csv")) {
     const std::string path = file("contacts.csv");
     seq.contacts = ReadContactsCsv(path);
-    if (options.check_urdf_names) {
-      if (!calib.has_robot) {
-        throw InputError(path, 0, "",
-                         "contacts need a robot section with feet in " + calibration_path);
-      }
-      for (const std::string& foot : seq.contacts.feet) {
-        if (!feet.count(foot)) {
-          std::string list;
-          for (const std::string& f : calib.robot.feet) list += (list.empty() ? "" : ", ") + f;
-          throw InputError(path, 1, foot,
-                           "expected a configured foot (robot.feet: " + list + "), got '" + foot +
-                               "' (unknown foot)");
-        }
-      }
-      for (const std::string& foot : calib.robot.feet) {
-        if (std::find(seq.contacts.feet.begin(), seq.contacts.feet.end(), foot) ==
-            seq.contacts.feet.end()) {
-          throw InputError(path, 1, foot,
-                           "missing column: every configured foot needs a contact column");
-        }
-      }
-    }
+    if (options.check_urdf_names) CheckContactFeet(seq.contacts, calib, path, calibration_path);
     if (calib.contacts.type == ContactCalibration::Type::kProbability) {
-      for (size_t i = 0; i < seq.contacts.samples.size(); ++i) {
-        const Eigen::VectorXd& v = seq.contacts.samples[i].values;
-        for (Eigen::Index k = 0; k < v.size(); ++k) {
-          if (!(v[k] >= 0.0 && v[k] <= 1.0)) {
-            throw InputError(path, LineOfRow(i), seq.contacts.feet[k],
-                             "expected a contact probability in [0, 1] (contacts.type is "
-                             "probability in the calibration), got " +
-                                 FormatDouble(v[k]));
-          }
-        }
-      }
+      CheckContactProbabilities(seq.contacts, path);
     }
   }
 
   if (exists("features.csv")) {
     const std::string path = file("features.csv");
     seq.features = ReadFeaturesCsv(path);
-    std::map<int, const CameraCalibration*> cameras;
-    for (const CameraCalibration& c : calib.cameras) cameras[c.id] = &c;
-    for (size_t i = 0; i < seq.features.size(); ++i) {
-      const FeatureObservation& f = seq.features[i];
-      const auto it = cameras.find(f.camera_id);
-      if (it == cameras.end()) {
-        throw InputError(path, LineOfRow(i), "camera_id",
-                         "expected the id of a configured camera, got " +
-                             std::to_string(f.camera_id) + " (unknown camera)");
-      }
-      const CameraCalibration& c = *it->second;
-      if (f.uv.x() < -1.0 || f.uv.x() > c.width || f.uv.y() < -1.0 || f.uv.y() > c.height) {
-        throw InputError(path, LineOfRow(i), "u",
-                         "expected a pixel inside the " + std::to_string(c.width) + "x" +
-                             std::to_string(c.height) + " image of camera " + std::to_string(c.id) +
-                             " (1 px margin), got (" + FormatDouble(f.uv.x()) + ", " +
-                             FormatDouble(f.uv.y()) + ")");
-      }
-    }
+    CheckFeatures(seq.features, calib.cameras, path);
   }
 
-  if (options.load_images) {
-    for (const CameraCalibration& c : calib.cameras) {
-      const std::string name = "cam" + std::to_string(c.id) + "/data.csv";
-      if (!exists(name)) continue;
-      std::vector<CameraFrame> frames = ReadCameraCsv(file(name), c.id);
-      seq.images.insert(seq.images.end(), frames.begin(), frames.end());
-    }
-    std::stable_sort(seq.images.begin(), seq.images.end(),
-                     [](const CameraFrame& a, const CameraFrame& b) {
-                       return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.camera_id < b.camera_id;
-                     });
-  }
+  if (options.load_images) seq.images = ReadImages(dir, calib.cameras);
 
   if (exists("groundtruth.csv")) seq.groundtruth = ReadGroundTruthCsv(file("groundtruth.csv"));
   if (exists("terrain.csv")) seq.terrain = ReadTerrainCsv(file("terrain.csv"));
   if (exists("events.csv")) {
     const std::string path = file("events.csv");
     seq.events = ReadEventsCsv(path);
-    if (options.check_urdf_names && calib.has_robot) {
-      for (size_t i = 0; i < seq.events.size(); ++i) {
-        if (!feet.count(seq.events[i].foot)) {
-          throw InputError(path, LineOfRow(i), "foot",
-                           "expected a configured foot (robot.feet), got '" + seq.events[i].foot +
-                               "' (unknown foot)");
-        }
-      }
-    }
+    if (options.check_urdf_names && calib.has_robot) CheckEventFeet(seq.events, calib, path);
   }
   return seq;
 }
