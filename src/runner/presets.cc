@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <string>
+#include <type_traits>
 #include <utility>
+#include <variant>
+#include <vector>
 
 #include "vikd/core/error.h"
 #include "vikd/estimation/displacement_plugin.h"
@@ -67,63 +71,27 @@ void ApplyDisplacementKeys(const YamlMap& m, const std::string& path, EstimatorC
   if (!d.IsValid(&why)) throw InputError(path, 0, "", why);
 }
 
-}  // namespace
+// A scalar configuration key and the option it sets (read as the option's own type).
+struct ScalarKey {
+  const char* key;
+  std::variant<double*, int*, bool*> option;
+};
 
-const std::vector<std::string>& KnownPresets() {
-  static const std::vector<std::string> kPresets{"FG-IK",  "FG-IKD",  "FG-VIK", "FG-VIKD",
-                                                 "EKF-IK", "EKF-IKD", "EKF-ID"};
-  return kPresets;
+// Applies the present keys of `keys` in table order, so that the first bad value in that
+// order is the one reported.
+void ApplyScalarKeys(const YamlMap& m, const std::vector<ScalarKey>& keys) {
+  for (const ScalarKey& k : keys) {
+    std::visit(
+        [&](auto* option) {
+          using T = std::remove_pointer_t<decltype(option)>;
+          *option = m.Optional<T>(k.key, *option);
+        },
+        k.option);
+  }
 }
 
-bool IsPresetImplemented(const std::string& name) { return name == "FG-IK" || name == "FG-IKD"; }
-
-bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* why) {
-  const auto& known = KnownPresets();
-  if (std::find(known.begin(), known.end(), name) == known.end()) {
-    std::ostringstream os;
-    os << "unknown preset '" << name << "'; known presets:";
-    for (const auto& k : known) os << " " << k;
-    if (why) *why = os.str();
-    return false;
-  }
-  if (!IsPresetImplemented(name)) {
-    if (why) {
-      *why = "preset '" + name +
-             "' is not implemented in this build yet (vision front-end and EKF are pending; "
-             "implemented: FG-IK, FG-IKD)";
-    }
-    return false;
-  }
-  EstimatorConfig c;
-  c.preset = name;
-  c.smoother.node_rate_hz = 20.0;
-  c.smoother.lag_s = 5.0;
-  c.smoother.use_leg_odometry = true;
-  c.use_displacement = name == "FG-IKD";
-  // A walking robot's IMU sees touchdown impacts that its at-rest noise densities do not
-  // describe; chosen on validation seeds (docs/estimation.md "IMU noise in motion").
-  c.imu_accel_noise_scale = 10.0;
-  c.imu_gyro_noise_scale = 2.0;
-  *config = c;
-  return true;
-}
-
-std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& config) {
-  std::vector<std::unique_ptr<FactorPlugin>> plugins;
-  if (config.use_displacement) {
-    DisplacementNetworkOptions no;
-    no.model_path = config.model_path;
-    auto network = std::make_unique<DisplacementNetwork>(no);
-    plugins.push_back(
-        std::make_unique<DisplacementPlugin>(std::move(network), config.displacement));
-  }
-  return plugins;
-}
-
-void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
-  const YAML::Node root = LoadYamlFile(path);
-  const YamlMap m(root, path);
-  SmootherOptions& s = config->smoother;
+// Rejects keys that are not configuration keys (a misspelt key would silently do nothing).
+void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
   static const std::vector<std::string> kKeys{"lag_s",
                                               "node_rate_hz",
                                               "leg_bias_random_walk",
@@ -175,54 +143,140 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
     }
   }
-  s.lag_s = m.Optional<double>("lag_s", s.lag_s);
-  s.node_rate_hz = m.Optional<double>("node_rate_hz", s.node_rate_hz);
-  s.leg_bias_random_walk = m.Optional<double>("leg_bias_random_walk", s.leg_bias_random_walk);
-  s.leg_velocity_sigma_floor =
-      m.Optional<double>("leg_velocity_sigma_floor", s.leg_velocity_sigma_floor);
-  s.leg_huber_threshold = m.Optional<double>("leg_huber_threshold", s.leg_huber_threshold);
-  s.solver.max_iterations = m.Optional<int>("max_iterations", s.solver.max_iterations);
-  s.solver.initial_trust_region_radius =
-      m.Optional<double>("initial_trust_region_radius", s.solver.initial_trust_region_radius);
-  s.solver.max_time_s = m.Optional<double>("max_time_s", s.solver.max_time_s);
-  s.solver.num_threads = m.Optional<int>("num_threads", s.solver.num_threads);
-  s.window.first_estimate_jacobians =
-      m.Optional<bool>("first_estimate_jacobians", s.window.first_estimate_jacobians);
-  ApplyDisplacementKeys(m, path, config);
-  if (m.Has("linear_solver")) {
-    const std::string ls = m.Required<std::string>("linear_solver");
-    if (!ceres::StringToLinearSolverType(ls, &s.solver.linear_solver)) {
-      throw InputError(
-          path, m.Line("linear_solver"), "linear_solver",
-          "expected a Ceres linear solver name (e.g. SPARSE_NORMAL_CHOLESKY), got '" + ls + "'");
-    }
+}
+
+// linear_solver: a Ceres linear solver name.
+void ApplyLinearSolver(const YamlMap& m, const std::string& path, SolverOptions* solver) {
+  if (!m.Has("linear_solver")) return;
+  const std::string ls = m.Required<std::string>("linear_solver");
+  if (!ceres::StringToLinearSolverType(ls, &solver->linear_solver)) {
+    throw InputError(
+        path, m.Line("linear_solver"), "linear_solver",
+        "expected a Ceres linear solver name (e.g. SPARSE_NORMAL_CHOLESKY), got '" + ls + "'");
   }
-  config->imu_gyro_noise_scale =
-      m.Optional<double>("imu_gyro_noise_scale", config->imu_gyro_noise_scale);
-  config->imu_accel_noise_scale =
-      m.Optional<double>("imu_accel_noise_scale", config->imu_accel_noise_scale);
-  s.init.leg_bias_sigma = m.Optional<double>("init_leg_bias_sigma", s.init.leg_bias_sigma);
-  s.init.gyro_bias_sigma = m.Optional<double>("init_gyro_bias_sigma", s.init.gyro_bias_sigma);
-  s.init.stationary_gyro_bias_sigma_factor = m.Optional<double>(
-      "init_stationary_gyro_bias_sigma_factor", s.init.stationary_gyro_bias_sigma_factor);
-  s.init.accel_bias_sigma = m.Optional<double>("init_accel_bias_sigma", s.init.accel_bias_sigma);
-  s.init.stationary_window_s =
-      m.Optional<double>("init_stationary_window_s", s.init.stationary_window_s);
+}
+
+// sparse_library: a Ceres sparse linear algebra library name.
+void ApplySparseLibrary(const YamlMap& m, const std::string& path, SolverOptions* solver) {
+  if (!m.Has("sparse_library")) return;
+  const std::string lib = m.Required<std::string>("sparse_library");
+  if (!ceres::StringToSparseLinearAlgebraLibraryType(lib, &solver->sparse_library)) {
+    throw InputError(path, m.Line("sparse_library"), "sparse_library",
+                     "expected SUITE_SPARSE, EIGEN_SPARSE or CX_SPARSE, got '" + lib + "'");
+  }
+}
+
+// Checks the options as a whole, after every key is applied.
+void ValidateConfig(const YamlMap& m, const std::string& path, const EstimatorConfig& config) {
+  // The model path is set later (command line), so only the options are validated here.
+  std::string why;
+  if (!config.smoother.IsValid(&why)) throw InputError(path, 0, "", why);
+  if (!config.leg_odometry.IsValid(&why)) throw InputError(path, 0, "", why);
+  auto check_scale = [&](const char* key, double v) {
+    if (!(v > 0) || !std::isfinite(v)) {
+      throw InputError(path, m.Line(key), key, "expected a finite value > 0");
+    }
+  };
+  check_scale("imu_gyro_noise_scale", config.imu_gyro_noise_scale);
+  check_scale("imu_accel_noise_scale", config.imu_accel_noise_scale);
+
+  if (!(config.displacement.rate_hz > 0)) {
+    throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
+  }
+}
+
+}  // namespace
+
+const std::vector<std::string>& KnownPresets() {
+  static const std::vector<std::string> kPresets{"FG-IK",  "FG-IKD",  "FG-VIK", "FG-VIKD",
+                                                 "EKF-IK", "EKF-IKD", "EKF-ID"};
+  return kPresets;
+}
+
+bool IsPresetImplemented(const std::string& name) {
+  return name == "FG-IK" || name == "FG-IKD" || name == "EKF-IK";
+}
+
+bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* why) {
+  const auto& known = KnownPresets();
+  if (std::find(known.begin(), known.end(), name) == known.end()) {
+    std::ostringstream os;
+    os << "unknown preset '" << name << "'; known presets:";
+    for (const auto& k : known) os << " " << k;
+    if (why) *why = os.str();
+    return false;
+  }
+  if (!IsPresetImplemented(name)) {
+    if (why) {
+      *why = "preset '" + name +
+             "' is not implemented in this build yet (the vision front-end and the filter's "
+             "learned displacement are pending; implemented: FG-IK, FG-IKD, EKF-IK)";
+    }
+    return false;
+  }
+  EstimatorConfig c;
+  c.preset = name;
+  c.smoother.node_rate_hz = 20.0;
+  c.smoother.lag_s = 5.0;
+  c.smoother.use_leg_odometry = true;
+  c.use_displacement = name == "FG-IKD";
+  if (name.rfind("EKF-", 0) == 0) c.family = EstimatorConfig::Family::kFilter;
+  // A walking robot's IMU sees touchdown impacts that its at-rest noise densities do not
+  // describe; chosen on validation seeds (docs/estimation.md "IMU noise in motion").
+  c.imu_accel_noise_scale = 10.0;
+  c.imu_gyro_noise_scale = 2.0;
+  *config = c;
+  return true;
+}
+
+std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& config) {
+  std::vector<std::unique_ptr<FactorPlugin>> plugins;
+  if (config.use_displacement) {
+    DisplacementNetworkOptions no;
+    no.model_path = config.model_path;
+    auto network = std::make_unique<DisplacementNetwork>(no);
+    plugins.push_back(
+        std::make_unique<DisplacementPlugin>(std::move(network), config.displacement));
+  }
+  return plugins;
+}
+
+void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
+  const YAML::Node root = LoadYamlFile(path);
+  const YamlMap m(root, path);
+  RejectUnknownConfigKeys(m, path);
+  // Keys are read in this fixed order (not the file's): the first bad value reported depends
+  // on it.
+  SmootherOptions& s = config->smoother;
+  ApplyScalarKeys(m, {{"lag_s", &s.lag_s},
+                      {"node_rate_hz", &s.node_rate_hz},
+                      {"leg_bias_random_walk", &s.leg_bias_random_walk},
+                      {"leg_velocity_sigma_floor", &s.leg_velocity_sigma_floor},
+                      {"leg_huber_threshold", &s.leg_huber_threshold},
+                      {"max_iterations", &s.solver.max_iterations},
+                      {"initial_trust_region_radius", &s.solver.initial_trust_region_radius},
+                      {"max_time_s", &s.solver.max_time_s},
+                      {"num_threads", &s.solver.num_threads},
+                      {"first_estimate_jacobians", &s.window.first_estimate_jacobians}});
+  ApplyDisplacementKeys(m, path, config);
+  ApplyLinearSolver(m, path, &s.solver);
   LegOdometryOptions& lo = config->leg_odometry;
-  lo.model_noise_mps = m.Optional<double>("leg_model_noise_mps", lo.model_noise_mps);
-  lo.impact_noise_mps = m.Optional<double>("leg_impact_noise_mps", lo.impact_noise_mps);
+  ApplyScalarKeys(
+      m, {{"imu_gyro_noise_scale", &config->imu_gyro_noise_scale},
+          {"imu_accel_noise_scale", &config->imu_accel_noise_scale},
+          {"init_leg_bias_sigma", &s.init.leg_bias_sigma},
+          {"init_gyro_bias_sigma", &s.init.gyro_bias_sigma},
+          {"init_stationary_gyro_bias_sigma_factor", &s.init.stationary_gyro_bias_sigma_factor},
+          {"init_accel_bias_sigma", &s.init.accel_bias_sigma},
+          {"init_stationary_window_s", &s.init.stationary_window_s},
+          {"leg_model_noise_mps", &lo.model_noise_mps},
+          {"leg_impact_noise_mps", &lo.impact_noise_mps}});
   ApplyChoice<LegOdometryOptions::VelocitySource>(
       m, path, "leg_velocity_source",
       {{"joint_velocity", LegOdometryOptions::VelocitySource::kJointVelocity},
        {"kinematic_difference", LegOdometryOptions::VelocitySource::kKinematicDifference}},
       &lo.source);
-  if (m.Has("sparse_library")) {
-    const std::string lib = m.Required<std::string>("sparse_library");
-    if (!ceres::StringToSparseLinearAlgebraLibraryType(lib, &s.solver.sparse_library)) {
-      throw InputError(path, m.Line("sparse_library"), "sparse_library",
-                       "expected SUITE_SPARSE, EIGEN_SPARSE or CX_SPARSE, got '" + lib + "'");
-    }
-  }
+  ApplySparseLibrary(m, path, &s.solver);
   ApplyChoice<SolverBackend>(
       m, path, "solver_backend",
       {{"gauss_newton", SolverBackend::kGaussNewton}, {"ceres", SolverBackend::kCeres}},
@@ -232,33 +286,16 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
       {{"supernodal", GaussNewtonOptions::Factorization::kSupernodal},
        {"simplicial", GaussNewtonOptions::Factorization::kSimplicial}},
       &s.solver.factorization);
-  s.solver.fill_reducing_ordering =
-      m.Optional<bool>("fill_reducing_ordering", s.solver.fill_reducing_ordering);
-  s.solver.min_relative_decrease =
-      m.Optional<double>("min_relative_decrease", s.solver.min_relative_decrease);
-  s.solver.time_ordering = m.Optional<bool>("time_ordering", s.solver.time_ordering);
-  s.solver.jacobi_scaling = m.Optional<bool>("jacobi_scaling", s.solver.jacobi_scaling);
-  s.solver.function_tolerance =
-      m.Optional<double>("function_tolerance", s.solver.function_tolerance);
+  ApplyScalarKeys(m, {{"fill_reducing_ordering", &s.solver.fill_reducing_ordering},
+                      {"min_relative_decrease", &s.solver.min_relative_decrease},
+                      {"time_ordering", &s.solver.time_ordering},
+                      {"jacobi_scaling", &s.solver.jacobi_scaling},
+                      {"function_tolerance", &s.solver.function_tolerance}});
   ApplyChoice<InitOptions::Mode>(m, path, "init",
                                  {{"stationary", InitOptions::Mode::kStationary},
                                   {"groundtruth", InitOptions::Mode::kGroundTruth}},
                                  &s.init.mode);
-  // The model path is set later (command line), so only the options are validated here.
-  std::string why;
-  if (!config->smoother.IsValid(&why)) throw InputError(path, 0, "", why);
-  if (!config->leg_odometry.IsValid(&why)) throw InputError(path, 0, "", why);
-  auto check_scale = [&](const char* key, double v) {
-    if (!(v > 0) || !std::isfinite(v)) {
-      throw InputError(path, m.Line(key), key, "expected a finite value > 0");
-    }
-  };
-  check_scale("imu_gyro_noise_scale", config->imu_gyro_noise_scale);
-  check_scale("imu_accel_noise_scale", config->imu_accel_noise_scale);
-
-  if (!(config->displacement.rate_hz > 0)) {
-    throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
-  }
+  ValidateConfig(m, path, *config);
 }
 
 }  // namespace vikd
