@@ -135,6 +135,91 @@ void ImuPreintegrator::Integrate(const std::vector<ImuSample>& samples, Timestam
   Finalize();
 }
 
+namespace {
+
+using Matrix9d = ImuPreintegrator::Matrix9d;
+using Matrix96d = ImuPreintegrator::Matrix96d;
+
+// The helpers below are the sections of IntegrateStep; being in this file, VIKD_IMU_FLATTEN
+// inlines them into it.
+
+// Bias Jacobian J' = A J − [B_a B_g], rows (φ, v, p), columns (b_a, b_g). Uses the old J.
+void PropagateBiasJacobian(double dt, const Eigen::Matrix3d& Phi, const Eigen::Matrix3d& Fd,
+                           const Eigen::Matrix3d& Fd2, const Eigen::Matrix3d& Bg_f,
+                           const Eigen::Matrix3d& Bg_v, const Eigen::Matrix3d& Bg_p,
+                           const Eigen::Matrix3d& Ba_v, const Eigen::Matrix3d& Ba_p,
+                           Matrix96d* bias_jacobian) {
+  Matrix96d& J = *bias_jacobian;
+  const Eigen::Matrix<double, 3, 6> Jf = J.topRows<3>();
+  const Eigen::Matrix<double, 3, 6> Jv = J.middleRows<3>(3);
+  J.middleRows<3>(6) += dt * Jv + Fd2 * Jf;
+  J.middleRows<3>(3) += Fd * Jf;
+  J.topRows<3>() = Phi * Jf;
+  J.block<3, 3>(0, 3) -= Bg_f;
+  J.block<3, 3>(3, 0) -= Ba_v;
+  J.block<3, 3>(3, 3) -= Bg_v;
+  J.block<3, 3>(6, 0) -= Ba_p;
+  J.block<3, 3>(6, 3) -= Bg_p;
+}
+
+// Σ ← A Σ Aᵀ, by 3x3 blocks using A's structure and Σ's symmetry: X = A Σ, then the upper
+// blocks of X Aᵀ (10 3x3 products instead of dense 9x9).
+void PropagateCovariance(double dt, const Eigen::Matrix3d& E, const Eigen::Matrix3d& Phi,
+                         const Eigen::Matrix3d& Fd, Matrix9d* covariance) {
+  Matrix9d& S = *covariance;
+  const Eigen::Matrix3d Sff = S.block<3, 3>(0, 0), Sfv = S.block<3, 3>(0, 3);
+  const Eigen::Matrix3d Sfp = S.block<3, 3>(0, 6), Svv = S.block<3, 3>(3, 3);
+  const Eigen::Matrix3d Svp = S.block<3, 3>(3, 6), Spp = S.block<3, 3>(6, 6);
+  Eigen::Matrix3d FdSff, FdSfv, FdSfp;
+  FdSff.noalias() = Fd * Sff;
+  FdSfv.noalias() = Fd * Sfv;
+  FdSfp.noalias() = Fd * Sfp;
+  const double hdt = 0.5 * dt;
+  // X = A Σ (rows φ, v, p).
+  Eigen::Matrix3d X_ff, X_fv, X_fp;
+  X_ff.noalias() = Phi * Sff;
+  X_fv.noalias() = Phi * Sfv;
+  X_fp.noalias() = Phi * Sfp;
+  const Eigen::Matrix3d X_vf = Sfv.transpose() + FdSff;
+  const Eigen::Matrix3d X_vv = Svv + FdSfv;
+  const Eigen::Matrix3d X_vp = Svp + FdSfp;
+  const Eigen::Matrix3d X_pf = Sfp.transpose() + dt * Sfv.transpose() + hdt * FdSff;
+  const Eigen::Matrix3d X_pv = Svp.transpose() + dt * Svv + hdt * FdSfv;
+  const Eigen::Matrix3d X_pp = Spp + dt * Svp + hdt * FdSfp;
+  // Σ' = X Aᵀ, (Aᵀ) columns: φ → [E; 0; 0], v → [Fdᵀ; I; 0], p → [½dt Fdᵀ; dt I; I].
+  Eigen::Matrix3d Y_f, Y_v, Y_p, N_ff;
+  Y_f.noalias() = X_ff * Fd.transpose();
+  Y_v.noalias() = X_vf * Fd.transpose();
+  Y_p.noalias() = X_pf * Fd.transpose();
+  N_ff.noalias() = X_ff * E;
+  S.block<3, 3>(0, 0) = N_ff;
+  S.block<3, 3>(0, 3) = X_fv + Y_f;
+  S.block<3, 3>(0, 6) = X_fp + dt * X_fv + hdt * Y_f;
+  S.block<3, 3>(3, 3) = X_vv + Y_v;
+  S.block<3, 3>(3, 6) = X_vp + dt * X_vv + hdt * Y_v;
+  S.block<3, 3>(6, 6) = X_pp + dt * X_pv + hdt * Y_p;
+  S.block<3, 3>(3, 0) = S.block<3, 3>(0, 3).transpose();
+  S.block<3, 3>(6, 0) = S.block<3, 3>(0, 6).transpose();
+  S.block<3, 3>(6, 3) = S.block<3, 3>(3, 6).transpose();
+}
+
+// Accelerometer white noise (isotropic, so invariant to the rotation into frame i),
+// integrated exactly over the step: cov(δv, δp) = σ_a² [dt, dt²/2; dt²/2, dt³/3] ⊗ I.
+void AddAccelNoise(double accel_var_c, double dt, double dt2, Matrix9d* covariance) {
+  Matrix9d& S = *covariance;
+  const double qa_vv = accel_var_c * dt;
+  const double qa_vp = 0.5 * accel_var_c * dt2;
+  const double qa_pp = accel_var_c * dt2 * dt / 3.0;
+  for (int k = 0; k < 3; ++k) {
+    S(3 + k, 3 + k) += qa_vv;
+    S(3 + k, 6 + k) += qa_vp;
+    S(6 + k, 3 + k) += qa_vp;
+    S(6 + k, 6 + k) += qa_pp;
+  }
+}
+
+}  // namespace
+
 // One step from knot `a` to knot `b` (docs/imu.md, "Integration step"). With ε_g, ε_a
 // perturbations of the (bias-removed) gyro and accel inputs, the error state e = [δφ, δv, δp]
 // evolves as e' = A e + B_g ε_g + B_a ε_a with
@@ -186,61 +271,11 @@ VIKD_IMU_FLATTEN void ImuPreintegrator::IntegrateStep(const ImuSample& a, const 
   const Eigen::Matrix3d Ba_v = H * dt;
   const Eigen::Matrix3d Ba_p = 0.5 * dt * Ba_v;
 
-  // Bias Jacobian J' = A J − [B_a B_g], rows (φ, v, p), columns (b_a, b_g). Uses the old J.
-  {
-    Matrix96d& J = d_delta_d_bias_;
-    const Eigen::Matrix<double, 3, 6> Jf = J.topRows<3>();
-    const Eigen::Matrix<double, 3, 6> Jv = J.middleRows<3>(3);
-    J.middleRows<3>(6) += dt * Jv + Fd2 * Jf;
-    J.middleRows<3>(3) += Fd * Jf;
-    J.topRows<3>() = Phi * Jf;
-    J.block<3, 3>(0, 3) -= Bg_f;
-    J.block<3, 3>(3, 0) -= Ba_v;
-    J.block<3, 3>(3, 3) -= Bg_v;
-    J.block<3, 3>(6, 0) -= Ba_p;
-    J.block<3, 3>(6, 3) -= Bg_p;
-  }
-
-  // Covariance Σ' = A Σ Aᵀ + B_g (σ_g²/dt) B_gᵀ + Q_a, by 3x3 blocks using A's structure and
-  // Σ's symmetry: X = A Σ, then the upper blocks of X Aᵀ (10 3x3 products instead of dense 9x9).
-  Matrix9d& S = covariance_;
-  {
-    const Eigen::Matrix3d Sff = S.block<3, 3>(0, 0), Sfv = S.block<3, 3>(0, 3);
-    const Eigen::Matrix3d Sfp = S.block<3, 3>(0, 6), Svv = S.block<3, 3>(3, 3);
-    const Eigen::Matrix3d Svp = S.block<3, 3>(3, 6), Spp = S.block<3, 3>(6, 6);
-    Eigen::Matrix3d FdSff, FdSfv, FdSfp;
-    FdSff.noalias() = Fd * Sff;
-    FdSfv.noalias() = Fd * Sfv;
-    FdSfp.noalias() = Fd * Sfp;
-    const double hdt = 0.5 * dt;
-    // X = A Σ (rows φ, v, p).
-    Eigen::Matrix3d X_ff, X_fv, X_fp;
-    X_ff.noalias() = Phi * Sff;
-    X_fv.noalias() = Phi * Sfv;
-    X_fp.noalias() = Phi * Sfp;
-    const Eigen::Matrix3d X_vf = Sfv.transpose() + FdSff;
-    const Eigen::Matrix3d X_vv = Svv + FdSfv;
-    const Eigen::Matrix3d X_vp = Svp + FdSfp;
-    const Eigen::Matrix3d X_pf = Sfp.transpose() + dt * Sfv.transpose() + hdt * FdSff;
-    const Eigen::Matrix3d X_pv = Svp.transpose() + dt * Svv + hdt * FdSfv;
-    const Eigen::Matrix3d X_pp = Spp + dt * Svp + hdt * FdSfp;
-    // Σ' = X Aᵀ, (Aᵀ) columns: φ → [E; 0; 0], v → [Fdᵀ; I; 0], p → [½dt Fdᵀ; dt I; I].
-    Eigen::Matrix3d Y_f, Y_v, Y_p, N_ff;
-    Y_f.noalias() = X_ff * Fd.transpose();
-    Y_v.noalias() = X_vf * Fd.transpose();
-    Y_p.noalias() = X_pf * Fd.transpose();
-    N_ff.noalias() = X_ff * E;
-    S.block<3, 3>(0, 0) = N_ff;
-    S.block<3, 3>(0, 3) = X_fv + Y_f;
-    S.block<3, 3>(0, 6) = X_fp + dt * X_fv + hdt * Y_f;
-    S.block<3, 3>(3, 3) = X_vv + Y_v;
-    S.block<3, 3>(3, 6) = X_vp + dt * X_vv + hdt * Y_v;
-    S.block<3, 3>(6, 6) = X_pp + dt * X_pv + hdt * Y_p;
-    S.block<3, 3>(3, 0) = S.block<3, 3>(0, 3).transpose();
-    S.block<3, 3>(6, 0) = S.block<3, 3>(0, 6).transpose();
-    S.block<3, 3>(6, 3) = S.block<3, 3>(3, 6).transpose();
-  }
+  PropagateBiasJacobian(dt, Phi, Fd, Fd2, Bg_f, Bg_v, Bg_p, Ba_v, Ba_p, &d_delta_d_bias_);
+  // Covariance Σ' = A Σ Aᵀ + B_g (σ_g²/dt) B_gᵀ + Q_a.
+  PropagateCovariance(dt, E, Phi, Fd, &covariance_);
   // Gyro white noise: the step's mean rate has variance σ_g²/dt (docs/imu.md).
+  Matrix9d& S = covariance_;
   const double q_g = gyro_var_c_ / dt;
   S.topLeftCorner<3, 3>() += (q_g * Bg_f) * Bg_f.transpose();
   if (midpoint) {
@@ -255,17 +290,7 @@ VIKD_IMU_FLATTEN void ImuPreintegrator::IntegrateStep(const ImuSample& a, const 
     S.block<3, 3>(6, 3) += (0.5 * dt) * M_vv;
     S.block<3, 3>(6, 6) += (0.25 * dt2) * M_vv;
   }
-  // Accelerometer white noise (isotropic, so invariant to the rotation into frame i),
-  // integrated exactly over the step: cov(δv, δp) = σ_a² [dt, dt²/2; dt²/2, dt³/3] ⊗ I.
-  const double qa_vv = accel_var_c_ * dt;
-  const double qa_vp = 0.5 * accel_var_c_ * dt2;
-  const double qa_pp = accel_var_c_ * dt2 * dt / 3.0;
-  for (int k = 0; k < 3; ++k) {
-    S(3 + k, 3 + k) += qa_vv;
-    S(3 + k, 6 + k) += qa_vp;
-    S(6 + k, 3 + k) += qa_vp;
-    S(6 + k, 6 + k) += qa_pp;
-  }
+  AddAccelNoise(accel_var_c_, dt, dt2, &S);
 }
 
 bool ImuPreintegrator::Finalize() {

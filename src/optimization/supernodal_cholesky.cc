@@ -11,16 +11,9 @@ namespace {
 using PanelMap = Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
 using ConstPanelMap = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
 
-}  // namespace
-
-void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
-  CHECK_EQ(A.rows(), A.cols());
-  CHECK(A.isCompressed());
-  const int n = static_cast<int>(A.cols());
-  const int* outer = A.outerIndexPtr();
-  const int* inner = A.innerIndexPtr();
-
-  // Elimination tree (Liu's algorithm with path compression) from the upper triangle.
+// Elimination tree (Liu's algorithm with path compression) from the upper triangle: parent of
+// each column, −1 at a root.
+std::vector<int> EliminationTree(int n, const int* outer, const int* inner) {
   std::vector<int> parent(n, -1), ancestor(n, -1);
   for (int k = 0; k < n; ++k) {
     for (int p = outer[k]; p < outer[k + 1]; ++p) {
@@ -35,12 +28,25 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
       }
     }
   }
+  return parent;
+}
 
-  // Column structures of L strictly below the diagonal, flat (CSC): row k of L is the set of
-  // columns reached from A's entries of column k by walking up the elimination tree (CSparse's
-  // ereach); appending k to each of those columns, k ascending, leaves every column sorted.
-  // Two passes: counts, then fill.
-  std::vector<int> count(n, 0), mark(n, -1);
+// Row structures of L strictly below the diagonal, column by column (CSC).
+struct ColumnStructures {
+  std::vector<int> count;      // rows of column j below the diagonal
+  std::vector<int64_t> begin;  // column j: rows[begin[j] .. begin[j + 1]), ascending
+  std::vector<int> rows;
+};
+
+// Column structures of L strictly below the diagonal, flat (CSC): row k of L is the set of
+// columns reached from A's entries of column k by walking up the elimination tree (CSparse's
+// ereach); appending k to each of those columns, k ascending, leaves every column sorted.
+// Two passes: counts, then fill.
+ColumnStructures ComputeColumnStructures(int n, const int* outer, const int* inner,
+                                         const std::vector<int>& parent) {
+  ColumnStructures L;
+  L.count.assign(n, 0);
+  std::vector<int> mark(n, -1);
   auto for_each_in_row = [&](int k, auto&& visit) {
     mark[k] = k;
     for (int p = outer[k]; p < outer[k + 1]; ++p) {
@@ -50,20 +56,25 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
       }
     }
   };
-  for (int k = 0; k < n; ++k) for_each_in_row(k, [&](int i) { ++count[i]; });
-  std::vector<int64_t> col_begin(n + 1, 0);
-  for (int j = 0; j < n; ++j) col_begin[j + 1] = col_begin[j] + count[j];
-  std::vector<int> col_rows(static_cast<size_t>(col_begin[n]));
-  std::vector<int64_t> fill(col_begin.begin(), col_begin.end() - 1);
+  for (int k = 0; k < n; ++k) for_each_in_row(k, [&](int i) { ++L.count[i]; });
+  L.begin.assign(n + 1, 0);
+  for (int j = 0; j < n; ++j) L.begin[j + 1] = L.begin[j] + L.count[j];
+  L.rows.resize(static_cast<size_t>(L.begin[n]));
+  std::vector<int64_t> fill(L.begin.begin(), L.begin.end() - 1);
   std::fill(mark.begin(), mark.end(), -1);
-  for (int k = 0; k < n; ++k) for_each_in_row(k, [&](int i) { col_rows[fill[i]++] = k; });
+  for (int k = 0; k < n; ++k) for_each_in_row(k, [&](int i) { L.rows[fill[i]++] = k; });
+  return L;
+}
+
+// Fundamental supernodes, as their first columns followed by n: j + 1 joins j's supernode when
+// it is j's parent, j is its only child and struct(L_j) = {j + 1} ∪ struct(L_{j+1}).
+std::vector<int> FundamentalSupernodes(const std::vector<int>& parent,
+                                       const std::vector<int>& count) {
+  const int n = static_cast<int>(parent.size());
   std::vector<int> num_children(n, 0);
   for (int j = 0; j < n; ++j) {
     if (parent[j] >= 0) ++num_children[parent[j]];
   }
-
-  // Fundamental supernodes: j + 1 joins j's supernode when it is j's parent, j is its only
-  // child and struct(L_j) = {j + 1} ∪ struct(L_{j+1}).
   std::vector<int> fundamental;
   for (int j = 0; j < n; ++j) {
     const bool joins =
@@ -71,11 +82,17 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
     if (!joins) fundamental.push_back(j);
   }
   fundamental.push_back(n);
-  // Relaxed amalgamation (CHOLMOD's rule): merge a supernode into the next one when that one
-  // holds its parent and the explicit zeros this adds stay a small fraction; wider panels run
-  // the dense kernels closer to their peak. A window's units of 3 otherwise leave many
-  // width-3 supernodes.
-  first_col_.clear();
+  return fundamental;
+}
+
+// Relaxed amalgamation (CHOLMOD's rule): merge a supernode into the next one when that one
+// holds its parent and the explicit zeros this adds stay a small fraction; wider panels run
+// the dense kernels closer to their peak. A window's units of 3 otherwise leave many
+// width-3 supernodes. Writes the first columns of the merged supernodes, followed by n.
+void AmalgamateSupernodes(const std::vector<int>& fundamental, const std::vector<int>& parent,
+                          const std::vector<int>& count, std::vector<int>* first_col) {
+  const int n = static_cast<int>(parent.size());
+  first_col->clear();
   if (n > 0) {
     int cur_start = fundamental[0], cur_end = fundamental[1];
     for (size_t t = 1; t + 1 < fundamental.size(); ++t) {
@@ -97,15 +114,45 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
       if (merge) {
         cur_end = next_end;
       } else {
-        first_col_.push_back(cur_start);
+        first_col->push_back(cur_start);
         cur_start = next_start;
         cur_end = next_end;
       }
     }
-    first_col_.push_back(cur_start);
+    first_col->push_back(cur_start);
   }
-  first_col_.push_back(n);
-  const int ns = static_cast<int>(first_col_.size()) - 1;
+  first_col->push_back(n);
+}
+
+}  // namespace
+
+void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
+  CHECK_EQ(A.rows(), A.cols());
+  CHECK(A.isCompressed());
+  const int n = static_cast<int>(A.cols());
+  const int* outer = A.outerIndexPtr();
+  const int* inner = A.innerIndexPtr();
+
+  const std::vector<int> parent = EliminationTree(n, outer, inner);
+  const ColumnStructures structure = ComputeColumnStructures(n, outer, inner, parent);
+  AmalgamateSupernodes(FundamentalSupernodes(parent, structure.count), parent, structure.count,
+                       &first_col_);
+  LayOutPanels(structure.begin, structure.rows);
+  BuildScatterMap(A);
+  input_nonzeros_ = A.nonZeros();
+  n_ = n;
+  factorized_ = false;
+  const int ns = num_supernodes();
+  next_in_list_.assign(ns, -1);
+  list_head_.assign(ns, -1);
+  position_.assign(ns, 0);
+  relative_.assign(n, -1);
+}
+
+void SupernodalCholesky::LayOutPanels(const std::vector<int64_t>& col_begin,
+                                      const std::vector<int>& col_rows) {
+  const int n = static_cast<int>(col_begin.size()) - 1;
+  const int ns = num_supernodes();
   super_of_col_.assign(n, -1);
   row_begin_.assign(ns + 1, 0);
   panel_begin_.assign(ns + 1, 0);
@@ -128,9 +175,14 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
     const int64_t m = row_begin_[s + 1] - row_begin_[s];
     factor_nonzeros_ += w * m - w * (w - 1) / 2;
   }
+}
 
-  // Scatter map: the stored entry A(i, k), i ≤ k, is L-panel entry (row k, column i); k's
-  // position in the supernode's sorted rows by binary search.
+void SupernodalCholesky::BuildScatterMap(const Eigen::SparseMatrix<double>& A) {
+  const int n = static_cast<int>(A.cols());
+  const int* outer = A.outerIndexPtr();
+  const int* inner = A.innerIndexPtr();
+  // The stored entry A(i, k), i ≤ k, is L-panel entry (row k, column i); k's position in the
+  // supernode's sorted rows by binary search.
   scatter_.assign(static_cast<size_t>(A.nonZeros()), -1);
   for (int k = 0; k < n; ++k) {
     for (int p = outer[k]; p < outer[k + 1]; ++p) {
@@ -144,13 +196,6 @@ void SupernodalCholesky::Analyze(const Eigen::SparseMatrix<double>& A) {
       scatter_[p] = panel_begin_[sn] + static_cast<int64_t>(i - first_col_[sn]) * m + (it - first);
     }
   }
-  input_nonzeros_ = A.nonZeros();
-  n_ = n;
-  factorized_ = false;
-  next_in_list_.assign(ns, -1);
-  list_head_.assign(ns, -1);
-  position_.assign(ns, 0);
-  relative_.assign(n, -1);
 }
 
 bool SupernodalCholesky::Factorize(const Eigen::SparseMatrix<double>& A) {

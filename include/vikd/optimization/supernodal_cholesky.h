@@ -40,6 +40,12 @@ class SupernodalCholesky {
   int num_supernodes() const { return static_cast<int>(first_col_.size()) - 1; }
 
  private:
+  // Analyze, once first_col_ is set: rows_, row_begin_, panel_begin_, super_of_col_, values_
+  // and factor_nonzeros_ from the column structures of L (CSC, strictly below the diagonal).
+  void LayOutPanels(const std::vector<int64_t>& col_begin, const std::vector<int>& col_rows);
+  // Analyze, once the panels are laid out: scatter_, A's stored entries into the panels.
+  void BuildScatterMap(const Eigen::SparseMatrix<double>& A);
+
   int n_ = -1;
   int64_t input_nonzeros_ = 0;
   // Supernode s: columns [first_col_[s], first_col_[s+1]), rows rows_[row_begin_[s] ..
