@@ -27,6 +27,7 @@ DEFINE_bool(plots, true, "Write PNG plots (needs Debian's python3-matplotlib)");
 DEFINE_double(rpe_delta_m, 5.0, "RPE distance [m]");
 DEFINE_string(init, "", "Override initialization: stationary | groundtruth");
 DEFINE_string(python, VIKD_PYTHON, "Python interpreter with matplotlib for the plots");
+DEFINE_int32(jobs, 1, "Runs (sequence x preset) in parallel on this many threads");
 
 namespace {
 
@@ -66,6 +67,7 @@ int main(int argc, char** argv) {
   options.rpe_delta_m = FLAGS_rpe_delta_m;
   options.plots = FLAGS_plots;
   options.python = FLAGS_python;
+  options.jobs = FLAGS_jobs;
   std::string why;
   if (!options.IsValid(&why)) {
     std::cerr << "vikd_run: " << why << "\n";

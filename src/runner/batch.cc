@@ -1,12 +1,17 @@
 #include "vikd/runner/batch.h"
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <memory>
+#include <mutex>
 #include <ostream>
 #include <sstream>
+#include <thread>
 
 #include "vikd/core/error.h"
 #include "vikd/core/quantiles.h"
@@ -67,6 +72,7 @@ bool BatchOptions::IsValid(std::string* why) const {
   if (presets.empty()) return fail("--estimators is empty");
   if (out_dir.empty()) return fail("--out is required");
   if (!(rpe_delta_m > 0) || !std::isfinite(rpe_delta_m)) return fail("rpe_delta_m must be > 0");
+  if (jobs < 1) return fail("--jobs must be >= 1");
   if (!init.empty() && init != "stationary" && init != "groundtruth") {
     return fail("--init must be stationary or groundtruth, got '" + init + "'");
   }
@@ -178,7 +184,7 @@ std::string WriteRunFiles(const fs::path& out, const std::string& seq_name,
 // Runs one preset on one sequence into `out`. A run that throws InputError is a failed cell.
 std::string RunOne(const Sequence& seq, const std::string& seq_name, const std::string& preset,
                    const EstimatorConfig& config, const ev::Trajectory* gt, const fs::path& out,
-                   double rpe_delta_m, std::ostream& log, BatchCell* cell) {
+                   double rpe_delta_m, bool show_progress, std::ostream& log, BatchCell* cell) {
   fs::create_directories(out);
   log << "[" << seq_name << "] " << preset << ": running";
   if (config.use_displacement) log << " (model " << config.model_path << ")";
@@ -187,13 +193,14 @@ std::string RunOne(const Sequence& seq, const std::string& seq_name, const std::
   try {
     int last_decile = -1;
     result = RunEstimator(seq, config, [&](double f) {
+      if (!show_progress) return;
       const int decile = static_cast<int>(10 * f);
       if (decile == last_decile) return;
       last_decile = decile;
       log << "\r[" << seq_name << "] " << preset << ": " << std::setw(3) << 10 * decile << " %"
           << std::flush;
     });
-    log << "\n";
+    if (show_progress) log << "\n";
   } catch (const InputError& e) {
     log << "\nvikd_run: [" << seq_name << "] " << preset << ": " << e.what() << "\n";
     cell->error = e.what();
@@ -234,39 +241,120 @@ void RunPlots(const Sequence& seq, const std::string& seq_name, const fs::path& 
 }
 
 // Runs every preset on one sequence directory; false when the sequence cannot be read.
-bool RunSequence(const std::string& dir, const BatchOptions& options,
-                 const std::map<std::string, EstimatorConfig>& configs, std::ostream& log,
-                 BatchSummary* summary) {
+// One sequence read for a batch, with its output folder and ground truth.
+struct BatchSequence {
   Sequence seq;
+  std::string name;
+  fs::path out;
+  ev::Trajectory gt;
+  std::vector<std::string> aligned;  // per preset: the aligned trajectory, "" without
+};
+
+// Reads a sequence, creates its output folder and writes groundtruth.tum; false (logged) when
+// the sequence cannot be read.
+bool LoadSequence(const std::string& dir, const BatchOptions& options, std::ostream& log,
+                  BatchSequence* b) {
   try {
-    seq = ReadSequence(dir);
+    b->seq = ReadSequence(dir);
   } catch (const InputError& e) {
     log << "vikd_run: " << e.what() << "\n";
     return false;
   }
-  const std::string seq_name =
-      seq.info.name.empty() ? fs::path(dir).filename().string() : seq.info.name;
-  summary->sequences.push_back(seq_name);
-  const fs::path seq_out = fs::path(options.out_dir) / seq_name;
-  fs::create_directories(seq_out);
-  ev::Trajectory gt;
-  if (seq.HasGroundTruth()) {
-    gt = ev::TrajectoryFromGroundTruth(seq.groundtruth, seq.dir + "/groundtruth.csv");
-    ev::WriteTumTrajectory(gt, (seq_out / "groundtruth.tum").string());
+  b->name = b->seq.info.name.empty() ? fs::path(dir).filename().string() : b->seq.info.name;
+  b->out = fs::path(options.out_dir) / b->name;
+  fs::create_directories(b->out);
+  if (b->seq.HasGroundTruth()) {
+    b->gt = ev::TrajectoryFromGroundTruth(b->seq.groundtruth, b->seq.dir + "/groundtruth.csv");
+    ev::WriteTumTrajectory(b->gt, (b->out / "groundtruth.tum").string());
   }
-  std::vector<std::pair<std::string, std::string>> aligned;
-  for (const auto& preset : options.presets) {
-    BatchCell& cell = summary->cells[seq_name][preset];
-    const std::string path =
-        RunOne(seq, seq_name, preset, configs.at(preset), seq.HasGroundTruth() ? &gt : nullptr,
-               seq_out / preset, options.rpe_delta_m, log, &cell);
-    if (!cell.ok) summary->all_ok = false;
-    if (!path.empty()) aligned.emplace_back(preset, path);
-  }
-  if (options.plots && seq.HasGroundTruth() && !aligned.empty() && !options.python.empty()) {
-    RunPlots(seq, seq_name, seq_out, aligned, options, log);
-  }
+  b->aligned.assign(options.presets.size(), "");
   return true;
+}
+
+// Runs preset `k` of `options` on `b` (its cell must exist in `summary`).
+void RunTask(BatchSequence* b, size_t k, const BatchOptions& options,
+             const std::map<std::string, EstimatorConfig>& configs, bool show_progress,
+             std::ostream& log, BatchSummary* summary) {
+  const std::string& preset = options.presets[k];
+  BatchCell* cell = &summary->cells.at(b->name).at(preset);
+  b->aligned[k] = RunOne(b->seq, b->name, preset, configs.at(preset),
+                         b->seq.HasGroundTruth() ? &b->gt : nullptr, b->out / preset,
+                         options.rpe_delta_m, show_progress, log, cell);
+}
+
+// The plots of a sequence once all its presets ran.
+void FinishSequence(const BatchSequence& b, const BatchOptions& options, std::ostream& log,
+                    BatchSummary* summary) {
+  std::vector<std::pair<std::string, std::string>> aligned;
+  for (size_t k = 0; k < options.presets.size(); ++k) {
+    if (!summary->cells.at(b.name).at(options.presets[k]).ok) summary->all_ok = false;
+    if (!b.aligned[k].empty()) aligned.emplace_back(options.presets[k], b.aligned[k]);
+  }
+  if (options.plots && b.seq.HasGroundTruth() && !aligned.empty() && !options.python.empty()) {
+    RunPlots(b.seq, b.name, b.out, aligned, options, log);
+  }
+}
+
+// Serial: one sequence in memory at a time, with live progress.
+void RunSerially(const BatchOptions& options, const std::map<std::string, EstimatorConfig>& configs,
+                 std::ostream& log, BatchSummary* summary) {
+  for (const auto& dir : options.sequences) {
+    BatchSequence b;
+    if (!LoadSequence(dir, options, log, &b)) {
+      summary->all_ok = false;
+      continue;
+    }
+    summary->sequences.push_back(b.name);
+    for (const auto& preset : options.presets) summary->cells[b.name][preset];
+    for (size_t k = 0; k < options.presets.size(); ++k) {
+      RunTask(&b, k, options, configs, true, log, summary);
+    }
+    FinishSequence(b, options, log, summary);
+  }
+}
+
+// Parallel: all sequences read first, then sequences × presets on `jobs` threads, each run
+// single-threaded and independent (the same outputs as a serial run); each run's log lines are
+// printed together when it ends.
+void RunInParallel(const BatchOptions& options,
+                   const std::map<std::string, EstimatorConfig>& configs, std::ostream& log,
+                   BatchSummary* summary) {
+  std::vector<std::unique_ptr<BatchSequence>> seqs;
+  for (const auto& dir : options.sequences) {
+    auto b = std::make_unique<BatchSequence>();
+    if (!LoadSequence(dir, options, log, b.get())) {
+      summary->all_ok = false;
+      continue;
+    }
+    summary->sequences.push_back(b->name);
+    for (const auto& preset : options.presets) summary->cells[b->name][preset];
+    seqs.push_back(std::move(b));
+  }
+  const size_t n_tasks = seqs.size() * options.presets.size();
+  std::atomic<size_t> next{0};
+  std::mutex log_mutex;
+  std::exception_ptr failure;
+  auto worker = [&]() {
+    for (size_t t = next++; t < n_tasks; t = next++) {
+      std::ostringstream buffer;
+      try {
+        RunTask(seqs[t / options.presets.size()].get(), t % options.presets.size(), options,
+                configs, false, buffer, summary);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(log_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+      std::lock_guard<std::mutex> lock(log_mutex);
+      log << buffer.str() << std::flush;
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < std::min<int>(options.jobs, static_cast<int>(n_tasks)); ++j) {
+    threads.emplace_back(worker);
+  }
+  for (std::thread& t : threads) t.join();
+  if (failure) std::rethrow_exception(failure);
+  for (const auto& b : seqs) FinishSequence(*b, options, log, summary);
 }
 
 // summary.md: sequences × presets (APE, RPE, real-time factor), like the paper's tables.
@@ -323,8 +411,10 @@ BatchSummary RunBatch(const BatchOptions& options, std::ostream& log) {
   fs::create_directories(options.out_dir);
   BatchSummary summary;
   summary.presets = options.presets;
-  for (const auto& dir : options.sequences) {
-    if (!RunSequence(dir, options, configs, log, &summary)) summary.all_ok = false;
+  if (options.jobs > 1) {
+    RunInParallel(options, configs, log, &summary);
+  } else {
+    RunSerially(options, configs, log, &summary);
   }
   summary.markdown = SummaryMarkdown(summary, options.rpe_delta_m);
   WriteFile(fs::path(options.out_dir) / "summary.md", summary.markdown);

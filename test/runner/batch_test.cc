@@ -103,6 +103,40 @@ TEST(RunBatch, FilterAndSmootherPresetsRunSideBySide) {
   EXPECT_THAT(s.markdown, HasSubstr("EKF-IK APE"));
 }
 
+std::string ReadText(const fs::path& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+TEST(RunBatch, ParallelRunsGiveTheSerialOutputs) {
+  const fs::path out = testing::TempDir("runner_batch_jobs");
+  BatchOptions o;
+  o.sequences = {testing::SourcePath("data/sequences/slippery_30s"), (out / "missing").string()};
+  o.presets = {"FG-IK", "EKF-IK", "FG-IKD"};
+  o.plots = false;
+  std::ostringstream log1, log3;
+  o.out_dir = (out / "serial").string();
+  const BatchSummary serial = RunBatch(o, log1);
+  o.out_dir = (out / "parallel").string();
+  o.jobs = 3;
+  const BatchSummary parallel = RunBatch(o, log3);
+  EXPECT_FALSE(parallel.all_ok);  // the missing sequence, as in the serial run
+  ASSERT_EQ(parallel.sequences, serial.sequences);
+  for (const auto& preset : o.presets) {
+    const fs::path a = out / "serial" / serial.sequences[0] / preset;
+    const fs::path b = out / "parallel" / serial.sequences[0] / preset;
+    for (const char* f : {"trajectory.tum", "trajectory_imu_rate.tum", "states.csv", "rpe.csv"}) {
+      const std::string text = ReadText(a / f);
+      EXPECT_FALSE(text.empty()) << preset << " " << f;
+      EXPECT_EQ(text, ReadText(b / f)) << preset << " " << f;
+    }
+    EXPECT_TRUE(parallel.cells.at(serial.sequences[0]).at(preset).ok);
+  }
+  EXPECT_THAT(log3.str(), HasSubstr("EKF-IK: APE rmse"));
+}
+
 TEST(RunBatch, ConfigurationErrorsThrowBeforeAnyRun) {
   const fs::path out = testing::TempDir("runner_batch_errors");
   BatchOptions o;

@@ -23,6 +23,9 @@ struct BatchOptions {
   double rpe_delta_m = 5.0;
   bool plots = true;
   std::string python;  // interpreter with matplotlib; empty: no plots
+  /// Runs (sequence × preset) in parallel on this many threads; each run is single-threaded and
+  /// gives the same outputs as in a serial run. With jobs > 1 all sequences are read first.
+  int jobs = 1;
   bool IsValid(std::string* why) const;
 };
 
