@@ -5,7 +5,6 @@
 #include <Eigen/Cholesky>
 #include <chrono>
 #include <cmath>
-#include <map>
 
 #include "vikd/core/chi_square.h"
 #include "vikd/estimation/stationary_init.h"
@@ -16,15 +15,6 @@ namespace {
 bool Fail(std::string* why, const std::string& what) {
   if (why) *why = what;
   return false;
-}
-
-// The gate's χ² threshold for `dof` degrees of freedom (computed once per dof).
-double GateThreshold(double probability, int dof) {
-  static thread_local std::map<std::pair<double, int>, double> cache;
-  const auto key = std::make_pair(probability, dof);
-  auto it = cache.find(key);
-  if (it == cache.end()) it = cache.emplace(key, ChiSquareQuantile(probability, dof)).first;
-  return it->second;
 }
 
 }  // namespace
@@ -163,7 +153,12 @@ bool ErrorStateEkf::Update(const Eigen::VectorXd& r, const Eigen::MatrixXd& H,
     return false;
   }
   const double chi2 = r.dot(llt.solve(r));
-  if (!(chi2 <= GateThreshold(options_.gate_probability, static_cast<int>(r.size())))) {
+  const int dof = static_cast<int>(r.size());
+  auto gate = gate_thresholds_.find(dof);
+  if (gate == gate_thresholds_.end()) {
+    gate = gate_thresholds_.emplace(dof, ChiSquareQuantile(options_.gate_probability, dof)).first;
+  }
+  if (!(chi2 <= gate->second)) {
     return false;
   }
   const Eigen::MatrixXd K = llt.solve(PHt.transpose()).transpose();

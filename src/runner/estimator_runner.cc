@@ -17,15 +17,6 @@
 namespace vikd {
 namespace {
 
-ImuNoiseParams ImuParamsFrom(const ImuCalibration& c) {
-  ImuNoiseParams p;
-  p.gyroscope_noise_density = c.gyroscope_noise_density;
-  p.gyroscope_random_walk = c.gyroscope_random_walk;
-  p.accelerometer_noise_density = c.accelerometer_noise_density;
-  p.accelerometer_random_walk = c.accelerometer_random_walk;
-  return p;
-}
-
 PoseSample ToGroundTruthFrame(const NavState& s, const Eigen::Isometry3d& T_I_G) {
   Eigen::Isometry3d T_W_I = Eigen::Isometry3d::Identity();
   T_W_I.linear() = s.q_W_I.normalized().toRotationMatrix();
@@ -312,9 +303,12 @@ EkfOptions FilterOptionsOf(const EstimatorConfig& config) {
 }
 
 ImuNoiseParams ImuParamsOf(const ImuCalibration& calibration, const EstimatorConfig& config) {
-  ImuNoiseParams p = ImuParamsFrom(calibration);
-  p.gyroscope_noise_density *= config.imu_gyro_noise_scale;
-  p.accelerometer_noise_density *= config.imu_accel_noise_scale;
+  ImuNoiseParams p;
+  p.gyroscope_noise_density = calibration.gyroscope_noise_density * config.imu_gyro_noise_scale;
+  p.gyroscope_random_walk = calibration.gyroscope_random_walk;
+  p.accelerometer_noise_density =
+      calibration.accelerometer_noise_density * config.imu_accel_noise_scale;
+  p.accelerometer_random_walk = calibration.accelerometer_random_walk;
   return p;
 }
 
