@@ -81,6 +81,11 @@ int Run() {
           : FormatOf(FLAGS_reference, FLAGS_format, "format");
   const ev::Trajectory reference = ev::ReadTrajectory(FLAGS_reference, reference_format);
   const ev::Trajectory estimate = ev::ReadTrajectory(FLAGS_estimate, estimate_format);
+  // Repeated timestamps are dropped like evo tolerates them; say how many (also in the JSON).
+  for (const ev::Trajectory* t : {&reference, &estimate}) {
+    const std::string warning = ev::DroppedRowsWarning(*t);
+    if (!warning.empty()) std::cerr << "vikd_evaluate: warning: " << warning << "\n";
+  }
 
   const ev::EvaluationResult result = ev::Evaluate(reference, estimate, options);
   std::cout << ev::FormatReport(result,
@@ -92,10 +97,11 @@ int Run() {
               << " poses of the shorter trajectory were associated\n";
   }
   if (result.rpe.n == 0) {
-    UsageError("no RPE pairs: the " + ev::ToString(options.rpe_pairs_from) + " path (" +
-               ev::FormatDouble(result.reference_path_length_m) +
-               " m along the reference) is shorter than --rpe_delta_m=" +
-               ev::FormatDouble(options.rpe_delta_m) + "; lower --rpe_delta_m");
+    UsageError(
+        "no RPE pairs: the " + ev::ToString(options.rpe_pairs_from) + " path (" +
+        ev::FormatDouble(result.reference_path_length_m) +
+        " m along the reference) reaches --rpe_delta_m=" + ev::FormatDouble(options.rpe_delta_m) +
+        " fewer than twice (a pair joins two such marks, as in evo); lower --rpe_delta_m");
   }
 
   if (!FLAGS_json_out.empty()) {

@@ -78,6 +78,8 @@ EvaluationResult Evaluate(const Trajectory& reference, const Trajectory& estimat
   result.options = options;
   result.num_reference_poses = reference.size();
   result.num_estimate_poses = estimate.size();
+  result.reference_dropped = reference.dropped;
+  result.estimate_dropped = estimate.dropped;
   result.association = AssociateTrajectories(reference, estimate, options.association);
   const Association& association = result.association;
   if (association.size() < options.min_associated_poses) {
@@ -175,6 +177,11 @@ Json ToJson(const EvaluationResult& r) {
                       {"max_diff_s", JsonNumber(r.options.association.max_diff_s)},
                       {"by_index", r.association.by_index}};
   j["reference_path_length_m"] = JsonNumber(r.reference_path_length_m);
+  const auto dropped = [](const DroppedRows& d) {
+    return Json{{"exact", d.exact}, {"conflicting", d.conflicting}};
+  };
+  j["dropped_duplicate_rows"] = {{"reference", dropped(r.reference_dropped)},
+                                 {"estimate", dropped(r.estimate_dropped)}};
   return j;
 }
 
@@ -218,7 +225,8 @@ std::string FormatReport(const EvaluationResult& r, const std::string& reference
       << (r.options.align_rpe ? ", aligned estimate\n" : ", unaligned estimate\n");
   } else {
     s << "RPE       no pairs: the " << ToString(r.options.rpe_pairs_from)
-      << " path is shorter than delta = " << FormatDouble(r.options.rpe_delta_m) << " m\n";
+      << " path reaches delta = " << FormatDouble(r.options.rpe_delta_m)
+      << " m fewer than twice (evo's consecutive pairs join such marks)\n";
   }
   return s.str();
 }

@@ -57,17 +57,20 @@ std::vector<std::pair<size_t, size_t>> SelectPairsByPath(
   if (!std::isfinite(delta_m) || !(delta_m > 0.0)) {
     throw std::invalid_argument("SelectPairsByPath: delta_m must be finite and > 0");
   }
-  std::vector<std::pair<size_t, size_t>> pairs;
-  size_t start = 0;
-  double path = 0.0;  // accumulated since `start`, step by step as evo does
+  // evo marks every pose at which the path accumulated since the previous mark reaches Δ. The
+  // walk starts at pose 0, but pose 0 is not itself a mark (with Δ > 0 its path is 0 < Δ), so
+  // the first pair starts at the first mark, not at pose 0; pairs join consecutive marks.
+  std::vector<size_t> marks;
+  double path = 0.0;  // accumulated step by step in evo's order, so ties compare alike
   for (size_t k = 1; k < positions.size(); ++k) {
     path += (positions[k] - positions[k - 1]).norm();
     if (path >= delta_m) {
-      pairs.emplace_back(start, k);
-      start = k;
+      marks.push_back(k);
       path = 0.0;
     }
   }
+  std::vector<std::pair<size_t, size_t>> pairs;
+  for (size_t m = 1; m < marks.size(); ++m) pairs.emplace_back(marks[m - 1], marks[m]);
   return pairs;
 }
 

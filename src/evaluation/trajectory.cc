@@ -112,21 +112,35 @@ Eigen::Quaterniond CheckedQuaternion(double w, double x, double y, double z,
   return q;
 }
 
-// Appends a pose and enforces strictly increasing timestamps.
+// Appends a pose read from a file. A row whose timestamp repeats the previous one is dropped
+// and counted, as evo reads such files without complaint: its nearest-time association picks
+// the earlier of equal stamps (numpy's argmin), so keeping the earlier row gives evo's pairs.
+// Decreasing timestamps stay an error: evo does not sort either, and association needs order.
 void AppendTimed(Trajectory* trajectory, const StampedPose& pose, std::vector<int>* lines, int line,
                  const std::string& field) {
   if (!trajectory->poses.empty()) {
     const StampedPose& prev = trajectory->poses.back();
     if (pose.t_ns == prev.t_ns) {
-      Fail(trajectory->name, line, field,
-           "duplicate timestamp " + FormatSeconds(pose.t_ns) + " s (also at line " +
-               std::to_string(lines->back()) + "); timestamps must be strictly increasing");
+      DroppedRows& dropped = trajectory->dropped;
+      if (pose.p == prev.p && pose.q.coeffs() == prev.q.coeffs()) {
+        if (dropped.exact++ == 0) {
+          dropped.first_exact_line = line;
+          dropped.first_exact_kept_line = lines->back();
+        }
+      } else {
+        if (dropped.conflicting++ == 0) {
+          dropped.first_conflicting_line = line;
+          dropped.first_conflicting_kept_line = lines->back();
+        }
+        dropped.max_conflict_m = std::max(dropped.max_conflict_m, (pose.p - prev.p).norm());
+      }
+      return;
     }
     if (pose.t_ns < prev.t_ns) {
       Fail(trajectory->name, line, field,
            "timestamp " + FormatSeconds(pose.t_ns) + " s goes backwards (previous " +
                FormatSeconds(prev.t_ns) + " s at line " + std::to_string(lines->back()) +
-               "); timestamps must be strictly increasing");
+               "); timestamps must be increasing (sort the file by time)");
     }
   }
   trajectory->poses.push_back(pose);
@@ -236,6 +250,27 @@ void ValidateTrajectory(const Trajectory& trajectory) {
                " s); timestamps must be strictly increasing");
     }
   }
+}
+
+std::string DroppedRowsWarning(const Trajectory& trajectory) {
+  const DroppedRows& d = trajectory.dropped;
+  std::string text;
+  if (d.exact > 0) {
+    text += trajectory.name + ": dropped " + std::to_string(d.exact) +
+            " exact duplicate row(s) (same timestamp and pose as the row before; first at line " +
+            std::to_string(d.first_exact_line) + ", same as line " +
+            std::to_string(d.first_exact_kept_line) + ")";
+  }
+  if (d.conflicting > 0) {
+    if (!text.empty()) text += "\n";
+    text += trajectory.name + ": dropped " + std::to_string(d.conflicting) +
+            " row(s) repeating the previous timestamp with a different pose, keeping the earlier "
+            "row as evo's association does (first at line " +
+            std::to_string(d.first_conflicting_line) + ", kept line " +
+            std::to_string(d.first_conflicting_kept_line) + "; largest position difference " +
+            FormatDouble(d.max_conflict_m) + " m)";
+  }
+  return text;
 }
 
 std::string ToString(TrajectoryFormat format) {

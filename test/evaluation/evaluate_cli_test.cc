@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "evaluation_test_util.h"
 #include "test_paths.h"
@@ -83,6 +85,34 @@ TEST_F(EvaluateCliTest, BadInputExitsNonZeroWithFileLineAndField) {
   EXPECT_THAT(Err(), HasSubstr("bad.tum:3: field 'tx': expected a finite number, got 'nan'"));
   EXPECT_EQ(Run("--reference=" + Path("missing.csv") + " --estimate=" + Path("est.tum")), 1);
   EXPECT_THAT(Err(), HasSubstr("missing.csv: cannot open"));
+}
+
+TEST_F(EvaluateCliTest, RepeatedTimestampsAreDroppedWithAWarningAndAJsonCount) {
+  // A reference with one exact duplicate row (as TUM's fr2_desk_groundtruth.txt has) and one
+  // row repeating a timestamp with another pose: evo reads both; so does vikd_evaluate.
+  std::vector<std::string> lines;  // lines[k] is line k + 1; line 1 is the header
+  std::istringstream in(ReadTextFile(Path("est.tum")));
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  lines.insert(lines.begin() + 4, lines[3]);  // line 5 repeats line 4
+  const std::string t9 = lines[8].substr(0, lines[8].find(' '));
+  lines.insert(lines.begin() + 9, t9 + " 100 100 100 0 0 0 1");  // line 10: line 9's time
+  std::string text;
+  for (const std::string& line : lines) text += line + "\n";
+  WriteTextFile(Path("dup.tum"), text);
+  ASSERT_EQ(Run("--reference=" + Path("dup.tum") + " --estimate=" + Path("est.tum") +
+                " --rpe_delta_m=2 --json_out=" + Path("m.json")),
+            0)
+      << Err();
+  EXPECT_THAT(Err(), HasSubstr("warning: " + Path("dup.tum") +
+                               ": dropped 1 exact duplicate row(s) (same timestamp and pose as "
+                               "the row before; first at line 5, same as line 4)"));
+  EXPECT_THAT(Err(), HasSubstr("dropped 1 row(s) repeating the previous timestamp"));
+  const Json json = Json::parse(ReadTextFile(Path("m.json")));
+  EXPECT_EQ(json["dropped_duplicate_rows"]["reference"]["exact"], 1);
+  EXPECT_EQ(json["dropped_duplicate_rows"]["reference"]["conflicting"], 1);
+  EXPECT_EQ(json["dropped_duplicate_rows"]["estimate"]["exact"], 0);
+  EXPECT_EQ(json["association"]["reference_poses"], 600);
+  EXPECT_LT(json["ape"]["max"].get<double>(), 1e-9);  // the kept rows are the right ones
 }
 
 TEST_F(EvaluateCliTest, BadFlagsExitNonZero) {

@@ -81,13 +81,13 @@ TEST(EvaluateTest, HandComputedApeOnFourPoses) {
   EXPECT_NEAR(r.ape.min, 1.0, 1e-12);
   EXPECT_NEAR(r.ape.max, 4.0, 1e-12);
   EXPECT_EQ(r.ape.n, 4u);
-  // RPE, Δ = 1 m along the reference: pairs (0,1), (1,2), (2,3).
-  // (0,1): P moves (1,−1,−1) vs 1 m: e = √2. (1,2): (2.2,1.6,1) vs (1,0,0): e = √(1.44+2.56+1).
+  // RPE, Δ = 1 m along the reference: marks at poses 1, 2, 3 (evo's rule), pairs (1,2), (2,3).
+  // (1,2): P moves (2.2,1.6,1) vs (1,0,0): e = √(1.44+2.56+1).
   // (2,3): (−0.2,−1.6,4) vs (1,0,0): e = √(1.44+2.56+16).
-  ASSERT_EQ(r.rpe.n, 3u);
-  EXPECT_NEAR(r.rpe_pairs[0].error_m, std::sqrt(2.0), 1e-12);
-  EXPECT_NEAR(r.rpe_pairs[1].error_m, std::sqrt(5.0), 1e-12);
-  EXPECT_NEAR(r.rpe_pairs[2].error_m, std::sqrt(20.0), 1e-12);
+  ASSERT_EQ(r.rpe.n, 2u);
+  EXPECT_EQ(r.rpe_pairs[0].i, 1u);
+  EXPECT_NEAR(r.rpe_pairs[0].error_m, std::sqrt(5.0), 1e-12);
+  EXPECT_NEAR(r.rpe_pairs[1].error_m, std::sqrt(20.0), 1e-12);
   EXPECT_NEAR(r.rpe.max, std::sqrt(20.0), 1e-12);
   EXPECT_NEAR(r.reference_path_length_m, 3.0, 1e-15);
 }
@@ -193,32 +193,34 @@ TEST(EvaluateTest, RpePairsFromReferenceAndEstimateDifferWhenTheEstimateIsScaled
   options.alignment = AlignmentMethod::kNone;
   options.rpe_delta_m = 2.0;
   const EvaluationResult from_ref = Evaluate(ref, est, options);
-  // Along the reference the path reaches 2 m every 2 poses (steps √1.01): (0,2),(2,4),(4,6),(6,8).
-  ASSERT_EQ(from_ref.rpe.n, 4u);
-  for (size_t k = 0; k < 4; ++k) {
-    EXPECT_EQ(from_ref.rpe_pairs[k].i, 2 * k);
-    EXPECT_EQ(from_ref.rpe_pairs[k].j, 2 * k + 2);
+  // Along the reference the path reaches 2 m every 2 poses (steps √1.01): marks 2, 4, 6, 8,
+  // pairs (2,4), (4,6), (6,8) (evo: the first pair starts at the first mark, not at pose 0).
+  ASSERT_EQ(from_ref.rpe.n, 3u);
+  for (size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(from_ref.rpe_pairs[k].i, 2 * k + 2);
+    EXPECT_EQ(from_ref.rpe_pairs[k].j, 2 * k + 4);
     EXPECT_NEAR(from_ref.rpe_pairs[k].error_m, 2.0, 1e-12);  // estimate 4 m vs reference 2 m
-    EXPECT_EQ(from_ref.rpe_pairs[k].t_j_ns, static_cast<Timestamp>(2 * k + 2) * kS);
+    EXPECT_EQ(from_ref.rpe_pairs[k].t_j_ns, static_cast<Timestamp>(2 * k + 4) * kS);
   }
   options.rpe_pairs_from = RpePairsFrom::kEstimate;
   const EvaluationResult from_est = Evaluate(ref, est, options);
-  // Along the estimate every step is ≥ 2 m: (0,1), (1,2), ..., (7,8).
-  ASSERT_EQ(from_est.rpe.n, 8u);
-  for (size_t k = 0; k < 8; ++k) {
-    EXPECT_EQ(from_est.rpe_pairs[k].i, k);
-    EXPECT_EQ(from_est.rpe_pairs[k].j, k + 1);
+  // Along the estimate every step is ≥ 2 m: marks 1..8, pairs (1,2), (2,3), ..., (7,8).
+  ASSERT_EQ(from_est.rpe.n, 7u);
+  for (size_t k = 0; k < 7; ++k) {
+    EXPECT_EQ(from_est.rpe_pairs[k].i, k + 1);
+    EXPECT_EQ(from_est.rpe_pairs[k].j, k + 2);
     EXPECT_NEAR(from_est.rpe_pairs[k].error_m, std::sqrt(1.0 + 0.01), 1e-12);
     EXPECT_GE(from_est.rpe_pairs[k].pair_path_m, 2.0);
     // The plot distance is along the reference whichever trajectory selected the pairs.
-    EXPECT_NEAR(from_est.rpe_pairs[k].distance_m, std::sqrt(1.01) * static_cast<double>(k + 1),
+    EXPECT_NEAR(from_est.rpe_pairs[k].distance_m, std::sqrt(1.01) * static_cast<double>(k + 2),
                 1e-12);
   }
   // With sim3 the aligned estimate has the reference's scale, so its pairs are the reference's.
   options.alignment = AlignmentMethod::kSim3;
   const EvaluationResult from_aligned = Evaluate(ref, est, options);
-  ASSERT_EQ(from_aligned.rpe.n, 4u);
-  EXPECT_EQ(from_aligned.rpe_pairs[3].j, 8u);
+  ASSERT_EQ(from_aligned.rpe.n, 3u);
+  EXPECT_EQ(from_aligned.rpe_pairs[0].i, 2u);
+  EXPECT_EQ(from_aligned.rpe_pairs[2].j, 8u);
   EXPECT_LT(from_aligned.rpe.max, 1e-12);
 }
 
@@ -235,12 +237,14 @@ TEST(EvaluateTest, RpeIsComputedOnTheAssociatedPoses) {
   options.rpe_delta_m = 2.0;
   const EvaluationResult r = Evaluate(ref, est, options);
   ASSERT_EQ(r.association.size(), 101u);
-  // Pairs index the 101 associated poses and end at 2, 4, 6, 8 and 10 s (path ≥ 2 m at
-  // every 20th associated pose: the curve is slightly longer than its chord).
-  ASSERT_EQ(r.rpe.n, 5u);
-  for (size_t k = 0; k < 5; ++k) {
-    EXPECT_EQ(r.rpe_pairs[k].j, 20 * (k + 1));
-    EXPECT_EQ(r.rpe_pairs[k].t_j_ns, static_cast<Timestamp>(2 * (k + 1)) * kS);
+  // Pairs index the 101 associated poses: the path reaches 2 m at every 20th associated pose
+  // (the curve is slightly longer than its chord), so the marks are at 2, 4, 6, 8 and 10 s and
+  // the pairs (20,40), (40,60), (60,80), (80,100).
+  ASSERT_EQ(r.rpe.n, 4u);
+  for (size_t k = 0; k < 4; ++k) {
+    EXPECT_EQ(r.rpe_pairs[k].i, 20 * (k + 1));
+    EXPECT_EQ(r.rpe_pairs[k].j, 20 * (k + 2));
+    EXPECT_EQ(r.rpe_pairs[k].t_j_ns, static_cast<Timestamp>(2 * (k + 2)) * kS);
     EXPECT_LT(r.rpe_pairs[k].error_m, 1e-12);
   }
 }
@@ -344,7 +348,7 @@ TEST(JsonTest, OutputIsValidJsonWithTheDocumentedFields) {
   }
   EXPECT_NEAR(json["ape"]["rmse"].get<double>(), std::sqrt(5.5), 1e-12);
   EXPECT_EQ(json["ape"]["n"], 4);
-  EXPECT_EQ(json["rpe"]["n"], 3);
+  EXPECT_EQ(json["rpe"]["n"], 2);
   EXPECT_EQ(json["rpe_delta_m"], 1.0);
   EXPECT_EQ(json["rpe_pairs_from"], "reference");
   EXPECT_EQ(json["alignment"]["method"], "none");
@@ -353,6 +357,8 @@ TEST(JsonTest, OutputIsValidJsonWithTheDocumentedFields) {
   EXPECT_EQ(json["association"]["pairs"], 4);
   EXPECT_TRUE(json["association"]["by_index"].is_boolean());
   EXPECT_NEAR(json["reference_path_length_m"].get<double>(), 3.0, 1e-12);
+  EXPECT_EQ(json["dropped_duplicate_rows"]["reference"]["exact"], 0);
+  EXPECT_EQ(json["dropped_duplicate_rows"]["estimate"]["conflicting"], 0);
   // Numbers survive the text round trip exactly; empty statistics are null, not NaN.
   EXPECT_EQ(json["ape"]["max"].get<double>(), r.ape.max);
   EXPECT_TRUE(Json::parse(ToJson(ErrorStatistics()).dump())["mean"].is_null());

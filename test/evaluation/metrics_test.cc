@@ -68,38 +68,51 @@ TEST(AbsoluteErrorsTest, AreTranslationDistances) {
   EXPECT_THROW(AbsoluteTranslationErrors(ref, {}), std::invalid_argument);
 }
 
-TEST(SelectPairsByPathTest, EvenStepsStartAtTheFirstPose) {
-  // evo's test_consecutive_pairs_include_initial_segment: 0..4, Δ = 2 → (0,2), (2,4).
-  EXPECT_THAT(SelectPairsByPath(AlongX({0, 1, 2, 3, 4}), 2.0),
-              ElementsAre(Pair(0u, 2u), Pair(2u, 4u)));
-  EXPECT_THAT(SelectPairsByPath(AlongX({0, 1, 2, 3, 4, 5, 6}), 2.0),
-              ElementsAre(Pair(0u, 2u), Pair(2u, 4u), Pair(4u, 6u)));
-  // The tail shorter than Δ is dropped.
-  EXPECT_THAT(SelectPairsByPath(AlongX({0, 1, 2, 3, 4, 5}), 2.0),
-              ElementsAre(Pair(0u, 2u), Pair(2u, 4u)));
+// evo's rule (evo/core/filters.py, filter_pairs_by_path, all_pairs = False): walking from
+// pose 0, every pose at which the path since the previous mark reaches Δ is a mark; pairs join
+// consecutive marks. Pose 0 is never a mark (Δ > 0), so no pair starts at pose 0.
+
+TEST(SelectPairsByPathTest, MatchesEvoOnHandComputedUnevenSteps) {
+  // Ten poses along x, steps 0.5, 0.75, 0.25, 1, 0.125, 0.375, 0.875, 0.125, 1 (exact in
+  // binary), Δ = 1. Path since the last mark: 0.5, 1.25 at pose 2 → mark 2; 0.25, 1.25 at
+  // pose 4 → mark 4; 0.125, 0.5, 1.375 at pose 7 → mark 7; 0.125, 1.125 at pose 9 → mark 9.
+  // Pairs (2,4), (4,7), (7,9). (Starting a pair at pose 0 would add (0,2): one pair too many,
+  // the defect seen on evo's KITTI_00 data, 354 pairs instead of 353.)
+  const std::vector<Eigen::Vector3d> x =
+      AlongX({0.0, 0.5, 1.25, 1.5, 2.5, 2.625, 3.0, 3.875, 4.0, 5.0});
+  EXPECT_THAT(SelectPairsByPath(x, 1.0), ElementsAre(Pair(2u, 4u), Pair(4u, 7u), Pair(7u, 9u)));
 }
 
-TEST(SelectPairsByPathTest, HandComputedUnevenSteps) {
-  // Steps 0.5, 1.2, 0.3, 0.2, 2.3, 0.1, 0.4 with Δ = 1.5: the path since the start reaches
-  // 1.7 at pose 2 → (0,2); then 0.3, 0.5, 2.8 at pose 5 → (2,5); then 0.1, 0.5 < Δ.
-  const std::vector<Eigen::Vector3d> x = AlongX({0.0, 0.5, 1.7, 2.0, 2.2, 4.5, 4.6, 5.0});
-  EXPECT_THAT(SelectPairsByPath(x, 1.5), ElementsAre(Pair(0u, 2u), Pair(2u, 5u)));
+TEST(SelectPairsByPathTest, EvenStepsStartAtTheFirstMarkNotAtPoseZero) {
+  // 0..4, Δ = 2: marks 2, 4 → one pair (2,4).
+  EXPECT_THAT(SelectPairsByPath(AlongX({0, 1, 2, 3, 4}), 2.0), ElementsAre(Pair(2u, 4u)));
+  // 0..6: marks 2, 4, 6.
+  EXPECT_THAT(SelectPairsByPath(AlongX({0, 1, 2, 3, 4, 5, 6}), 2.0),
+              ElementsAre(Pair(2u, 4u), Pair(4u, 6u)));
+  // 0..5: the tail after the last mark (5 − 4 = 1 < Δ) is dropped.
+  EXPECT_THAT(SelectPairsByPath(AlongX({0, 1, 2, 3, 4, 5}), 2.0), ElementsAre(Pair(2u, 4u)));
 }
 
 TEST(SelectPairsByPathTest, UsesTravelledPathNotStraightLineDistance) {
-  // A U-turn: 3 m of path but only 1 m between the ends.
+  // Around a square: 1 m steps, Δ = 2 m. Marks at poses 2 and 4: 2 m of path, √2 m apart.
   const std::vector<Eigen::Vector3d> u = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0),
-                                          Eigen::Vector3d(1, 1, 0), Eigen::Vector3d(0, 1, 0)};
-  EXPECT_THAT(SelectPairsByPath(u, 3.0), ElementsAre(Pair(0u, 3u)));
-  // Standing still adds no path: 0, 0, 0, 1, 1, 2.
-  EXPECT_THAT(SelectPairsByPath(AlongX({0, 0, 0, 1, 1, 2}), 1.0),
-              ElementsAre(Pair(0u, 3u), Pair(3u, 5u)));
+                                          Eigen::Vector3d(1, 1, 0), Eigen::Vector3d(0, 1, 0),
+                                          Eigen::Vector3d(0, 0, 0)};
+  EXPECT_THAT(SelectPairsByPath(u, 2.0), ElementsAre(Pair(2u, 4u)));
+  // Standing still adds no path: 0, 0, 0, 1, 1, 2, 2, 3 with Δ = 1 → marks 3, 5, 7.
+  EXPECT_THAT(SelectPairsByPath(AlongX({0, 0, 0, 1, 1, 2, 2, 3}), 1.0),
+              ElementsAre(Pair(3u, 5u), Pair(5u, 7u)));
 }
 
 TEST(SelectPairsByPathTest, ReachingDeltaExactlyCounts) {
-  // Steps of 0.25 m are exact in binary: the path reaches Δ = 0.5 exactly (≥).
-  EXPECT_THAT(SelectPairsByPath(AlongX({0, 0.25, 0.5, 0.75, 1.0}), 0.5),
-              ElementsAre(Pair(0u, 2u), Pair(2u, 4u)));
+  // Steps of 0.25 m are exact in binary: the path reaches Δ = 0.5 exactly (≥) at 2, 4, 6.
+  EXPECT_THAT(SelectPairsByPath(AlongX({0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5}), 0.5),
+              ElementsAre(Pair(2u, 4u), Pair(4u, 6u)));
+}
+
+TEST(SelectPairsByPathTest, OneMarkGivesNoPair) {
+  // The path reaches Δ once (at pose 2) but not a second time: no pair, as in evo.
+  EXPECT_TRUE(SelectPairsByPath(AlongX({0, 1, 2, 3}), 2.0).empty());
 }
 
 TEST(SelectPairsByPathTest, ShortPathsGiveNoPairsAndDeltaMustBePositive) {

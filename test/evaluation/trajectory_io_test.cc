@@ -140,7 +140,6 @@ TEST_F(TrajectoryIoTest, TumBadInputNamesFileLineAndField) {
   };
   const std::string ok = "1.0 0 0 0 0 0 0 1\n";
   const std::vector<Case> cases = {
-      {ok + "1.0 0 0 0 0 0 0 1\n", ":2: field 't': duplicate timestamp 1.000000000 s"},
       {"2.0 0 0 0 0 0 0 1\n" + ok, ":2: field 't': timestamp 1.000000000 s goes backwards"},
       {"1.0 0 0 0 0 0 1\n", ":1: expected 8 whitespace-separated fields"},
       {"1 0 0 0 1 0 0 0 1 0 0 0\n", "(a KITTI file? use --format=kitti)"},
@@ -161,6 +160,66 @@ TEST_F(TrajectoryIoTest, TumBadInputNamesFileLineAndField) {
   }
   EXPECT_THAT([&] { ReadTumTrajectory(Path("missing.tum")); },
               ThrowsMessage<InputError>(HasSubstr("missing.tum: cannot open")));
+}
+
+// Foreign trajectory files are read as evo reads them: evo checks neither order nor repeats
+// (evo/tools/file_interface.py); its nearest-time association takes the earlier of equal stamps.
+TEST_F(TrajectoryIoTest, AnExactDuplicateRowIsDroppedAndCounted) {
+  // Line 3 repeats line 2 exactly (the case of TUM's fr2_desk_groundtruth.txt).
+  const std::string path = Write("dup.tum",
+                                 "# t tx ty tz qx qy qz qw\n"
+                                 "1.0 0 0 0 0 0 0 1\n"
+                                 "1.5 1 2 3 0 0 0 1\n"
+                                 "1.5 1 2 3 0 0 0 1\n"
+                                 "2.0 2 2 3 0 0 0 1\n");
+  const Trajectory t = ReadTumTrajectory(path);
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_EQ(t.poses[1].t_ns, 1500000000);
+  EXPECT_EQ(t.poses[2].t_ns, 2000000000);
+  EXPECT_EQ(t.dropped.exact, 1u);
+  EXPECT_EQ(t.dropped.conflicting, 0u);
+  EXPECT_EQ(t.dropped.first_exact_line, 4);
+  EXPECT_EQ(t.dropped.first_exact_kept_line, 3);
+  EXPECT_THAT(DroppedRowsWarning(t),
+              HasSubstr("dup.tum: dropped 1 exact duplicate row(s) (same timestamp and pose as "
+                        "the row before; first at line 4, same as line 3)"));
+  EXPECT_NO_THROW(ValidateTrajectory(t));
+  // EuRoC CSV files are read the same way.
+  const std::string csv = Write("dup.csv",
+                                "#t_ns,px,py,pz,qw,qx,qy,qz\n"
+                                "1,0,0,0,1,0,0,0\n"
+                                "1,0,0,0,1,0,0,0\n"
+                                "2,0,0,0,1,0,0,0\n");
+  const Trajectory e = ReadEurocTrajectory(csv);
+  EXPECT_EQ(e.size(), 2u);
+  EXPECT_EQ(e.dropped.exact, 1u);
+}
+
+TEST_F(TrajectoryIoTest, AConflictingDuplicateKeepsTheEarlierRowAndIsCounted) {
+  // Line 3 has line 2's timestamp and another position: the earlier row is kept, as evo's
+  // association (argmin over |Δt|, first index on a tie) never uses the later one.
+  const std::string path = Write("conflict.tum",
+                                 "1.0 0 0 0 0 0 0 1\n"
+                                 "1.5 1 2 3 0 0 0 1\n"
+                                 "1.5 1 2 3.5 0 0 0 1\n"
+                                 "2.0 2 2 3 0 0 0 1\n");
+  const Trajectory t = ReadTumTrajectory(path);
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_EQ(t.poses[1].p, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(t.dropped.exact, 0u);
+  EXPECT_EQ(t.dropped.conflicting, 1u);
+  EXPECT_EQ(t.dropped.first_conflicting_line, 3);
+  EXPECT_EQ(t.dropped.first_conflicting_kept_line, 2);
+  EXPECT_DOUBLE_EQ(t.dropped.max_conflict_m, 0.5);
+  EXPECT_THAT(DroppedRowsWarning(t),
+              HasSubstr("conflict.tum: dropped 1 row(s) repeating the previous timestamp with a "
+                        "different pose, keeping the earlier row"));
+  EXPECT_THAT(DroppedRowsWarning(t), HasSubstr("largest position difference 0.5 m"));
+  // Decreasing timestamps are still an error: association needs time order.
+  EXPECT_THAT([&] { ReadTumTrajectory(Write("b.tum", "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n")); },
+              ThrowsMessage<InputError>(HasSubstr("goes backwards")));
+  // Nothing dropped: no warning.
+  EXPECT_EQ(DroppedRowsWarning(ReadTumTrajectory(Write("ok.tum", "1.0 0 0 0 0 0 0 1\n"))), "");
 }
 
 TEST_F(TrajectoryIoTest, TumErrorCarriesFileLineAndFieldAccessors) {

@@ -65,6 +65,9 @@ struct EvaluationResult {
   EvaluationOptions options;
   size_t num_reference_poses = 0;
   size_t num_estimate_poses = 0;
+  /// Rows the file readers dropped (repeated timestamps), copied from the inputs.
+  DroppedRows reference_dropped;
+  DroppedRows estimate_dropped;
   Association association;
   /// Path length of the associated reference poses [m].
   double reference_path_length_m = 0.0;
@@ -97,7 +100,8 @@ Json ToJson(const ErrorStatistics& stats);
 /// {"ape": {..}, "rpe": {..}, "rpe_delta_m", "rpe_pairs_from", "rpe_aligned",
 /// "alignment": {"method", "scale", "rotation" (row-major 3x3), "translation"},
 /// "association": {"pairs", "reference_poses", "estimate_poses", "max_diff_s", "by_index"},
-/// "reference_path_length_m"}.
+/// "reference_path_length_m", "dropped_duplicate_rows": {"reference": {"exact", "conflicting"},
+/// "estimate": {...}}}.
 Json ToJson(const EvaluationResult& result);
 
 /// Per-pair RPE CSV for plots: `#distance_m,t_s,error_m`, t_s the reference time of the pair's

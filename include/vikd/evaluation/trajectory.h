@@ -1,8 +1,9 @@
 // Trajectories for evaluation, and their file formats (docs/evaluation.md, "Formats").
 //
 // A Trajectory is a list of stamped poses T_W_B (the pose of the evaluated body frame in the
-// world frame of its file). Readers are strict: a malformed file throws InputError with
-// "file:line: field 'x': what was expected" (docs/conventions.md "Errors and bad input"). Supported
+// world frame of its file). Readers are strict about malformed content: it throws InputError with
+// "file:line: field 'x': what was expected" (docs/conventions.md "Errors and bad input"); a row
+// repeating the previous timestamp is dropped and counted, as evo tolerates it. Supported
 // formats:
 //   TUM    `t tx ty tz qx qy qz qw`, t in seconds, whitespace separated, '#' comment lines.
 //   KITTI  12 numbers per line, the row-major 3x4 matrix [R | t]; no timestamps (associated by
@@ -37,12 +38,29 @@ struct StampedPose {
   static StampedPose FromIsometry(Timestamp t_ns, const Eigen::Isometry3d& T);
 };
 
+/// Rows a trajectory reader dropped because their timestamp equals the previous row's
+/// (docs/evaluation.md "Formats"). Exact duplicates repeat the previous pose number for number;
+/// conflicting ones have another pose, and the earlier row is kept (the pose evo's nearest-time
+/// association would use). Line numbers are 1-based, 0 when there is none.
+struct DroppedRows {
+  size_t exact = 0;
+  size_t conflicting = 0;
+  int first_exact_line = 0;
+  int first_exact_kept_line = 0;  // the line the first exact duplicate repeats
+  int first_conflicting_line = 0;
+  int first_conflicting_kept_line = 0;
+  double max_conflict_m = 0.0;  // largest position difference of a conflicting duplicate [m]
+  size_t total() const { return exact + conflicting; }
+};
+
 struct Trajectory {
   /// File path or label, used in error messages.
   std::string name;
   /// False for KITTI files: poses are associated by index, t_ns = index · 1 s.
   bool has_timestamps = true;
   std::vector<StampedPose> poses;
+  /// Rows the file reader dropped (always zero for trajectories built in memory).
+  DroppedRows dropped;
 
   size_t size() const { return poses.size(); }
   bool empty() const { return poses.empty(); }
@@ -59,6 +77,10 @@ Trajectory TrajectoryFromGroundTruth(const std::vector<GroundTruthState>& ground
 /// the pose index ("poses[17]").
 void ValidateTrajectory(const Trajectory& trajectory);
 
+/// A warning for the rows a reader dropped ("file: dropped 1 exact duplicate row(s) ..."), one
+/// line per kind; empty when none were dropped.
+std::string DroppedRowsWarning(const Trajectory& trajectory);
+
 enum class TrajectoryFormat { kTum, kKitti, kEuroc };
 
 /// "tum", "kitti", "euroc".
@@ -68,8 +90,11 @@ bool ParseTrajectoryFormat(const std::string& name, TrajectoryFormat* format);
 /// By extension: .tum/.txt → TUM, .csv → EuRoC, .kitti → KITTI. Throws InputError otherwise.
 TrajectoryFormat FormatFromExtension(const std::string& path);
 
-/// Reads a trajectory file. Throws InputError (missing file, malformed line, NaN/Inf,
-/// non-unit quaternion, non-increasing or duplicate timestamps, empty file).
+/// Reads a trajectory file (TUM, EuRoC CSV: with timestamps). Tolerant like evo of repeated
+/// timestamps: a row whose timestamp equals the previous row's is dropped and counted in
+/// `Trajectory::dropped` (exact or conflicting duplicate, see DroppedRows). Throws InputError
+/// (missing file, malformed line, NaN/Inf, non-unit quaternion, decreasing timestamps, empty
+/// file).
 Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format);
 Trajectory ReadTumTrajectory(const std::string& path);
 Trajectory ReadKittiTrajectory(const std::string& path);
