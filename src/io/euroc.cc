@@ -1,6 +1,7 @@
 // Reader for EuRoC MAV ASL folders (mav0/imu0, mav0/cam<k>, mav0/state_groundtruth_estimate0).
 #include <algorithm>
 #include <filesystem>
+#include <utility>
 
 #include "readers_internal.h"
 #include "vikd/core/error.h"
@@ -69,8 +70,11 @@ Sequence ReadEurocAsl(const std::string& dir, const ReadOptions& options) {
 
   // IMU: data and sensor.yaml (T_BS, rate, Kalibr noise) are both required.
   const std::string imu_csv = (mav0 / "imu0" / "data.csv").string();
-  seq.imu = io_internal::ReadImu(imu_csv, io_internal::EurocImuSchema());
-  io_internal::CheckImuStream(seq.imu, options.max_imu_gap_s, imu_csv, "timestamp");
+  io_internal::ImuRead imu =
+      io_internal::ReadImu(imu_csv, io_internal::EurocImuSchema(), options.ranges);
+  io_internal::CheckImuStream(imu, options.max_imu_gap_s, imu_csv, "timestamp");
+  seq.imu = std::move(imu.samples);
+  seq.dropped_imu_samples = imu.dropped;
   {
     const std::string path = (mav0 / "imu0" / "sensor.yaml").string();
     const YAML::Node root = LoadYamlFile(path);
@@ -129,8 +133,8 @@ Sequence ReadEurocAsl(const std::string& dir, const ReadOptions& options) {
   // Ground truth: the state of the IMU (S) in the world R.
   const fs::path gt_csv = mav0 / "state_groundtruth_estimate0" / "data.csv";
   if (fs::exists(gt_csv, ec)) {
-    seq.groundtruth =
-        io_internal::ReadGroundTruth(gt_csv.string(), io_internal::EurocGroundTruthSchema());
+    seq.groundtruth = io_internal::ReadGroundTruth(
+        gt_csv.string(), io_internal::EurocGroundTruthSchema(), options.ranges);
     calib.has_groundtruth = true;
     calib.groundtruth.frame = "imu";
     calib.T_B_G = calib.imu.T_B_I;

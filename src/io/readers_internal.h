@@ -2,6 +2,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -34,16 +35,28 @@ const GroundTruthSchema& EurocGroundTruthSchema();
 const CameraSchema& VikdCameraSchema();
 const CameraSchema& EurocCameraSchema();
 
-std::vector<ImuSample> ReadImu(const std::string& path, const ImuSchema& schema);
+/// IMU samples of one file with the file line of each, and the samples dropped as beyond
+/// PlausibleRanges (logged with file:line:field; not in `samples`).
+struct ImuRead {
+  std::vector<ImuSample> samples;
+  std::vector<int> lines;  // lines[i]: the line of samples[i]
+  size_t dropped = 0;
+};
+
+/// Throws InputError when more than ranges.max_dropped_imu_fraction (and more than one) of the
+/// samples are beyond the ranges.
+ImuRead ReadImu(const std::string& path, const ImuSchema& schema, const PlausibleRanges& ranges);
 std::vector<GroundTruthState> ReadGroundTruth(const std::string& path,
-                                              const GroundTruthSchema& schema);
+                                              const GroundTruthSchema& schema,
+                                              const PlausibleRanges& ranges);
 /// Image paths are `<folder of path>/data/<filename>`; each must exist when `check_files`.
 std::vector<CameraFrame> ReadCamera(const std::string& path, int camera_id,
                                     const CameraSchema& schema, bool check_files);
 
-/// Rejects an IMU stream with no samples or with a gap longer than `max_gap_s`; `path` names
-/// the file the samples came from (row i is on line i + 2), `time_field` its time column.
-void CheckImuStream(const std::vector<ImuSample>& imu, double max_gap_s, const std::string& path,
+/// Rejects an IMU stream with fewer than 2 samples or with a gap longer than `max_gap_s` (a gap
+/// left by dropped samples included); `path` names the file the samples came from,
+/// `time_field` its time column.
+void CheckImuStream(const ImuRead& imu, double max_gap_s, const std::string& path,
                     const std::string& time_field);
 
 }  // namespace vikd::io_internal

@@ -34,6 +34,44 @@ Eigen::Vector3d ReadVector3(const CsvReader& csv, int x, int y, int z) {
   return Eigen::Vector3d(vx, vy, vz);
 }
 
+// What a value beyond a plausible range is told: the limit, its unit and the option.
+std::string RangeWhat(double value, double limit, const std::string& unit,
+                      const std::string& option) {
+  return "expected |value| <= " + FormatDouble(limit) + " " + unit +
+         " (a physically plausible value: ReadOptions::ranges." + option +
+         ", docs/robustness.md), got " + FormatDouble(value);
+}
+
+// A finite cell within ±limit; beyond it is an InputError naming the line and the column.
+double ReadBounded(const CsvReader& csv, int column, double limit, const std::string& unit,
+                   const std::string& option) {
+  const double value = csv.Double(column);
+  if (!(std::abs(value) <= limit)) csv.Fail(column, RangeWhat(value, limit, unit, option));
+  return value;
+}
+
+Eigen::Vector3d ReadBoundedVector3(const CsvReader& csv, const int* columns, double limit,
+                                   const std::string& unit, const std::string& option) {
+  const double x = ReadBounded(csv, columns[0], limit, unit, option);
+  const double y = ReadBounded(csv, columns[1], limit, unit, option);
+  const double z = ReadBounded(csv, columns[2], limit, unit, option);
+  return Eigen::Vector3d(x, y, z);
+}
+
+// Index 0..5 (wx..az) of the first IMU value beyond the plausible ranges, -1 when none.
+int FirstImplausibleImuValue(const ImuSample& s, const PlausibleRanges& ranges) {
+  for (int k = 0; k < 3; ++k) {
+    if (!(std::abs(s.gyro[k]) <= ranges.max_abs_gyro_rad_s)) return k;
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (!(std::abs(s.accel[k]) <= ranges.max_abs_accel_m_s2)) return 3 + k;
+  }
+  return -1;
+}
+
+// Dropped IMU samples logged one by one; the rest only in the summary line.
+constexpr size_t kMaxLoggedImuDrops = 5;
+
 std::vector<std::string> ToVector(const std::string* begin, const std::string* end) {
   return std::vector<std::string>(begin, end);
 }
@@ -81,25 +119,67 @@ const CameraSchema& VikdCameraSchema() {
   return schema;
 }
 
-std::vector<ImuSample> ReadImu(const std::string& path, const ImuSchema& schema) {
+ImuRead ReadImu(const std::string& path, const ImuSchema& schema, const PlausibleRanges& ranges) {
   CsvReader csv(path);
   if (schema.strip_units) csv.StripColumnUnits();
   const std::vector<int> c =
       MapCsvColumns(csv, ToVector(schema.columns.data(), schema.columns.data() + 7));
-  std::vector<ImuSample> imu;
+  ImuRead read;
   TimestampOrderCheck order;
+  std::string first_drop;  // the message of the first dropped sample
+  int first_drop_line = 0;
+  int first_drop_column = -1;
   while (csv.Next()) {
-    ImuSample& s = imu.emplace_back();
+    ImuSample s;
     s.t_ns = csv.Int64(c[0]);
     order.Check(csv, c[0], s.t_ns);
     s.gyro = ReadVector3(csv, c[1], c[2], c[3]);
     s.accel = ReadVector3(csv, c[4], c[5], c[6]);
+    const int bad = FirstImplausibleImuValue(s, ranges);
+    if (bad < 0) {
+      read.samples.push_back(s);
+      read.lines.push_back(csv.line());
+      continue;
+    }
+    // Beyond any sensor's full scale: a corrupted sample. Dropped (the estimators bridge the
+    // gap it leaves), never passed on: it would make the preintegration non-finite.
+    const bool gyro = bad < 3;
+    const double value = gyro ? s.gyro[bad] : s.accel[bad - 3];
+    const std::string what =
+        "dropped this IMU sample: " +
+        RangeWhat(value, gyro ? ranges.max_abs_gyro_rad_s : ranges.max_abs_accel_m_s2,
+                  gyro ? "rad/s" : "m/s^2", gyro ? "max_abs_gyro_rad_s" : "max_abs_accel_m_s2");
+    const std::string message =
+        InputError::Format(path, csv.line(), csv.columns()[c[1 + bad]], what);
+    if (++read.dropped == 1) {
+      first_drop = message;
+      first_drop_line = csv.line();
+      first_drop_column = c[1 + bad];
+    }
+    if (read.dropped <= kMaxLoggedImuDrops) LOG(WARNING) << message;
   }
-  return imu;
+  const size_t rows = read.samples.size() + read.dropped;
+  const double allowed =
+      std::max(1.0, std::floor(ranges.max_dropped_imu_fraction * static_cast<double>(rows)));
+  if (static_cast<double>(read.dropped) > allowed) {
+    throw InputError(path, first_drop_line, csv.columns()[first_drop_column],
+                     std::to_string(read.dropped) + " of " + std::to_string(rows) +
+                         " IMU samples are beyond the plausible ranges, more than "
+                         "ReadOptions::ranges.max_dropped_imu_fraction = " +
+                         FormatDouble(ranges.max_dropped_imu_fraction) +
+                         " (wrong units or a broken sensor?); the first: " + first_drop);
+  }
+  if (read.dropped > 0) {
+    LOG(WARNING) << path << ": dropped " << read.dropped << " of " << rows
+                 << " IMU samples beyond the plausible ranges (docs/robustness.md); first: "
+                 << first_drop;
+  }
+  return read;
 }
 
 std::vector<GroundTruthState> ReadGroundTruth(const std::string& path,
-                                              const GroundTruthSchema& schema) {
+                                              const GroundTruthSchema& schema,
+                                              const PlausibleRanges& ranges) {
   CsvReader csv(path);
   if (schema.strip_units) csv.StripColumnUnits();
   const std::vector<int> c =
@@ -114,7 +194,7 @@ std::vector<GroundTruthState> ReadGroundTruth(const std::string& path,
     GroundTruthState& s = gt.emplace_back();
     s.t_ns = csv.Int64(c[0]);
     order.Check(csv, c[0], s.t_ns);
-    s.p_W = ReadVector3(csv, c[1], c[2], c[3]);
+    s.p_W = ReadBoundedVector3(csv, &c[1], ranges.max_abs_position_m, "m", "max_abs_position_m");
     const double qw = csv.Double(c[4]);
     const Eigen::Vector3d qxyz = ReadVector3(csv, c[5], c[6], c[7]);
     Eigen::Quaterniond q(qw, qxyz.x(), qxyz.y(), qxyz.z());
@@ -128,11 +208,16 @@ std::vector<GroundTruthState> ReadGroundTruth(const std::string& path,
     if (std::abs(norm - 1.0) > 1e-12) q.coeffs() /= norm;
     s.q_W = q;
     s.has_velocity = has_velocity;
-    if (has_velocity) s.v_W = ReadVector3(csv, c[8], c[9], c[10]);
+    if (has_velocity) {
+      s.v_W = ReadBoundedVector3(csv, &c[8], ranges.max_abs_velocity_m_s, "m/s",
+                                 "max_abs_velocity_m_s");
+    }
     s.has_biases = has_biases;
     if (has_biases) {
-      s.b_g = ReadVector3(csv, c[11], c[12], c[13]);
-      s.b_a = ReadVector3(csv, c[14], c[15], c[16]);
+      s.b_g =
+          ReadBoundedVector3(csv, &c[11], ranges.max_abs_gyro_rad_s, "rad/s", "max_abs_gyro_rad_s");
+      s.b_a =
+          ReadBoundedVector3(csv, &c[14], ranges.max_abs_accel_m_s2, "m/s^2", "max_abs_accel_m_s2");
     }
   }
   return gt;
@@ -160,19 +245,23 @@ std::vector<CameraFrame> ReadCamera(const std::string& path, int camera_id,
   return frames;
 }
 
-void CheckImuStream(const std::vector<ImuSample>& imu, double max_gap_s, const std::string& path,
+void CheckImuStream(const ImuRead& imu, double max_gap_s, const std::string& path,
                     const std::string& time_field) {
-  if (imu.size() < 2) {
+  const std::vector<ImuSample>& s = imu.samples;
+  if (s.size() < 2) {
     throw InputError(path, 0, "",
-                     "expected at least 2 IMU samples, got " + std::to_string(imu.size()));
+                     "expected at least 2 IMU samples, got " + std::to_string(s.size()) +
+                         (imu.dropped > 0 ? " (after dropping " + std::to_string(imu.dropped) +
+                                                " beyond the plausible ranges)"
+                                          : std::string()));
   }
-  for (size_t i = 1; i < imu.size(); ++i) {
-    const double gap = DeltaSeconds(imu[i - 1].t_ns, imu[i].t_ns);
+  for (size_t i = 1; i < s.size(); ++i) {
+    const double gap = DeltaSeconds(s[i - 1].t_ns, s[i].t_ns);
     if (gap > max_gap_s) {
       throw InputError(
-          path, LineOfRow(i), time_field,
+          path, imu.lines[i], time_field,
           "IMU gap of " + FormatDouble(gap) + " s after the previous sample (line " +
-              std::to_string(LineOfRow(i - 1)) +
+              std::to_string(imu.lines[i - 1]) +
               "): expected at most ReadOptions::max_imu_gap_s = " + FormatDouble(max_gap_s) + " s");
     }
   }
@@ -185,27 +274,54 @@ int JointTable::IndexOf(const std::string& joint) const {
   return it == names.end() ? -1 : static_cast<int>(it - names.begin());
 }
 
-bool ReadOptions::IsValid(std::string* why) const {
-  if (!(std::isfinite(max_imu_gap_s) && max_imu_gap_s > 0.0)) {
-    if (why) *why = "ReadOptions::max_imu_gap_s must be a positive number of seconds";
+bool PlausibleRanges::IsValid(std::string* why) const {
+  const std::pair<const char*, double> limits[] = {
+      {"max_abs_gyro_rad_s", max_abs_gyro_rad_s},
+      {"max_abs_accel_m_s2", max_abs_accel_m_s2},
+      {"max_abs_joint_position", max_abs_joint_position},
+      {"max_abs_joint_velocity", max_abs_joint_velocity},
+      {"max_abs_joint_torque", max_abs_joint_torque},
+      {"max_abs_contact_force_n", max_abs_contact_force_n},
+      {"max_abs_position_m", max_abs_position_m},
+      {"max_abs_velocity_m_s", max_abs_velocity_m_s}};
+  for (const auto& [name, value] : limits) {
+    if (!(std::isfinite(value) && value > 0.0)) {
+      if (why) *why = std::string("ReadOptions::ranges.") + name + " must be finite and > 0";
+      return false;
+    }
+  }
+  if (!(max_dropped_imu_fraction >= 0.0 && max_dropped_imu_fraction <= 1.0)) {
+    if (why) *why = "ReadOptions::ranges.max_dropped_imu_fraction must be in [0, 1]";
     return false;
   }
   return true;
 }
 
-std::vector<ImuSample> ReadImuCsv(const std::string& path) {
-  return io_internal::ReadImu(path, io_internal::VikdImuSchema());
+bool ReadOptions::IsValid(std::string* why) const {
+  if (!(std::isfinite(max_imu_gap_s) && max_imu_gap_s > 0.0)) {
+    if (why) *why = "ReadOptions::max_imu_gap_s must be a positive number of seconds";
+    return false;
+  }
+  return ranges.IsValid(why);
 }
 
-std::vector<GroundTruthState> ReadGroundTruthCsv(const std::string& path) {
-  return io_internal::ReadGroundTruth(path, io_internal::VikdGroundTruthSchema());
+std::vector<ImuSample> ReadImuCsv(const std::string& path, const PlausibleRanges& ranges,
+                                  size_t* dropped) {
+  io_internal::ImuRead read = io_internal::ReadImu(path, io_internal::VikdImuSchema(), ranges);
+  if (dropped) *dropped = read.dropped;
+  return std::move(read.samples);
+}
+
+std::vector<GroundTruthState> ReadGroundTruthCsv(const std::string& path,
+                                                 const PlausibleRanges& ranges) {
+  return io_internal::ReadGroundTruth(path, io_internal::VikdGroundTruthSchema(), ranges);
 }
 
 std::vector<CameraFrame> ReadCameraCsv(const std::string& path, int camera_id) {
   return io_internal::ReadCamera(path, camera_id, io_internal::VikdCameraSchema(), true);
 }
 
-JointTable ReadJointsCsv(const std::string& path) {
+JointTable ReadJointsCsv(const std::string& path, const PlausibleRanges& ranges) {
   CsvReader csv(path);
   const auto& columns = csv.columns();
   if (columns.front() != "t_ns") {
@@ -271,20 +387,29 @@ JointTable ReadJointsCsv(const std::string& path) {
     s.t_ns = csv.Int64(0);
     order.Check(csv, 0, s.t_ns);
     s.q.resize(static_cast<Eigen::Index>(n));
-    for (size_t j = 0; j < n; ++j) s.q[j] = csv.Double(qi[j]);
+    for (size_t j = 0; j < n; ++j) {
+      s.q[j] = ReadBounded(csv, qi[j], ranges.max_abs_joint_position, "rad (or m)",
+                           "max_abs_joint_position");
+    }
     if (table.has_velocity) {
       s.dq.resize(static_cast<Eigen::Index>(n));
-      for (size_t j = 0; j < n; ++j) s.dq[j] = csv.Double(dqi[j]);
+      for (size_t j = 0; j < n; ++j) {
+        s.dq[j] = ReadBounded(csv, dqi[j], ranges.max_abs_joint_velocity, "rad/s (or m/s)",
+                              "max_abs_joint_velocity");
+      }
     }
     if (table.has_torque) {
       s.tau.resize(static_cast<Eigen::Index>(n));
-      for (size_t j = 0; j < n; ++j) s.tau[j] = csv.Double(taui[j]);
+      for (size_t j = 0; j < n; ++j) {
+        s.tau[j] = ReadBounded(csv, taui[j], ranges.max_abs_joint_torque, "Nm (or N)",
+                               "max_abs_joint_torque");
+      }
     }
   }
   return table;
 }
 
-ContactTable ReadContactsCsv(const std::string& path) {
+ContactTable ReadContactsCsv(const std::string& path, const PlausibleRanges& ranges) {
   CsvReader csv(path);
   const auto& columns = csv.columns();
   if (columns.front() != "t_ns") {
@@ -303,7 +428,10 @@ ContactTable ReadContactsCsv(const std::string& path) {
     s.t_ns = csv.Int64(0);
     order.Check(csv, 0, s.t_ns);
     s.values.resize(n);
-    for (int j = 0; j < n; ++j) s.values[j] = csv.Double(j + 1);
+    for (int j = 0; j < n; ++j) {
+      s.values[j] =
+          ReadBounded(csv, j + 1, ranges.max_abs_contact_force_n, "N", "max_abs_contact_force_n");
+    }
   }
   return table;
 }
@@ -736,18 +864,21 @@ Sequence ReadSequence(const std::string& dir, const ReadOptions& options) {
   const Calibration& calib = seq.calibration;
 
   const std::string imu_path = file("imu.csv");
-  seq.imu = ReadImuCsv(imu_path);
-  io_internal::CheckImuStream(seq.imu, options.max_imu_gap_s, imu_path, "t_ns");
+  io_internal::ImuRead imu =
+      io_internal::ReadImu(imu_path, io_internal::VikdImuSchema(), options.ranges);
+  io_internal::CheckImuStream(imu, options.max_imu_gap_s, imu_path, "t_ns");
+  seq.imu = std::move(imu.samples);
+  seq.dropped_imu_samples = imu.dropped;
 
   if (exists("joints.csv")) {
     const std::string path = file("joints.csv");
-    seq.joints = ReadJointsCsv(path);
+    seq.joints = ReadJointsCsv(path, options.ranges);
     if (options.check_urdf_names) CheckJointsAgainstUrdf(seq.joints, calib, path, calibration_path);
   }
 
   if (exists("contacts.csv")) {
     const std::string path = file("contacts.csv");
-    seq.contacts = ReadContactsCsv(path);
+    seq.contacts = ReadContactsCsv(path, options.ranges);
     if (options.check_urdf_names) CheckContactFeet(seq.contacts, calib, path, calibration_path);
     if (calib.contacts.type == ContactCalibration::Type::kProbability) {
       CheckContactProbabilities(seq.contacts, path);
@@ -762,7 +893,9 @@ Sequence ReadSequence(const std::string& dir, const ReadOptions& options) {
 
   if (options.load_images) seq.images = ReadImages(dir, calib.cameras);
 
-  if (exists("groundtruth.csv")) seq.groundtruth = ReadGroundTruthCsv(file("groundtruth.csv"));
+  if (exists("groundtruth.csv")) {
+    seq.groundtruth = ReadGroundTruthCsv(file("groundtruth.csv"), options.ranges);
+  }
   if (exists("terrain.csv")) seq.terrain = ReadTerrainCsv(file("terrain.csv"));
   if (exists("events.csv")) {
     const std::string path = file("events.csv");

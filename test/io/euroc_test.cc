@@ -155,6 +155,18 @@ TEST_F(EurocTest, BadInput) {
                    "q_RS_w", {"unit quaternion"});
 }
 
+// The plausibility ranges of docs/robustness.md apply to EuRoC folders too.
+TEST_F(EurocTest, ImplausibleImuSampleIsDroppedAndImplausibleGroundTruthRejected) {
+  ReplaceInFile(mav0_ + "/imu0/data.csv", "1010000000,0.1,", "1010000000,1e300,");
+  const Sequence s = ReadEurocAsl(root_);
+  EXPECT_EQ(s.dropped_imu_samples, 1u);
+  EXPECT_EQ(s.imu.size(), 29u);
+  ReplaceInFile(mav0_ + "/state_groundtruth_estimate0/data.csv", "1000000000,0.5,",
+                "1000000000,1e300,");
+  ExpectInputError([&] { ReadEurocAsl(root_); }, "state_groundtruth_estimate0/data.csv", 2,
+                   "p_RS_R_x", {"max_abs_position_m"});
+}
+
 // The real EuRoC rows, put back under EuRoC's headers and layout, read the same as the vikd
 // sequences made from them.
 TEST(EurocReal, RebuiltAslFolderMatchesTheVikdSequence) {

@@ -640,7 +640,11 @@ TEST_F(SequenceTest, SingleFileWritersRoundTrip) {
   a.contacts = contacts;
   a.events = events;
   a.images = s.images;
-  b.joints = ReadJointsCsv(File("rt_joints.csv"));
+  // tau = -1e300 tests the round trip of extreme magnitudes; the default plausibility range
+  // rejects it (docs/robustness.md), so read with a wider one.
+  PlausibleRanges wide;
+  wide.max_abs_joint_torque = 1e308;
+  b.joints = ReadJointsCsv(File("rt_joints.csv"), wide);
   b.contacts = ReadContactsCsv(File("rt_contacts.csv"));
   b.events = ReadEventsCsv(File("rt_events.csv"));
   b.images = ReadCameraCsv(File("rt_cam/data.csv"), 2);
