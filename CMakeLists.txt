@@ -23,6 +23,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(VikdHelpers)
+include(VikdRos1)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
@@ -104,6 +105,33 @@ target_include_directories(vikd_robot SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
 target_include_directories(vikd_learning SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # The build tree's data/ and apps/ are the last place FindResource looks (runner/resources.h).
 target_compile_definitions(vikd_runner PRIVATE VIKD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# ROS 1 bag import (docs/formats.md "ROS bag import"): an io-level module built only when Debian's
+# ROS 1 bag and message packages are installed (cmake/VikdRos1.cmake). It stays out of vikd::vikd
+# and the export, so an installed vikd needs no ROS packages; the module map still checks it.
+option(VIKD_BUILD_ROSBAG "Build the ROS 1 bag importer when its Debian packages are found" ON)
+list(APPEND VIKD_MODULES rosbag)
+set(VIKD_DEPS_rosbag core io)
+set(VIKD_PRIVATE_DEPS_rosbag robot)
+if(VIKD_BUILD_ROSBAG)
+  vikd_find_ros1()
+  if(VIKD_HAVE_ROS1)
+    file(GLOB rosbag_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/rosbag/*.cc")
+    add_library(vikd_rosbag STATIC ${rosbag_sources})
+    add_library(vikd::rosbag ALIAS vikd_rosbag)
+    target_include_directories(vikd_rosbag PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_include_directories(vikd_rosbag SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+    target_compile_options(vikd_rosbag PRIVATE ${VIKD_WARNINGS})
+    target_link_libraries(vikd_rosbag PUBLIC vikd_core vikd_io
+                          PRIVATE vikd_robot vikd_ros1 yaml-cpp ${OpenCV_LIBS})
+    message(STATUS "vikd: ROS 1 bag import enabled (vikd_rosbag, vikd_import_rosbag)")
+  else()
+    message(STATUS "vikd: ROS 1 bag import skipped (vikd_rosbag, vikd_import_rosbag and their "
+                   "tests): missing ${VIKD_ROS1_MISSING}; scripts/install_deps.sh installs them")
+  endif()
+else()
+  message(STATUS "vikd: ROS 1 bag import disabled (VIKD_BUILD_ROSBAG=OFF)")
+endif()
 
 # The module map as data for the include check (test module_map_includes): each module with
 # every module it may include (its dependencies, transitively).

@@ -1,5 +1,9 @@
 # One executable per apps/*.cc (vikd_simulate, vikd_run, vikd_evaluate, ...).
 file(GLOB app_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+# vikd_import_rosbag needs the optional ROS bag module (top-level CMakeLists.txt).
+if(NOT TARGET vikd_rosbag)
+  list(FILTER app_sources EXCLUDE REGEX "/vikd_import_rosbag\\.cc$")
+endif()
 foreach(src IN LISTS app_sources)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -8,3 +12,6 @@ foreach(src IN LISTS app_sources)
   target_compile_definitions(${name} PRIVATE VIKD_PYTHON="${VIKD_PYTHON}")
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endforeach()
+if(TARGET vikd_rosbag)
+  target_link_libraries(vikd_import_rosbag PRIVATE vikd_rosbag)
+endif()

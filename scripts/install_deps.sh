@@ -11,6 +11,8 @@ PACKAGES=(
   libopencv-dev
   libgflags-dev libgoogle-glog-dev libgtest-dev libgmock-dev libbenchmark-dev libyaml-cpp-dev
   nlohmann-json3-dev
+  librosbag-dev librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libnav-msgs-dev
+  libtf2-msgs-dev libstd-msgs-dev
   python3-torch python3-numpy python3-matplotlib python3-yaml
 )
 

@@ -14,6 +14,19 @@ foreach(dir core robot io legs imu vision learning evaluation factors optimizati
   vikd_add_test_dir(${dir})
 endforeach()
 
+# ROS bag import (optional module): bags are written with rosbag's own API, so the tests link the
+# ROS libraries too, and the simulator and runner for the sequences and the FG-IK estimate.
+if(TARGET vikd_rosbag)
+  vikd_add_test_dir(rosbag)
+  if(TARGET vikd_rosbag_tests)
+    target_link_libraries(vikd_rosbag_tests PRIVATE vikd_simulation vikd_runner vikd_ros1
+                          ${OpenCV_LIBS})
+    target_include_directories(vikd_rosbag_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  endif()
+else()
+  message(STATUS "vikd: ROS bag import tests skipped (no vikd_rosbag)")
+endif()
+
 # An outside CMake project builds against an installed copy of vikd (find_package(vikd)).
 add_test(NAME cmake_consumer_find_package
   COMMAND ${CMAKE_COMMAND}
