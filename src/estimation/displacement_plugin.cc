@@ -155,11 +155,11 @@ bool DisplacementPlugin::Measure(const Node& start, Timestamp t_j, SmootherConte
   return ok;
 }
 
-void DisplacementPlugin::FillTruth(DisplacementRecord* r) const {
-  if (!ground_truth_) return;
+void FillDisplacementTruth(const GroundTruthPoseFn& ground_truth, DisplacementRecord* r) {
+  if (!ground_truth) return;
   Eigen::Vector3d p_i, p_j;
   Eigen::Quaterniond q_i, q_j;
-  if (!ground_truth_(r->t_start_ns, &p_i, &q_i) || !ground_truth_(r->t_end_ns, &p_j, &q_j)) {
+  if (!ground_truth(r->t_start_ns, &p_i, &q_i) || !ground_truth(r->t_end_ns, &p_j, &q_j)) {
     return;
   }
   r->has_truth = true;
@@ -216,7 +216,7 @@ void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
   r.t_end_ns = t_j;
   r.d_network = m.d;
   r.yaw = m.yaw;
-  FillTruth(&r);
+  FillDisplacementTruth(ground_truth_, &r);
   if (options_.oracle.enabled) {
     if (!r.has_truth) {
       ++skipped_no_truth_;

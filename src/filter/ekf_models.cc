@@ -1,6 +1,8 @@
 #include "vikd/filter/ekf_models.h"
 
+#include "vikd/core/pose_manifold.h"
 #include "vikd/core/so3.h"
+#include "vikd/learning/displacement_measurement.h"
 
 namespace vikd {
 
@@ -70,6 +72,32 @@ Eigen::Vector3d PredictImuFrameVelocity(const NavState& s, Eigen::Matrix<double,
     H->block<3, 3>(0, kEkfV) = R.transpose();
   }
   return h;
+}
+
+bool PredictCloneDisplacement(const Eigen::Quaterniond& q_W_Ii, const Eigen::Vector3d& p_W_Ii,
+                              const Eigen::Vector3d& p_W_Ij, Eigen::Vector3d* h,
+                              Eigen::Matrix<double, 3, 6>* H_clone, Eigen::Matrix3d* H_pj) {
+  const Eigen::Quaterniond q = q_W_Ii.normalized();
+  double pose_i[7] = {p_W_Ii.x(), p_W_Ii.y(), p_W_Ii.z(), q.x(), q.y(), q.z(), q.w()};
+  double pose_j[7] = {p_W_Ij.x(), p_W_Ij.y(), p_W_Ij.z(), 0.0, 0.0, 0.0, 1.0};
+  Eigen::Matrix<double, 3, 7, Eigen::RowMajor> J_i, J_j;
+  Eigen::Vector3d r;
+  const bool want_jacobians = H_clone != nullptr || H_pj != nullptr;
+  // d̂ = 0 and û = 0: the residual is the prediction itself, unwhitened.
+  if (!DisplacementResidual(pose_i, pose_j, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                            r.data(), want_jacobians ? J_i.data() : nullptr,
+                            want_jacobians ? J_j.data() : nullptr)) {
+    return false;
+  }
+  if (h != nullptr) *h = r;
+  if (H_clone != nullptr) {
+    Eigen::Matrix<double, 4, 3, Eigen::RowMajor> dq_dtheta;
+    RightQuaternionManifold().PlusJacobian(pose_i + 3, dq_dtheta.data());
+    H_clone->leftCols<3>() = J_i.rightCols<4>() * dq_dtheta;
+    H_clone->rightCols<3>() = J_i.leftCols<3>();
+  }
+  if (H_pj != nullptr) *H_pj = J_j.leftCols<3>();
+  return true;
 }
 
 }  // namespace vikd

@@ -3,10 +3,13 @@
 #include <glog/logging.h>
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 
 #include "vikd/core/chi_square.h"
+#include "vikd/core/so3.h"
 #include "vikd/estimation/stationary_init.h"
 
 namespace vikd {
@@ -45,7 +48,8 @@ void ErrorStateEkf::Start(const NavState& state, const Eigen::Vector3d& gyro_bia
   CHECK(!initialized_) << "InitializeFromState on a running filter";
   const InitOptions& io = options_.init;
   x_ = state;
-  P_.setZero();
+  P_.setZero(kEkfDim, kEkfDim);
+  clones_.clear();
   // The rotation error is in the body frame; the sigmas are for world tilt and yaw.
   const Eigen::Matrix3d R = state.q_W_I.normalized().toRotationMatrix();
   const Eigen::Vector3d w_var(io.tilt_sigma_rad * io.tilt_sigma_rad,
@@ -81,9 +85,12 @@ void ErrorStateEkf::AddImu(const ImuSample& sample) {
     return;
   }
   Propagate(sample);
+  const auto t1 = std::chrono::steady_clock::now();
   ApplyLegUpdates(sample.t_ns);
+  leg_update_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  for (auto& updater : updaters_) updater->OnImu(sample, *this);
   if (x_.t_ns >= next_output_t_) {
-    trajectory_.push_back(x_);
+    Output();
     next_output_t_ += output_period_ns_ * ((x_.t_ns - next_output_t_) / output_period_ns_ + 1);
   }
   if (high_rate_callback_) high_rate_callback_(x_);
@@ -103,11 +110,19 @@ void ErrorStateEkf::Propagate(const ImuSample& sample) {
   if (dt > 0) {
     const Eigen::Vector3d w = 0.5 * (prev.gyro + sample.gyro) - x_.b_g;
     const Eigen::Vector3d f = 0.5 * (prev.accel + sample.accel) - x_.b_a;
+    const auto t0 = std::chrono::steady_clock::now();
     EkfMatrix Phi, Q;
     EkfImuStep(w, f, dt, imu_params_, &x_, &Phi, &Q);
-    P_ = Phi * P_ * Phi.transpose() + Q;
-    P_ = 0.5 * (P_ + P_.transpose()).eval();
+    EkfMatrix P_cc = P_.topLeftCorner<kEkfDim, kEkfDim>();
+    P_cc = Phi * P_cc * Phi.transpose() + Q;
+    P_.topLeftCorner<kEkfDim, kEkfDim>() = 0.5 * (P_cc + P_cc.transpose());
+    const int n_clones = dim() - kEkfDim;
+    if (n_clones > 0) {  // the clones stay where they are: only their cross terms move
+      P_.topRightCorner(kEkfDim, n_clones) = Phi * P_.topRightCorner(kEkfDim, n_clones);
+      P_.bottomLeftCorner(n_clones, kEkfDim) = P_.topRightCorner(kEkfDim, n_clones).transpose();
+    }
     ++propagations_;
+    propagate_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   x_.t_ns = sample.t_ns;
   imu_.push_back(sample);
@@ -130,8 +145,10 @@ void ErrorStateEkf::ApplyLegUpdates(Timestamp t_ns) {
       ++leg_late_;
       continue;
     }
-    Eigen::Matrix<double, 3, kEkfDim> H;
-    const Eigen::Vector3d r = m.v_I - PredictImuFrameVelocity(x_, &H);
+    Eigen::Matrix<double, 3, kEkfDim> H_core;
+    const Eigen::Vector3d r = m.v_I - PredictImuFrameVelocity(x_, &H_core);
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, dim());  // clones: no direct effect
+    H.leftCols<kEkfDim>() = H_core;
     const Eigen::Matrix3d R_n = m.cov + floor2 * Eigen::Matrix3d::Identity();
     if (Update(r, H, R_n)) {
       ++leg_accepted_;
@@ -142,17 +159,24 @@ void ErrorStateEkf::ApplyLegUpdates(Timestamp t_ns) {
 }
 
 bool ErrorStateEkf::Update(const Eigen::VectorXd& r, const Eigen::MatrixXd& H,
-                           const Eigen::MatrixXd& R_n) {
-  CHECK_EQ(H.cols(), kEkfDim);
+                           const Eigen::MatrixXd& R_n, double* chi2_out) {
+  const int n = dim();
+  CHECK_EQ(H.cols(), n);
   CHECK_EQ(H.rows(), r.size());
-  const Eigen::MatrixXd PHt = P_ * H.transpose();
-  const Eigen::MatrixXd S = H * PHt + R_n;
+  // Measurements touch a few error coordinates (legs: δθ, δv; a displacement: one clone and
+  // δp), so P Hᵀ is built from those columns of P only.
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n, H.rows());  // P Hᵀ
+  for (int j = 0; j < n; ++j) {
+    if (!H.col(j).isZero(0.0)) C.noalias() += P_.col(j) * H.col(j).transpose();
+  }
+  const Eigen::MatrixXd S = H * C + R_n;
   const Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (S + S.transpose()));
   if (llt.info() != Eigen::Success || !r.allFinite()) {
     ++rejected_numerical_;
     return false;
   }
   const double chi2 = r.dot(llt.solve(r));
+  if (chi2_out != nullptr) *chi2_out = chi2;
   const int dof = static_cast<int>(r.size());
   auto gate = gate_thresholds_.find(dof);
   if (gate == gate_thresholds_.end()) {
@@ -161,15 +185,79 @@ bool ErrorStateEkf::Update(const Eigen::VectorXd& r, const Eigen::MatrixXd& H,
   if (!(chi2 <= gate->second)) {
     return false;
   }
-  const Eigen::MatrixXd K = llt.solve(PHt.transpose()).transpose();
-  const EkfVector dx = K * r;
-  // Joseph form: stays symmetric positive semi-definite with any gain.
-  const EkfMatrix I_KH = EkfMatrix::Identity() - K * H;
-  P_ = I_KH * P_ * I_KH.transpose() + K * R_n * K.transpose();
-  P_ = 0.5 * (P_ + P_.transpose()).eval();
-  DCHECK(Eigen::LLT<EkfMatrix>(P_).info() == Eigen::Success) << "P lost positive definiteness";
-  x_ = EkfBoxPlus(x_, dx);
+  const Eigen::MatrixXd K = llt.solve(C.transpose()).transpose();
+  // Joseph form, (I − KH) P (I − KH)ᵀ + K R Kᵀ, expanded: P + (K S − C) Kᵀ − K Cᵀ. It is the
+  // same matrix for any gain, at O(n² m) instead of O(n³); only the lower triangle is computed
+  // and then mirrored, so the result is exactly symmetric.
+  const Eigen::MatrixXd KS_minus_C = K * S - C;
+  P_.triangularView<Eigen::Lower>() += KS_minus_C * K.transpose();
+  P_.triangularView<Eigen::Lower>() -= K * C.transpose();
+  P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
+  DCHECK(Eigen::LLT<Eigen::MatrixXd>(P_).info() == Eigen::Success)
+      << "P lost positive definiteness";
+  ApplyCorrection(K * r);
   return true;
+}
+
+void ErrorStateEkf::ApplyCorrection(const Eigen::VectorXd& dx) {
+  x_ = EkfBoxPlus(x_, dx.head<kEkfDim>());
+  for (size_t k = 0; k < clones_.size(); ++k) {
+    const int o = CloneOffset(static_cast<int>(k));
+    EkfClone& c = clones_[k];
+    c.q_W_I = (c.q_W_I * so3::ExpQuat(Eigen::Vector3d(dx.segment<3>(o)))).normalized();
+    c.p_W_I += dx.segment<3>(o + 3);
+  }
+}
+
+void ErrorStateEkf::AddClone() {
+  const int n = dim();
+  EkfClone c;
+  c.t_ns = x_.t_ns;
+  c.q_W_I = x_.q_W_I;
+  c.p_W_I = x_.p_W_I;
+  clones_.push_back(c);
+  // The clone's error is [δθ, δp] of the core: its rows are those rows of P.
+  Eigen::MatrixXd rows(kEkfCloneDim, n);
+  rows.topRows<3>() = P_.middleRows<3>(kEkfTheta);
+  rows.bottomRows<3>() = P_.middleRows<3>(kEkfP);
+  P_.conservativeResize(n + kEkfCloneDim, n + kEkfCloneDim);
+  P_.bottomLeftCorner(kEkfCloneDim, n) = rows;
+  P_.topRightCorner(n, kEkfCloneDim) = rows.transpose();
+  Eigen::Matrix<double, kEkfCloneDim, kEkfCloneDim> corner;
+  corner.leftCols<3>() = rows.middleCols<3>(kEkfTheta);
+  corner.rightCols<3>() = rows.middleCols<3>(kEkfP);
+  P_.bottomRightCorner<kEkfCloneDim, kEkfCloneDim>() = corner;
+  max_clones_ = std::max<int64_t>(max_clones_, static_cast<int64_t>(clones_.size()));
+}
+
+void ErrorStateEkf::RetireClonesBefore(Timestamp t_ns) {
+  int retire = 0;
+  while (retire < static_cast<int>(clones_.size()) && clones_[retire].t_ns < t_ns) ++retire;
+  if (retire == 0) return;
+  // Marginalizing a Gaussian's variables is dropping their rows and columns.
+  std::vector<int> keep;
+  for (int i = 0; i < kEkfDim; ++i) keep.push_back(i);
+  for (int i = CloneOffset(retire); i < dim(); ++i) keep.push_back(i);
+  P_ = P_(keep, keep).eval();
+  clones_.erase(clones_.begin(), clones_.begin() + retire);
+}
+
+int ErrorStateEkf::FindClone(Timestamp t_ns, Timestamp tolerance_ns) const {
+  int best = -1;
+  Timestamp best_d = tolerance_ns;
+  for (size_t k = 0; k < clones_.size(); ++k) {
+    const Timestamp d = std::llabs(clones_[k].t_ns - t_ns);
+    if (d <= best_d) {
+      best = static_cast<int>(k);
+      best_d = d;
+    }
+  }
+  return best;
+}
+
+void ErrorStateEkf::AddUpdater(std::unique_ptr<EkfUpdater> updater) {
+  CHECK(updater != nullptr);
+  updaters_.push_back(std::move(updater));
 }
 
 bool ErrorStateEkf::AddMeasurement(const Measurement& /*measurement*/) {
@@ -177,10 +265,19 @@ bool ErrorStateEkf::AddMeasurement(const Measurement& /*measurement*/) {
   return false;
 }
 
+void ErrorStateEkf::Output() {
+  trajectory_.push_back(x_);
+  EkfOutputCovariance c;
+  c.t_ns = x_.t_ns;
+  c.P_pp = P_.block<3, 3>(kEkfP, kEkfP);
+  // The body-frame rotation error δθ is R δθ in W; yaw is its z component.
+  const Eigen::Vector3d r_z = x_.q_W_I.normalized().toRotationMatrix().row(2).transpose();
+  c.var_yaw = r_z.dot(P_.block<3, 3>(kEkfTheta, kEkfTheta) * r_z);
+  output_cov_.push_back(c);
+}
+
 void ErrorStateEkf::Finish() {
-  if (initialized_ && (trajectory_.empty() || trajectory_.back().t_ns < x_.t_ns)) {
-    trajectory_.push_back(x_);
-  }
+  if (initialized_ && (trajectory_.empty() || trajectory_.back().t_ns < x_.t_ns)) Output();
 }
 
 EstimatorStatistics ErrorStateEkf::Statistics() const {
@@ -195,6 +292,14 @@ EstimatorStatistics ErrorStateEkf::Statistics() const {
   out.Add("leg_updates_late", static_cast<double>(leg_late_));
   out.Add("updates_numerically_rejected", static_cast<double>(rejected_numerical_));
   out.Add("unused_measurements", static_cast<double>(unused_measurements_));
+  out.Add("max_clones", static_cast<double>(max_clones_));
+  const double per = propagations_ > 0 ? 1e6 / static_cast<double>(propagations_) : 0.0;
+  out.Add("timing/propagate_us_mean", propagate_s_ * per);
+  out.Add("timing/leg_update_us_per_imu_sample", leg_update_s_ * per);
+  for (const auto& u : updaters_) {
+    for (const auto& [key, value] : u->Counters())
+      out.Add("updaters/" + u->name() + "." + key, value);
+  }
   return out;
 }
 

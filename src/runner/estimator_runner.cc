@@ -12,6 +12,7 @@
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
 #include "vikd/robot/robot_model.h"
+#include "vikd/runner/consistency.h"
 #include "vikd/runner/sequence_inputs.h"
 
 namespace vikd {
@@ -90,10 +91,7 @@ bool EstimatorConfig::IsValid(std::string* why) const {
   if (!smoother.IsValid(why)) return false;
   if (family == Family::kFilter) {
     if (!FilterOptionsOf(*this).IsValid(why)) return false;
-    if (use_displacement) {
-      if (why) *why = "the learned displacement is not implemented in the filter yet";
-      return false;
-    }
+    if (use_displacement && !FilterDisplacementOptionsOf(*this).IsValid(why)) return false;
   }
   if (use_displacement && model_path.empty()) {
     if (why) *why = "use_displacement needs model_path";
@@ -248,6 +246,28 @@ std::unique_ptr<Estimator> MakeSmoother(const Sequence& seq, const EstimatorConf
   return smoother;
 }
 
+// The EKF preset's filter; `records` receives the learned-displacement updater's records (or
+// nullptr), `ekf` the filter (for its output covariances).
+std::unique_ptr<Estimator> MakeFilter(const Sequence& seq, const EstimatorConfig& config,
+                                      const Eigen::Isometry3d& T_I_G,
+                                      const std::vector<DisplacementRecord>** records,
+                                      const ErrorStateEkf** ekf) {
+  auto filter = std::make_unique<ErrorStateEkf>(FilterOptionsOf(config),
+                                                ImuParamsOf(seq.calibration.imu, config));
+  *ekf = filter.get();
+  *records = nullptr;
+  if (config.use_displacement) {
+    DisplacementNetworkOptions no;
+    no.model_path = config.model_path;
+    auto updater = std::make_unique<EkfDisplacementUpdater>(
+        std::make_unique<DisplacementNetwork>(no), FilterDisplacementOptionsOf(config));
+    if (seq.HasGroundTruth()) updater->SetGroundTruth(GroundTruthImuPose(seq, T_I_G));
+    *records = &updater->records();
+    filter->AddUpdater(std::move(updater));
+  }
+  return filter;
+}
+
 // kGroundTruth initialization: feeds the first IMU sample with ground truth before it and
 // starts the estimator at the true state there. Returns that sample's time.
 Timestamp InitializeAtGroundTruth(const Sequence& seq, const Eigen::Isometry3d& T_I_G,
@@ -302,6 +322,13 @@ EkfOptions FilterOptionsOf(const EstimatorConfig& config) {
   return o;
 }
 
+EkfDisplacementOptions FilterDisplacementOptionsOf(const EstimatorConfig& config) {
+  EkfDisplacementOptions o;
+  o.rate_hz = config.displacement.rate_hz;
+  o.inflation.setConstant(config.filter_displacement_inflation);
+  return o;
+}
+
 ImuNoiseParams ImuParamsOf(const ImuCalibration& calibration, const EstimatorConfig& config) {
   ImuNoiseParams p;
   p.gyroscope_noise_density = calibration.gyroscope_noise_density * config.imu_gyro_noise_scale;
@@ -324,11 +351,11 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
   std::vector<LegVelocityMeasurement> legs;
   if (config.smoother.use_leg_odometry) legs = LegMeasurementsOf(seq, config, &result.leg_stats);
   const DisplacementPlugin* displacement = nullptr;
-  std::unique_ptr<Estimator> estimator =
-      config.family == EstimatorConfig::Family::kFilter
-          ? std::make_unique<ErrorStateEkf>(FilterOptionsOf(config),
-                                            ImuParamsOf(seq.calibration.imu, config))
-          : MakeSmoother(seq, config, T_I_G, &displacement);
+  const std::vector<DisplacementRecord>* filter_records = nullptr;
+  const ErrorStateEkf* ekf = nullptr;
+  std::unique_ptr<Estimator> estimator = config.family == EstimatorConfig::Family::kFilter
+                                             ? MakeFilter(seq, config, T_I_G, &filter_records, &ekf)
+                                             : MakeSmoother(seq, config, T_I_G, &displacement);
   estimator->SetHighRateCallback(
       [&](const NavState& s) { result.high_rate_G.push_back(ToGroundTruthFrame(s, T_I_G)); });
   Timestamp fed_until = std::numeric_limits<Timestamp>::min();
@@ -349,6 +376,14 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
   }
   result.statistics = estimator->Statistics();
   if (displacement != nullptr) result.displacement_records = displacement->records();
+  if (filter_records != nullptr) result.displacement_records = *filter_records;
+  if (ekf != nullptr && seq.HasGroundTruth()) {
+    const ConsistencyResult c = FilterConsistency(
+        ekf->final_trajectory(), ekf->output_covariances(), GroundTruthImuPose(seq, T_I_G));
+    result.statistics.Add("consistency/samples", c.samples);
+    result.statistics.Add("consistency/nees_position_mean", c.nees_position_mean);
+    result.statistics.Add("consistency/nees_yaw_mean", c.nees_yaw_mean);
+  }
   return result;
 }
 

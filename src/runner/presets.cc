@@ -137,7 +137,9 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "solver_backend",
                                               "fill_reducing_ordering",
                                               "min_relative_decrease",
-                                              "factorization"};
+                                              "factorization",
+                                              "filter_gate_probability",
+                                              "filter_displacement_inflation"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -178,6 +180,11 @@ void ValidateConfig(const YamlMap& m, const std::string& path, const EstimatorCo
     }
   };
   check_scale("imu_gyro_noise_scale", config.imu_gyro_noise_scale);
+  check_scale("filter_displacement_inflation", config.filter_displacement_inflation);
+  if (!(config.filter_gate_probability > 0 && config.filter_gate_probability < 1)) {
+    throw InputError(path, m.Line("filter_gate_probability"), "filter_gate_probability",
+                     "expected a value in (0, 1)");
+  }
   check_scale("imu_accel_noise_scale", config.imu_accel_noise_scale);
 
   if (!(config.displacement.rate_hz > 0)) {
@@ -194,7 +201,8 @@ const std::vector<std::string>& KnownPresets() {
 }
 
 bool IsPresetImplemented(const std::string& name) {
-  return name == "FG-IK" || name == "FG-IKD" || name == "EKF-IK";
+  return name == "FG-IK" || name == "FG-IKD" || name == "EKF-IK" || name == "EKF-IKD" ||
+         name == "EKF-ID";
 }
 
 bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* why) {
@@ -209,8 +217,8 @@ bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* w
   if (!IsPresetImplemented(name)) {
     if (why) {
       *why = "preset '" + name +
-             "' is not implemented in this build yet (the vision front-end and the filter's "
-             "learned displacement are pending; implemented: FG-IK, FG-IKD, EKF-IK)";
+             "' is not implemented in this build yet (the vision front-end is pending; "
+             "implemented: FG-IK, FG-IKD, EKF-IK, EKF-IKD, EKF-ID)";
     }
     return false;
   }
@@ -218,8 +226,8 @@ bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* w
   c.preset = name;
   c.smoother.node_rate_hz = 20.0;
   c.smoother.lag_s = 5.0;
-  c.smoother.use_leg_odometry = true;
-  c.use_displacement = name == "FG-IKD";
+  c.smoother.use_leg_odometry = name != "EKF-ID";
+  c.use_displacement = name == "FG-IKD" || name == "EKF-IKD" || name == "EKF-ID";
   if (name.rfind("EKF-", 0) == 0) c.family = EstimatorConfig::Family::kFilter;
   // A walking robot's IMU sees touchdown impacts that its at-rest noise densities do not
   // describe; chosen on validation seeds (docs/estimation.md "IMU noise in motion").
@@ -270,7 +278,9 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
           {"init_accel_bias_sigma", &s.init.accel_bias_sigma},
           {"init_stationary_window_s", &s.init.stationary_window_s},
           {"leg_model_noise_mps", &lo.model_noise_mps},
-          {"leg_impact_noise_mps", &lo.impact_noise_mps}});
+          {"leg_impact_noise_mps", &lo.impact_noise_mps},
+          {"filter_gate_probability", &config->filter_gate_probability},
+          {"filter_displacement_inflation", &config->filter_displacement_inflation}});
   ApplyChoice<LegOdometryOptions::VelocitySource>(
       m, path, "leg_velocity_source",
       {{"joint_velocity", LegOdometryOptions::VelocitySource::kJointVelocity},

@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
+#include "ekf_test_util.h"
 #include "vikd/core/so3.h"
 #include "vikd/filter/ekf_models.h"
 #include "vikd/filter/error_state_ekf.h"
@@ -12,16 +13,7 @@
 namespace vikd {
 namespace {
 
-NavState SomeState() {
-  NavState s;
-  s.t_ns = 1000000000;
-  s.p_W_I = Eigen::Vector3d(1.0, -2.0, 0.5);
-  s.q_W_I = Eigen::Quaterniond(Eigen::AngleAxisd(0.8, Eigen::Vector3d(0.2, -0.4, 1).normalized()));
-  s.v_W_I = Eigen::Vector3d(0.7, 0.3, -0.1);
-  s.b_a = Eigen::Vector3d(0.05, -0.02, 0.03);
-  s.b_g = Eigen::Vector3d(0.004, 0.002, -0.003);
-  return s;
-}
+using testing_ekf::SomeState;
 
 // One step from raw measurements (bias correction inside, as the filter does it).
 NavState Step(NavState s, const Eigen::Vector3d& w_m, const Eigen::Vector3d& f_m, double dt,

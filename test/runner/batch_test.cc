@@ -85,12 +85,16 @@ TEST(RunBatch, FilterAndSmootherPresetsRunSideBySide) {
   std::string why;
   ASSERT_TRUE(MakePreset("EKF-IK", &c, &why)) << why;
   EXPECT_EQ(c.family, EstimatorConfig::Family::kFilter);
-  EXPECT_FALSE(MakePreset("EKF-IKD", &c, &why));
+  ASSERT_TRUE(MakePreset("EKF-IKD", &c, &why)) << why;
+  EXPECT_TRUE(c.use_displacement && c.smoother.use_leg_odometry);
+  ASSERT_TRUE(MakePreset("EKF-ID", &c, &why)) << why;
+  EXPECT_TRUE(c.use_displacement && !c.smoother.use_leg_odometry);
+  EXPECT_FALSE(MakePreset("FG-VIK", &c, &why));
   EXPECT_THAT(why, HasSubstr("not implemented"));
   const fs::path out = testing::TempDir("runner_batch_ekf");
   BatchOptions o;
   o.sequences = {testing::SourcePath("data/sequences/slippery_30s")};
-  o.presets = {"FG-IK", "EKF-IK"};
+  o.presets = {"FG-IK", "EKF-IK", "EKF-IKD", "EKF-ID"};
   o.out_dir = out.string();
   o.plots = false;
   std::ostringstream log;
@@ -100,7 +104,16 @@ TEST(RunBatch, FilterAndSmootherPresetsRunSideBySide) {
   EXPECT_LT(m["ape"]["rmse"].get<double>(), 0.05);
   EXPECT_GT(m["leg_updates"].get<int>(), 10000);
   EXPECT_TRUE(m["leg_updates_rejected"].is_number_integer());
+  EXPECT_GT(m["consistency"]["samples"].get<int>(), 500);
   EXPECT_THAT(s.markdown, HasSubstr("EKF-IK APE"));
+  // The learned-displacement filters write their measurements like FG-IKD does.
+  for (const char* preset : {"EKF-IKD", "EKF-ID"}) {
+    const Json d = ReadJson(out / s.sequences[0] / preset / "metrics.json");
+    EXPECT_GT(d["updaters"]["displacement.updates"].get<int>(), 400) << preset;
+    EXPECT_EQ(d["max_clones"], 21) << preset;
+    EXPECT_TRUE(fs::exists(out / s.sequences[0] / preset / "displacements.csv")) << preset;
+  }
+  EXPECT_EQ(ReadJson(out / s.sequences[0] / "EKF-ID" / "metrics.json")["leg_updates"], 0);
 }
 
 std::string ReadText(const fs::path& path) {

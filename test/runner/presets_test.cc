@@ -54,6 +54,8 @@ solver_backend: ceres
 fill_reducing_ordering: false
 min_relative_decrease: 0.01
 factorization: simplicial
+filter_gate_probability: 0.95
+filter_displacement_inflation: 16
 )");
   EstimatorConfig c;
   std::string why;
@@ -76,6 +78,11 @@ factorization: simplicial
   EXPECT_FALSE(c.smoother.solver.fill_reducing_ordering);
   EXPECT_EQ(c.smoother.solver.min_relative_decrease, 0.01);
   EXPECT_EQ(c.smoother.solver.factorization, GaussNewtonOptions::Factorization::kSimplicial);
+  EXPECT_EQ(c.filter_gate_probability, 0.95);
+  EXPECT_EQ(c.filter_displacement_inflation, 16);
+  EXPECT_EQ(FilterOptionsOf(c).gate_probability, 0.95);
+  EXPECT_EQ(FilterDisplacementOptionsOf(c).inflation, Eigen::Vector3d::Constant(16));
+  EXPECT_EQ(FilterDisplacementOptionsOf(c).rate_hz, 10);
 }
 
 // The learned-displacement and initialization keys of docs/learning.md §13.
@@ -142,7 +149,8 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
         "min_relative_decrease: 1.5\n", "displacement_heading: north\n", "displacement_axes: yz\n",
         "displacement_gate_probability: 1.0\n", "displacement_oracle_bias_m: [1, 2]\n",
         "displacement_correlation_inflation_factor: 0\n",
-        "init_stationary_gyro_bias_sigma_factor: -1\n"}) {
+        "init_stationary_gyro_bias_sigma_factor: -1\n", "filter_gate_probability: 1\n",
+        "filter_displacement_inflation: 0\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

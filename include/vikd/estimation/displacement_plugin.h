@@ -104,6 +104,11 @@ struct DisplacementRecord {
 using GroundTruthPoseFn =
     std::function<bool(Timestamp t, Eigen::Vector3d* p_W_I, Eigen::Quaterniond* q_W_I)>;
 
+/// Fills the record's truth (d_true, yaw_true, yaw_rate_true, has_truth) from `ground_truth` at
+/// its t_start_ns and t_end_ns; leaves it without truth where the ground truth does not cover
+/// both or is not set.
+void FillDisplacementTruth(const GroundTruthPoseFn& ground_truth, DisplacementRecord* record);
+
 class DisplacementPlugin : public FactorPlugin {
  public:
   DisplacementPlugin(std::unique_ptr<DisplacementNetwork> network,
@@ -125,7 +130,6 @@ class DisplacementPlugin : public FactorPlugin {
   Node* FindStartNode(const Node& node, SmootherContext& context) const;
   bool Measure(const Node& start, Timestamp t_j, SmootherContext& context,
                DisplacementMeasurement* m);
-  void FillTruth(DisplacementRecord* record) const;
   void ApplyOracle(DisplacementRecord* record, DisplacementMeasurement* m);
   void Gate(const Node& start, const Node& node, DisplacementRecord* record) const;
 

@@ -15,6 +15,12 @@
 //
 // Leg velocity (the velocity of I in I that legs/ measures): h = R_W_Iᵀ v_W_I, with
 //   ∂h/∂δθ = [R̂ᵀ v̂]×,  ∂h/∂δv = R̂ᵀ.
+//
+// Learned displacement between a stochastic clone (R_i, p_i) of the pose at t_i and the position
+// p_j at t_j (docs/learning.md §1): h = Rz(ψ(R_i))ᵀ (p_j − p_i), the smoother's residual model
+// (learning/displacement_measurement.h) with unit σ, so the two share one implementation. Its
+// Jacobians in the clone's error [δθ_i, δp_i] (R_i = R̂_i Exp(δθ_i)) and in δp_j are the stored-
+// coordinate Jacobians of that model times the quaternion's right-perturbation Jacobian.
 #pragma once
 
 #include <Eigen/Core>
@@ -41,5 +47,12 @@ EkfVector EkfBoxMinus(const NavState& a, const NavState& b);
 /// h = R_W_Iᵀ v_W_I and its 3 × 15 Jacobian in the error state.
 Eigen::Vector3d PredictImuFrameVelocity(const NavState& state,
                                         Eigen::Matrix<double, 3, kEkfDim>* H);
+
+/// h = Rz(ψ(R_i))ᵀ (p_j − p_i) and its Jacobians in the clone's error [δθ_i, δp_i] (3 × 6) and
+/// in δp_j (3 × 3), either optional. Returns false where the heading of R_i is undefined (pitch
+/// ±90°) or an input is not finite.
+bool PredictCloneDisplacement(const Eigen::Quaterniond& q_W_Ii, const Eigen::Vector3d& p_W_Ii,
+                              const Eigen::Vector3d& p_W_Ij, Eigen::Vector3d* h,
+                              Eigen::Matrix<double, 3, 6>* H_clone, Eigen::Matrix3d* H_pj);
 
 }  // namespace vikd

@@ -1,23 +1,32 @@
 // ErrorStateEkf: the filter family of the paper's Table 1 (EKF-IK, Pronto-like: IMU propagation
-// and leg-odometry velocity updates), on the Estimator interface.
+// and leg-odometry velocity updates; EKF-IKD and EKF-ID add the learned displacement, TLIO-like,
+// through an EkfUpdater, filter/ekf_displacement.h), on the Estimator interface.
 //
 // State R_W_I, p_W_I, v_W_I, b_a, b_g with the 15-dimensional error state of
-// filter/ekf_models.h. Every IMU sample propagates the mean and the covariance (P ← Φ P Φᵀ + Q,
-// the inputs averaged over the sample interval); every leg-odometry velocity (legs/, the same
-// measurements and covariances the smoother uses, plus the same σ floor) is an update of
-// h = R_W_Iᵀ v_W_I, gated at `gate_probability` by the χ² of its innovation, in Joseph form.
-// The covariance is symmetrized after every step and checked positive definite in debug
-// builds. The start is the smoother's (stationary or a given state, InitOptions sigmas).
+// filter/ekf_models.h, augmented by stochastic clones: copies (R_W_I, p_W_I) of the pose at past
+// times, each with its 6-dimensional error [δθ, δp], that relative measurements (the learned
+// displacement from t_i to now) refer to. The covariance is over [core, clone 0, clone 1, …],
+// oldest clone first. Every IMU sample propagates the mean and the covariance (P_cc ← Φ P_cc Φᵀ +
+// Q, P_cX ← Φ P_cX: clones do not move), the inputs averaged over the sample interval; every
+// leg-odometry velocity (legs/, the same measurements and covariances the smoother uses, plus the
+// same σ floor) is an update of h = R_W_Iᵀ v_W_I. Every update is gated at `gate_probability` by
+// the χ² of its innovation and applied in Joseph form. The covariance is symmetrized after every
+// step and checked positive definite in debug builds. The start is the smoother's (stationary or
+// a given state, InitOptions sigmas).
 //
 // Outputs: final and online trajectories are the filtered state at `output_rate_hz` (the
 // filter does not smooth, so both are the same); the IMU-rate state goes to the high-rate
 // callback.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <deque>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vikd/estimation/estimator.h"
@@ -39,6 +48,36 @@ struct EkfOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// A stochastic clone: the pose at t_ns, estimated jointly with the current state.
+struct EkfClone {
+  Timestamp t_ns = 0;
+  Eigen::Quaterniond q_W_I = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d p_W_I = Eigen::Vector3d::Zero();
+};
+constexpr int kEkfCloneDim = 6;  // [δθ, δp]
+
+/// The uncertainty of one output state: position covariance in W and the variance of yaw (the
+/// rotation error about W's z axis), for consistency (NEES) checks against ground truth.
+struct EkfOutputCovariance {
+  Timestamp t_ns = 0;
+  Eigen::Matrix3d P_pp = Eigen::Matrix3d::Zero();
+  double var_yaw = 0.0;
+};
+
+class ErrorStateEkf;
+
+/// An extra measurement source of the filter (the learned displacement), the filter's
+/// counterpart of the smoother's FactorPlugin.
+class EkfUpdater {
+ public:
+  virtual ~EkfUpdater() = default;
+  virtual std::string name() const = 0;
+  /// After each IMU sample has been propagated and the leg updates due at it applied.
+  virtual void OnImu(const ImuSample& sample, ErrorStateEkf& filter) = 0;
+  /// Named counters, reported as "updaters/<name>.<key>" in Statistics().
+  virtual std::vector<std::pair<std::string, double>> Counters() const { return {}; }
+};
+
 class ErrorStateEkf : public Estimator {
  public:
   ErrorStateEkf(const EkfOptions& options, const ImuNoiseParams& imu_params);
@@ -58,34 +97,61 @@ class ErrorStateEkf : public Estimator {
   }
   EstimatorStatistics Statistics() const override;
 
+  /// Runs after every propagated IMU sample, in the order added; owned by the filter.
+  void AddUpdater(std::unique_ptr<EkfUpdater> updater);
+
   const NavState& state() const { return x_; }
-  const EkfMatrix& covariance() const { return P_; }
-  /// A generic update: residual r = z − h(x̂), Jacobian H of h in the error state, noise R_n.
-  /// Returns false (state unchanged, counted as rejected) when the innovation χ² exceeds the
-  /// gate or the innovation covariance is not positive definite.
-  bool Update(const Eigen::VectorXd& r, const Eigen::MatrixXd& H, const Eigen::MatrixXd& R_n);
+  /// The covariance over the core error state and the clones (dim() × dim()).
+  const Eigen::MatrixXd& covariance() const { return P_; }
+  int dim() const { return static_cast<int>(P_.rows()); }
+  /// A generic update: residual r = z − h(x̂), Jacobian H of h in the error state (dim()
+  /// columns, clones included), noise R_n. Returns false (state unchanged) when the innovation
+  /// χ² exceeds the gate or the innovation covariance is not positive definite (counted).
+  /// `chi2` (optional) receives the innovation's χ².
+  bool Update(const Eigen::VectorXd& r, const Eigen::MatrixXd& H, const Eigen::MatrixXd& R_n,
+              double* chi2 = nullptr);
+
+  /// Clones the current pose (R_W_I, p_W_I at state().t_ns), with its covariance and its
+  /// cross-covariance with everything else.
+  void AddClone();
+  /// Removes the clones older than t_ns (marginalizing them: their rows and columns go).
+  void RetireClonesBefore(Timestamp t_ns);
+  const std::deque<EkfClone>& clones() const { return clones_; }
+  /// One per output state (final_trajectory()), same order.
+  const std::vector<EkfOutputCovariance>& output_covariances() const { return output_cov_; }
+  /// The first column of clone k's error block in the covariance.
+  static int CloneOffset(int k) { return kEkfDim + kEkfCloneDim * k; }
+  /// The index of the clone nearest t_ns within `tolerance_ns`, or −1.
+  int FindClone(Timestamp t_ns, Timestamp tolerance_ns) const;
 
  private:
   void Start(const NavState& state, const Eigen::Vector3d& gyro_bias_sigma);
   void Propagate(const ImuSample& sample);
   void ApplyLegUpdates(Timestamp t_ns);
+  void ApplyCorrection(const Eigen::VectorXd& dx);
+  void Output();
 
   EkfOptions options_;
   ImuNoiseParams imu_params_;
   bool initialized_ = false;
   NavState x_;
-  EkfMatrix P_ = EkfMatrix::Identity();
+  Eigen::MatrixXd P_ = Eigen::MatrixXd::Identity(kEkfDim, kEkfDim);
+  std::deque<EkfClone> clones_;
+  std::vector<std::unique_ptr<EkfUpdater>> updaters_;
   std::deque<ImuSample> imu_;  // before the start: the stationary window; after: the last one
   std::deque<LegVelocityMeasurement> legs_;
   Timestamp next_output_t_ = 0;
   Timestamp output_period_ns_ = 0;
   std::vector<NavState> trajectory_;
+  std::vector<EkfOutputCovariance> output_cov_;
   std::function<void(const NavState&)> high_rate_callback_;
   std::vector<std::string> events_;
   std::vector<double> update_ms_;
   std::map<int, double> gate_thresholds_;  // χ² quantile per measurement dimension
   int64_t propagations_ = 0, leg_accepted_ = 0, leg_rejected_ = 0, leg_late_ = 0;
   int64_t unused_measurements_ = 0, rejected_numerical_ = 0;
+  int64_t max_clones_ = 0;
+  double propagate_s_ = 0.0, leg_update_s_ = 0.0;  // wall time in each step, for the report
 };
 
 }  // namespace vikd

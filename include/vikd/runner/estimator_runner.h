@@ -14,6 +14,7 @@
 #include "vikd/estimation/estimator.h"
 #include "vikd/estimation/factor_plugin.h"
 #include "vikd/estimation/fixed_lag_smoother.h"
+#include "vikd/filter/ekf_displacement.h"
 #include "vikd/filter/error_state_ekf.h"
 #include "vikd/io/sequence.h"
 #include "vikd/legs/leg_odometry_runner.h"
@@ -31,11 +32,18 @@ struct EstimatorConfig {
   SmootherOptions smoother;
   /// The filter's χ² gate on every update (EKF-*).
   double filter_gate_probability = 0.99;
+  /// EKF-IKD, EKF-ID: multiplier of the network's σ² in the filter's displacement update (the
+  /// filter's counterpart of the smoother's overlap inflation). 64 is the value of 1, 4, 16, 64,
+  /// 256 at which EKF-ID's position NEES was nearest its dimension (2.8) on the validation
+  /// seeds, and EKF-IKD lost no APE or RPE against EKF-IK in the geometric mean of any terrain
+  /// (docs/estimation.md "The filter").
+  double filter_displacement_inflation = 64.0;
   /// Contact and leg-velocity options; contact thresholds come from the calibration.
   LegOdometryOptions leg_odometry;
   double leg_touchdown_debounce_s = 0.0;
   double leg_impact_window_s = 0.03;
-  /// Learned displacement (FG-IKD, FG-VIKD): path to the ONNX model (model.yaml beside it).
+  /// Learned displacement (FG-IKD, FG-VIKD, EKF-IKD, EKF-ID): path to the ONNX model
+  /// (model.yaml beside it).
   bool use_displacement = false;
   std::string model_path;
   /// The displacement factors: rate, inflation, residual model, gate, oracle (config keys
@@ -74,6 +82,9 @@ std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& co
 
 /// The filter options of an EKF-* configuration (see EstimatorConfig::smoother).
 EkfOptions FilterOptionsOf(const EstimatorConfig& config);
+/// The filter's learned-displacement options (rate from displacement_rate_hz, inflation from
+/// filter_displacement_inflation).
+EkfDisplacementOptions FilterDisplacementOptionsOf(const EstimatorConfig& config);
 
 /// The IMU noise model of a configuration: the calibration's densities times the preset's
 /// noise scales.
