@@ -180,7 +180,10 @@ void FixedLagSmoother::TryStationaryInit(const ImuSample& sample) {
 }
 
 void FixedLagSmoother::AddImu(const ImuSample& sample) {
-  CHECK(imu_.empty() || sample.t_ns > imu_.back().t_ns) << "IMU samples must increase in time";
+  if (!ImuSampleUsable(sample, !imu_.empty(), imu_.empty() ? 0 : imu_.back().t_ns)) {
+    ++stats_.imu_samples_rejected;
+    return;
+  }
   imu_.push_back(sample);
   for (auto& p : plugins_) p->OnImu(sample);
   if (!initialized_) {
@@ -620,7 +623,8 @@ EstimatorStatistics FixedLagSmoother::Statistics() const {
       {"imu_repropagations", st.imu_repropagations},
       {"leg_factors", st.leg_factors},
       {"leg_intervals_without_legs", st.leg_intervals_without_legs},
-      {"unused_measurements", st.unused_measurements}};
+      {"unused_measurements", st.unused_measurements},
+      {"imu_samples_rejected", st.imu_samples_rejected}};
   for (const auto& [name, value] : counts) out.Add(name, static_cast<double>(value));
   for (const auto& p : plugins_) {
     for (const auto& [key, value] : p->Counters())

@@ -69,7 +69,10 @@ void ErrorStateEkf::Start(const NavState& state, const Eigen::Vector3d& gyro_bia
 }
 
 void ErrorStateEkf::AddImu(const ImuSample& sample) {
-  CHECK(imu_.empty() || sample.t_ns > imu_.back().t_ns) << "IMU samples must increase in time";
+  if (!ImuSampleUsable(sample, !imu_.empty(), imu_.empty() ? 0 : imu_.back().t_ns)) {
+    ++imu_rejected_;
+    return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   if (!initialized_) {
     imu_.push_back(sample);
@@ -293,6 +296,7 @@ EstimatorStatistics ErrorStateEkf::Statistics() const {
   out.Add("updates_numerically_rejected", static_cast<double>(rejected_numerical_));
   out.Add("unused_measurements", static_cast<double>(unused_measurements_));
   out.Add("max_clones", static_cast<double>(max_clones_));
+  out.Add("imu_samples_rejected", static_cast<double>(imu_rejected_));
   const double per = propagations_ > 0 ? 1e6 / static_cast<double>(propagations_) : 0.0;
   out.Add("timing/propagate_us_mean", propagate_s_ * per);
   out.Add("timing/leg_update_us_per_imu_sample", leg_update_s_ * per);

@@ -286,6 +286,35 @@ Timestamp InitializeAtGroundTruth(const Sequence& seq, const Eigen::Isometry3d& 
   return it->t_ns;
 }
 
+// Copies `seq` into `cleaned` without its unusable IMU samples (ImuSampleUsable) when it has
+// any; returns how many were dropped (0: `cleaned` is untouched).
+int64_t DropUnusableImu(const Sequence& seq, Sequence* cleaned) {
+  int64_t dropped = 0;
+  Timestamp last = 0;
+  bool has_last = false;
+  for (const ImuSample& s : seq.imu) {
+    if (ImuSampleUsable(s, has_last, last)) {
+      last = s.t_ns;
+      has_last = true;
+    } else {
+      ++dropped;
+    }
+  }
+  if (dropped == 0) return 0;
+  *cleaned = seq;
+  cleaned->imu.clear();
+  has_last = false;
+  for (const ImuSample& s : seq.imu) {
+    if (!ImuSampleUsable(s, has_last, last)) continue;
+    cleaned->imu.push_back(s);
+    last = s.t_ns;
+    has_last = true;
+  }
+  LOG(WARNING) << seq.dir << ": dropped " << dropped
+               << " IMU sample(s) that are not finite or not after the previous one";
+  return dropped;
+}
+
 // Feeds IMU and leg measurements in time order (legs up to each IMU sample first), skipping
 // IMU samples at or before `fed_until`.
 void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasurement>& legs,
@@ -339,10 +368,15 @@ ImuNoiseParams ImuParamsOf(const ImuCalibration& calibration, const EstimatorCon
   return p;
 }
 
-RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
+RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
                        const ProgressCallback& progress) {
   std::string why;
   if (!config.IsValid(&why)) throw InputError("estimator configuration", 0, "", why);
+  // Sequences built in memory skip the readers' checks: unusable IMU samples are dropped here,
+  // before leg odometry and the estimator see them, and counted.
+  Sequence cleaned;
+  const int64_t imu_rejected = DropUnusableImu(input, &cleaned);
+  const Sequence& seq = imu_rejected > 0 ? cleaned : input;
   if (seq.imu.size() < 2) throw InputError(seq.dir + "/imu.csv", 0, "", "needs IMU samples");
   const Eigen::Isometry3d T_I_G = ImuToGroundTruthFrame(seq.calibration);
   const auto t_start = std::chrono::steady_clock::now();
@@ -375,6 +409,7 @@ RunResult RunEstimator(const Sequence& seq, const EstimatorConfig& config,
     result.online_G.push_back(ToGroundTruthFrame(s, T_I_G));
   }
   result.statistics = estimator->Statistics();
+  result.statistics.Add("input_imu_samples_rejected", static_cast<double>(imu_rejected));
   if (displacement != nullptr) result.displacement_records = displacement->records();
   if (filter_records != nullptr) result.displacement_records = *filter_records;
   if (ekf != nullptr && seq.HasGroundTruth()) {

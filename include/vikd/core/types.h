@@ -31,6 +31,15 @@ struct ImuSample {
   Eigen::Vector3d accel = Eigen::Vector3d::Zero();  // ã = R_W_Iᵀ(a_W − g_W) + b_a + η_a
 };
 
+/// Whether an estimator can use `sample` after one at `last_t_ns` (or first, when `has_last` is
+/// false): finite values and a strictly later time. Estimators drop (and count) the rest, so a
+/// sequence built in memory (simulator, bag import) cannot abort them with one bad sample; the
+/// file readers reject or drop such samples before (docs/robustness.md).
+inline bool ImuSampleUsable(const ImuSample& sample, bool has_last, Timestamp last_t_ns) {
+  return sample.gyro.allFinite() && sample.accel.allFinite() &&
+         (!has_last || sample.t_ns > last_t_ns);
+}
+
 /// Joint encoder sample. Vectors are indexed like the owning JointTable's names.
 struct JointState {
   Timestamp t_ns = 0;

@@ -41,7 +41,8 @@ class Estimator {
   virtual void InitializeFromState(const NavState& state) = 0;
   virtual bool initialized() const = 0;
 
-  /// Measurements, in non-decreasing time order across all Add* calls.
+  /// Measurements, in non-decreasing time order across all Add* calls. IMU samples that are not
+  /// finite or not after the previous one are dropped and counted (`imu_samples_rejected`).
   virtual void AddImu(const ImuSample& sample) = 0;
   virtual void AddLegVelocity(const LegVelocityMeasurement& measurement) = 0;
   /// Any other measurement kind (Measurement). Returns false when nothing consumed it.

@@ -65,6 +65,7 @@ struct SmootherStats {
   int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
   int64_t marginalization_cholesky = 0;  // priors from the Cholesky fast path (Marginalizer)
   int64_t unused_measurements = 0;       // AddMeasurement calls no plugin consumed
+  int64_t imu_samples_rejected = 0;      // not finite, or not after the previous sample
   std::vector<std::string> events;       // human-readable warnings (divergence, resets)
 };
 

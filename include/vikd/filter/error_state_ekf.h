@@ -150,7 +150,7 @@ class ErrorStateEkf : public Estimator {
   std::map<int, double> gate_thresholds_;  // χ² quantile per measurement dimension
   int64_t propagations_ = 0, leg_accepted_ = 0, leg_rejected_ = 0, leg_late_ = 0;
   int64_t unused_measurements_ = 0, rejected_numerical_ = 0;
-  int64_t max_clones_ = 0;
+  int64_t max_clones_ = 0, imu_rejected_ = 0;
   double propagate_s_ = 0.0, leg_update_s_ = 0.0;  // wall time in each step, for the report
 };
 
