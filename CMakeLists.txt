@@ -105,6 +105,12 @@ target_include_directories(vikd_robot SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
 target_include_directories(vikd_learning SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # The build tree's data/ and apps/ are the last place FindResource looks (runner/resources.h).
 target_compile_definitions(vikd_runner PRIVATE VIKD_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+# report.md names the build (runner/report.h); set on that one file so a new commit recompiles it
+# alone.
+include(VikdGitCommit)
+vikd_git_commit("${CMAKE_CURRENT_SOURCE_DIR}" VIKD_GIT_COMMIT)
+set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/runner/report.cc" PROPERTIES
+  COMPILE_DEFINITIONS "VIKD_VERSION=\"${PROJECT_VERSION}\";VIKD_GIT_COMMIT=\"${VIKD_GIT_COMMIT}\"")
 
 # ROS 1 bag import (docs/formats.md "ROS bag import"): an io-level module built only when Debian's
 # ROS 1 bag and message packages are installed (cmake/VikdRos1.cmake). It stays out of vikd::vikd

@@ -15,6 +15,7 @@
 #include <iostream>
 #include <string>
 
+#include "app_flags.h"
 #include "vikd/core/error.h"
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/evaluation/trajectory.h"
@@ -127,7 +128,7 @@ int main(int argc, char** argv) {
       "                [--rpe_delta_m=5] [--rpe_pairs_from=reference|estimate]\n"
       "                [--max_diff_s=0.01] [--json_out=FILE] [--rpe_out=FILE] "
       "[--aligned_out=FILE]");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  if (vikd::app::ParseFlags(&argc, &argv, __FILE__)) return 0;
   try {
     if (argc > 1) UsageError(std::string("unexpected argument '") + argv[1] + "'");
     return Run();

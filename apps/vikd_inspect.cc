@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "app_flags.h"
 #include "vikd/core/error.h"
 #include "vikd/io/csv.h"
 #include "vikd/io/sequence.h"
@@ -201,7 +202,7 @@ int main(int argc, char** argv) {
       "validates a sequence and prints a summary\n"
       "  vikd_inspect --sequence=DIR [--euroc]\n"
       "exit code 0 when valid, 1 with the error message on bad input");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  if (vikd::app::ParseFlags(&argc, &argv, __FILE__)) return 0;
   try {
     return Run();
   } catch (const vikd::InputError& e) {

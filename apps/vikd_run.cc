@@ -4,6 +4,10 @@
 //
 //   vikd_run --sequence=DIR[,DIR...] --estimators=FG-IK,FG-IKD --out=DIR [--config=YAML]
 //            [--model=ONNX] [--plots=true] [--rpe_delta_m=5] [--init=stationary|groundtruth]
+//            [--jobs=N] [--progress=auto|on|off]
+//
+// Writes OUT/report.md (what was run, the summary, plots and key metrics per sequence) beside
+// OUT/summary.{md,json}.
 //
 // Exit status: 0 when every run succeeded, 1 when a sequence or run failed (the summary marks
 // it), 2 for bad flags or configuration.
@@ -11,12 +15,15 @@
 #include <glog/logging.h>
 #include <malloc.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
 
+#include "app_flags.h"
 #include "vikd/core/error.h"
 #include "vikd/runner/batch.h"
+#include "vikd/runner/progress.h"
 
 DEFINE_string(sequence, "", "Sequence directory, or a comma-separated list");
 DEFINE_string(estimators, "FG-IK", "Comma-separated presets (FG-IK, FG-IKD, ...)");
@@ -28,6 +35,9 @@ DEFINE_double(rpe_delta_m, 5.0, "RPE distance [m]");
 DEFINE_string(init, "", "Override initialization: stationary | groundtruth");
 DEFINE_string(python, VIKD_PYTHON, "Python interpreter with matplotlib for the plots");
 DEFINE_int32(jobs, 1, "Runs (sequence x preset) in parallel on this many threads");
+DEFINE_string(progress, "auto",
+              "Progress on stderr (percent of sequence time, real-time factor, ETA; one "
+              "aggregate line with --jobs > 1): auto (only when stderr is a terminal) | on | off");
 
 namespace {
 
@@ -51,9 +61,12 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, 256 * 1024 * 1024);
   mallopt(M_MMAP_THRESHOLD, 64 * 1024 * 1024);
   gflags::SetUsageMessage(
-      "vikd_run --sequence=DIR[,DIR...] --estimators=FG-IK,FG-IKD --out=DIR [--config=YAML] "
-      "[--model=ONNX]");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
+      "runs estimator presets over sequences; writes OUT/report.md, summary.{md,json} and per "
+      "run files\n"
+      "  vikd_run --sequence=DIR[,DIR...] --estimators=FG-IK,FG-IKD --out=DIR [--config=YAML] "
+      "[--model=ONNX] [--jobs=N] [--progress=auto|on|off]");
+  const std::string command_line = vikd::app::CommandLine(argc, argv);
+  if (vikd::app::ParseFlags(&argc, &argv, __FILE__)) return 0;
   google::InitGoogleLogging(argv[0]);
   FLAGS_logtostderr = true;
 
@@ -68,6 +81,12 @@ int main(int argc, char** argv) {
   options.plots = FLAGS_plots;
   options.python = FLAGS_python;
   options.jobs = FLAGS_jobs;
+  options.command_line = command_line;
+  if (!vikd::ParseProgressMode(FLAGS_progress, &options.progress)) {
+    std::cerr << "vikd_run: --progress must be auto, on or off, got '" << FLAGS_progress << "'\n";
+    return 2;
+  }
+  options.progress = vikd::ResolveProgressMode(options.progress, fileno(stderr));
   std::string why;
   if (!options.IsValid(&why)) {
     std::cerr << "vikd_run: " << why << "\n";

@@ -14,8 +14,10 @@
 #include <string>
 #include <vector>
 
+#include "app_flags.h"
 #include "vikd/core/error.h"
 #include "vikd/io/sequence.h"
+#include "vikd/runner/progress.h"
 #include "vikd/runner/resources.h"
 #include "vikd/simulation/simulator.h"
 
@@ -36,6 +38,9 @@ DEFINE_string(base_frame, "base", "URDF base link");
 DEFINE_string(feet, "LF_FOOT,RF_FOOT,LH_FOOT,RH_FOOT", "comma-separated URDF foot frames");
 DEFINE_string(imu_frame, "imu_link", "URDF link of the IMU (empty: base origin)");
 DEFINE_string(camera_frame, "depth_camera_front_color_optical_frame", "URDF link of camera 0");
+DEFINE_string(progress, "auto",
+              "progress on stderr (percent of sequence time, real-time factor, ETA): auto (only "
+              "when stderr is a terminal) | on | off");
 
 namespace {
 
@@ -100,6 +105,10 @@ int CheckFlags(vikd::sim::SimulatorOptions* options, double* duration_s) {
     return Fail(
         "--duration_s: expected a duration in [1, 86400] s, got " + std::to_string(duration), 2);
   }
+  vikd::ProgressMode progress;
+  if (!vikd::ParseProgressMode(FLAGS_progress, &progress)) {
+    return Fail("--progress: expected auto, on or off, got '" + FLAGS_progress + "'", 2);
+  }
   if (FLAGS_seed < 0 || FLAGS_seed > 4294967295LL) {
     return Fail("--seed: expected 0 .. 4294967295, got " + std::to_string(FLAGS_seed), 2);
   }
@@ -155,6 +164,13 @@ int PrepareOutputDirectory() {
   return 0;
 }
 
+// Whether to draw the progress line: --progress, with auto resolved against stderr.
+bool ShowProgress() {
+  vikd::ProgressMode mode = vikd::ProgressMode::kAuto;
+  vikd::ParseProgressMode(FLAGS_progress, &mode);  // CheckFlags rejected other values
+  return vikd::ResolveProgressMode(mode, fileno(stderr)) == vikd::ProgressMode::kOn;
+}
+
 // Prints the one-line summary of a written sequence, and a warning for IK misses.
 void PrintSummary(const vikd::sim::SimulationResult& result) {
   const vikd::sim::SimulationStats& s = result.truth.stats;
@@ -183,7 +199,7 @@ int main(int argc, char** argv) {
       "  vikd_simulate --scenario=flat|slippery|soft|obstacle|mine --duration_s=120 --seed=1 "
       "--out=DIR [--robot=URDF] [--gait=trot|walk] [--camera=true]");
   const std::string command_line = RecordedCommandLine(argc, argv);
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  if (vikd::app::ParseFlags(&argc, &argv, __FILE__)) return 0;
   google::InitGoogleLogging(argv[0]);
   FLAGS_logtostderr = true;
   if (argc > 1) return Fail(std::string("unexpected argument '") + argv[1] + "'", 2);
@@ -196,13 +212,20 @@ int main(int argc, char** argv) {
   if (!options.IsValid(&why)) return Fail("invalid options: " + why, 2);
   if (const int code = PrepareOutputDirectory(); code != 0) return code;
 
+  vikd::ProgressLine::Options line_options;
+  line_options.enabled = ShowProgress();
+  vikd::ProgressLine line(&std::cerr, "vikd_simulate:", line_options);
+  options.progress = [&line, duration_s](double f) { line.Update(f, f * duration_s); };
   try {
     const vikd::sim::SimulationResult result = vikd::sim::Simulate(options);
+    line.Clear();
     vikd::WriteSequence(result.sequence, FLAGS_out);
     PrintSummary(result);
   } catch (const vikd::InputError& e) {
+    line.Clear();
     return Fail(e.what());
   } catch (const std::exception& e) {
+    line.Clear();
     return Fail(std::string("failed: ") + e.what());
   }
   return 0;

@@ -18,6 +18,8 @@
 #include "vikd/evaluation/trajectory.h"
 #include "vikd/io/sequence.h"
 #include "vikd/runner/presets.h"
+#include "vikd/runner/progress.h"
+#include "vikd/runner/report.h"
 #include "vikd/runner/resources.h"
 
 namespace vikd {
@@ -171,9 +173,9 @@ std::string WriteRunFiles(const fs::path& out, const std::string& seq_name,
       evaluation_error = e.what();
     }
   }
-  const Json metrics = MetricsJson(seq_name, preset, result, cell->has_metrics ? &r : nullptr,
-                                   rpe_delta_m, evaluation_error);
-  WriteFile(out / "metrics.json", metrics.dump(2) + "\n");
+  cell->metrics = MetricsJson(seq_name, preset, result, cell->has_metrics ? &r : nullptr,
+                              rpe_delta_m, evaluation_error);
+  WriteFile(out / "metrics.json", cell->metrics.dump(2) + "\n");
   WriteNavStatesCsv(result.final_I, (out / "states.csv").string());
   if (!result.displacement_records.empty()) {
     WriteDisplacementRecordsCsv(result.displacement_records, (out / "displacements.csv").string());
@@ -181,28 +183,41 @@ std::string WriteRunFiles(const fs::path& out, const std::string& seq_name,
   return aligned;
 }
 
+// Sequence time of a sequence (its IMU span), for progress and ETA.
+double SequenceSeconds(const Sequence& seq) {
+  return seq.imu.size() < 2 ? 0.0 : DeltaSeconds(seq.imu.front().t_ns, seq.imu.back().t_ns);
+}
+
+// How one run reports progress: its own line on the log (serial runs), and/or the fraction
+// done to a callback (the aggregate line of parallel runs).
+struct RunProgress {
+  bool line = false;
+  ProgressCallback fraction;
+};
+
 // Runs one preset on one sequence into `out`. A run that throws InputError is a failed cell.
 std::string RunOne(const Sequence& seq, const std::string& seq_name, const std::string& preset,
                    const EstimatorConfig& config, const ev::Trajectory* gt, const fs::path& out,
-                   double rpe_delta_m, bool show_progress, std::ostream& log, BatchCell* cell) {
+                   double rpe_delta_m, const RunProgress& progress, std::ostream& log,
+                   BatchCell* cell) {
   fs::create_directories(out);
   log << "[" << seq_name << "] " << preset << ": running";
   if (config.use_displacement) log << " (model " << config.model_path << ")";
   log << "\n";
+  ProgressLine::Options line_options;
+  line_options.enabled = progress.line;
+  ProgressLine line(&log, "[" + seq_name + "] " + preset + ":", line_options);
+  const double duration_s = SequenceSeconds(seq);
   RunResult result;
   try {
-    int last_decile = -1;
     result = RunEstimator(seq, config, [&](double f) {
-      if (!show_progress) return;
-      const int decile = static_cast<int>(10 * f);
-      if (decile == last_decile) return;
-      last_decile = decile;
-      log << "\r[" << seq_name << "] " << preset << ": " << std::setw(3) << 10 * decile << " %"
-          << std::flush;
+      line.Update(f, f * duration_s);
+      if (progress.fraction) progress.fraction(f);
     });
-    if (show_progress) log << "\n";
+    line.Clear();
   } catch (const InputError& e) {
-    log << "\nvikd_run: [" << seq_name << "] " << preset << ": " << e.what() << "\n";
+    line.Clear();
+    log << "vikd_run: [" << seq_name << "] " << preset << ": " << e.what() << "\n";
     cell->error = e.what();
     return "";
   }
@@ -214,10 +229,15 @@ std::string RunOne(const Sequence& seq, const std::string& seq_name, const std::
   return aligned;
 }
 
-// The plots of one sequence (plot_results.py); a failure is reported, not fatal.
+// The PNG files plot_results.py writes into a sequence's folder (its docstring), in the order
+// report.md shows them.
+const char* const kPlotFiles[] = {"xyz_vs_time.png", "trajectory_xy.png", "rpe_vs_distance.png"};
+
+// The plots of one sequence (plot_results.py) and the files it wrote; a failure is reported,
+// not fatal.
 void RunPlots(const Sequence& seq, const std::string& seq_name, const fs::path& seq_out,
               const std::vector<std::pair<std::string, std::string>>& aligned,
-              const BatchOptions& options, std::ostream& log) {
+              const BatchOptions& options, std::ostream& log, std::vector<std::string>* written) {
   const std::string script = FindResource("plot_results.py");
   if (script.empty()) {
     log << "vikd_run: plot_results.py not found (set VIKD_DATA_DIR); no plots\n";
@@ -235,8 +255,14 @@ void RunPlots(const Sequence& seq, const std::string& seq_name, const fs::path& 
   }
   cmd << " > " << (seq_out / "plots.log").string() << " 2>&1";
   log << "[" << seq_name << "] plots (" << script << ")\n";
+  // Files of an earlier run into the same folder must not pass for this run's plots.
+  std::error_code ec;
+  for (const char* name : kPlotFiles) fs::remove(seq_out / name, ec);
   if (std::system(cmd.str().c_str()) != 0) {
     log << "vikd_run: plotting failed, see " << (seq_out / "plots.log").string() << "\n";
+  }
+  for (const char* name : kPlotFiles) {
+    if (fs::exists(seq_out / name)) written->push_back(name);
   }
 }
 
@@ -248,7 +274,21 @@ struct BatchSequence {
   fs::path out;
   ev::Trajectory gt;
   std::vector<std::string> aligned;  // per preset: the aligned trajectory, "" without
+  std::string error;                 // why the sequence could not be read
 };
+
+// Adds a read sequence to the summary, with an empty cell per preset; records an unreadable one.
+void AddSequence(const std::string& dir, const BatchSequence& b, bool readable,
+                 const BatchOptions& options, BatchSummary* summary) {
+  if (!readable) {
+    summary->all_ok = false;
+    summary->unreadable.emplace_back(dir, b.error);
+    return;
+  }
+  summary->sequences.push_back(b.name);
+  summary->sequence_dirs.push_back(dir);
+  for (const auto& preset : options.presets) summary->cells[b.name][preset];
+}
 
 // Reads a sequence, creates its output folder and writes groundtruth.tum; false (logged) when
 // the sequence cannot be read.
@@ -258,6 +298,7 @@ bool LoadSequence(const std::string& dir, const BatchOptions& options, std::ostr
     b->seq = ReadSequence(dir);
   } catch (const InputError& e) {
     log << "vikd_run: " << e.what() << "\n";
+    b->error = e.what();
     return false;
   }
   b->name = b->seq.info.name.empty() ? fs::path(dir).filename().string() : b->seq.info.name;
@@ -273,13 +314,13 @@ bool LoadSequence(const std::string& dir, const BatchOptions& options, std::ostr
 
 // Runs preset `k` of `options` on `b` (its cell must exist in `summary`).
 void RunTask(BatchSequence* b, size_t k, const BatchOptions& options,
-             const std::map<std::string, EstimatorConfig>& configs, bool show_progress,
+             const std::map<std::string, EstimatorConfig>& configs, const RunProgress& progress,
              std::ostream& log, BatchSummary* summary) {
   const std::string& preset = options.presets[k];
   BatchCell* cell = &summary->cells.at(b->name).at(preset);
   b->aligned[k] = RunOne(b->seq, b->name, preset, configs.at(preset),
                          b->seq.HasGroundTruth() ? &b->gt : nullptr, b->out / preset,
-                         options.rpe_delta_m, show_progress, log, cell);
+                         options.rpe_delta_m, progress, log, cell);
 }
 
 // The plots of a sequence once all its presets ran.
@@ -291,61 +332,111 @@ void FinishSequence(const BatchSequence& b, const BatchOptions& options, std::os
     if (!b.aligned[k].empty()) aligned.emplace_back(options.presets[k], b.aligned[k]);
   }
   if (options.plots && b.seq.HasGroundTruth() && !aligned.empty() && !options.python.empty()) {
-    RunPlots(b.seq, b.name, b.out, aligned, options, log);
+    RunPlots(b.seq, b.name, b.out, aligned, options, log, &summary->plots[b.name]);
   }
 }
 
-// Serial: one sequence in memory at a time, with live progress.
+// Serial: one sequence in memory at a time, with a progress line per run.
 void RunSerially(const BatchOptions& options, const std::map<std::string, EstimatorConfig>& configs,
                  std::ostream& log, BatchSummary* summary) {
+  RunProgress progress;
+  progress.line = options.progress == ProgressMode::kOn;
   for (const auto& dir : options.sequences) {
     BatchSequence b;
-    if (!LoadSequence(dir, options, log, &b)) {
-      summary->all_ok = false;
-      continue;
-    }
-    summary->sequences.push_back(b.name);
-    for (const auto& preset : options.presets) summary->cells[b.name][preset];
+    const bool readable = LoadSequence(dir, options, log, &b);
+    AddSequence(dir, b, readable, options, summary);
+    if (!readable) continue;
     for (size_t k = 0; k < options.presets.size(); ++k) {
-      RunTask(&b, k, options, configs, true, log, summary);
+      RunTask(&b, k, options, configs, progress, log, summary);
     }
     FinishSequence(b, options, log, summary);
   }
 }
 
+// The aggregate progress of parallel runs: runs done of all, and the sequence time processed
+// (which weighs long sequences by their length in the ETA). Thread-safe.
+class AggregateProgress {
+ public:
+  AggregateProgress(std::ostream* log, bool enabled, std::vector<double> task_seconds)
+      : line_(log, "vikd_run:", Options(enabled)), task_s_(std::move(task_seconds)) {
+    fraction_.assign(task_s_.size(), 0.0);
+    for (double s : task_s_) total_s_ += s;
+  }
+  // Task `t` is `f` done.
+  void Update(size_t t, double f) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    done_s_ += (f - fraction_[t]) * task_s_[t];
+    fraction_[t] = f;
+    Draw();
+  }
+  // Task `t` ended: its log lines are printed in place of the line, which is then redrawn.
+  void Finish(size_t t, const std::string& lines, std::ostream* log) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    done_s_ += (1.0 - fraction_[t]) * task_s_[t];
+    fraction_[t] = 1.0;
+    ++runs_done_;
+    line_.Clear();
+    *log << lines << std::flush;
+    if (runs_done_ < static_cast<int>(task_s_.size())) Draw();
+  }
+  void Clear() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    line_.Clear();
+  }
+
+ private:
+  static ProgressLine::Options Options(bool enabled) {
+    ProgressLine::Options o;
+    o.enabled = enabled;
+    return o;
+  }
+  void Draw() {
+    const double f =
+        total_s_ > 0 ? done_s_ / total_s_ : static_cast<double>(runs_done_) / task_s_.size();
+    line_.UpdateRuns(runs_done_, static_cast<int>(task_s_.size()), f, done_s_);
+  }
+
+  std::mutex mutex_;
+  ProgressLine line_;
+  std::vector<double> task_s_, fraction_;
+  double total_s_ = 0, done_s_ = 0;
+  int runs_done_ = 0;
+};
+
 // Parallel: all sequences read first, then sequences × presets on `jobs` threads, each run
 // single-threaded and independent (the same outputs as a serial run); each run's log lines are
-// printed together when it ends.
+// printed together when it ends, under one aggregate progress line.
 void RunInParallel(const BatchOptions& options,
                    const std::map<std::string, EstimatorConfig>& configs, std::ostream& log,
                    BatchSummary* summary) {
   std::vector<std::unique_ptr<BatchSequence>> seqs;
   for (const auto& dir : options.sequences) {
     auto b = std::make_unique<BatchSequence>();
-    if (!LoadSequence(dir, options, log, b.get())) {
-      summary->all_ok = false;
-      continue;
-    }
-    summary->sequences.push_back(b->name);
-    for (const auto& preset : options.presets) summary->cells[b->name][preset];
-    seqs.push_back(std::move(b));
+    const bool readable = LoadSequence(dir, options, log, b.get());
+    AddSequence(dir, *b, readable, options, summary);
+    if (readable) seqs.push_back(std::move(b));
   }
-  const size_t n_tasks = seqs.size() * options.presets.size();
+  const size_t n_presets = options.presets.size();
+  const size_t n_tasks = seqs.size() * n_presets;
+  std::vector<double> task_s(n_tasks);
+  for (size_t t = 0; t < n_tasks; ++t) task_s[t] = SequenceSeconds(seqs[t / n_presets]->seq);
+  AggregateProgress aggregate(&log, options.progress == ProgressMode::kOn, std::move(task_s));
   std::atomic<size_t> next{0};
-  std::mutex log_mutex;
+  std::mutex failure_mutex;
   std::exception_ptr failure;
   auto worker = [&]() {
     for (size_t t = next++; t < n_tasks; t = next++) {
       std::ostringstream buffer;
+      RunProgress progress;
+      progress.fraction = [&aggregate, t](double f) { aggregate.Update(t, f); };
       try {
-        RunTask(seqs[t / options.presets.size()].get(), t % options.presets.size(), options,
-                configs, false, buffer, summary);
+        RunTask(seqs[t / n_presets].get(), t % n_presets, options, configs, progress, buffer,
+                summary);
       } catch (...) {
-        std::lock_guard<std::mutex> lock(log_mutex);
+        std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();
       }
-      std::lock_guard<std::mutex> lock(log_mutex);
-      log << buffer.str() << std::flush;
+      aggregate.Finish(t, buffer.str(), &log);
     }
   };
   std::vector<std::thread> threads;
@@ -353,6 +444,7 @@ void RunInParallel(const BatchOptions& options,
     threads.emplace_back(worker);
   }
   for (std::thread& t : threads) t.join();
+  aggregate.Clear();
   if (failure) std::rethrow_exception(failure);
   for (const auto& b : seqs) FinishSequence(*b, options, log, summary);
 }
@@ -420,6 +512,11 @@ BatchSummary RunBatch(const BatchOptions& options, std::ostream& log) {
   WriteFile(fs::path(options.out_dir) / "summary.md", summary.markdown);
   WriteFile(fs::path(options.out_dir) / "summary.json",
             SummaryJson(summary, options.rpe_delta_m).dump(2) + "\n");
+  ReportInfo info = CurrentReportInfo();
+  for (const auto& [name, config] : configs) {
+    if (config.use_displacement) info.model_path = config.model_path;
+  }
+  WriteFile(fs::path(options.out_dir) / "report.md", RenderReport(summary, options, info));
   return summary;
 }
 

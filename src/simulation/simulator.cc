@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -353,7 +354,8 @@ class SensorSampler {
                 const SampleClock& clock, SimulationResult* result);
 
   // Samples every channel at every sample time; returns the terrain label of each sample.
-  std::vector<TerrainType> Run();
+  // `progress` (may be empty) gets the fraction of samples done, about every 1 %.
+  std::vector<TerrainType> Run(const std::function<void(double)>& progress);
 
  private:
   // True feet, joint angles and rates (IK) and torques at t; the terrain label under the robot.
@@ -446,13 +448,15 @@ SensorSampler::SensorSampler(const SimulatorOptions& options, const RobotModel& 
   }
 }
 
-std::vector<TerrainType> SensorSampler::Run() {
+std::vector<TerrainType> SensorSampler::Run(const std::function<void(double)>& progress) {
   // Terrain labels per sample (run-length encoded into the terrain intervals later).
   std::vector<TerrainType> labels;
   labels.reserve(clock_.n);
   stats_.min_height_m = std::numeric_limits<double>::infinity();
   stats_.max_height_m = -std::numeric_limits<double>::infinity();
+  const int64_t progress_step = std::max<int64_t>(1, clock_.n / 100);
   for (int64_t k = 0; k < clock_.n; ++k) {
+    if (progress && k % progress_step == 0) progress(static_cast<double>(k) / clock_.n);
     const Timestamp t_ns = clock_.TimeNs(k);
     const double t = ToSeconds(t_ns);
     const BaseState st = base_.Evaluate(t);
@@ -647,8 +651,9 @@ class FeatureTracker {
  public:
   FeatureTracker(const SimulatorOptions& options, SimulationResult* result);
 
-  // Simulates every camera frame of the sequence.
-  void Run();
+  // Simulates every camera frame of the sequence; `progress` (may be empty) gets the fraction
+  // of frames done, about every 1 %.
+  void Run(const std::function<void(double)>& progress);
 
  private:
   struct Track {
@@ -703,9 +708,11 @@ FeatureTracker::FeatureTracker(const SimulatorOptions& options, SimulationResult
   for (size_t i = 0; i < all_.size(); ++i) all_[i] = static_cast<int>(i);
 }
 
-void FeatureTracker::Run() {
+void FeatureTracker::Run(const std::function<void(double)>& progress) {
   const int64_t n_frames = static_cast<int64_t>(std::floor(duration_s_ * co_.rate_hz + 1e-9)) + 1;
+  const int64_t progress_step = std::max<int64_t>(1, n_frames / 100);
   for (int64_t f = 0; f < n_frames; ++f) {
+    if (progress && f % progress_step == 0) progress(static_cast<double>(f) / n_frames);
     const Timestamp t_ns =
         static_cast<Timestamp>(std::llround(static_cast<double>(f) * 1e9 / co_.rate_hz));
     const double t = ToSeconds(t_ns);
@@ -1032,9 +1039,18 @@ SimulationResult Simulate(const SimulatorOptions& options) {
   clock.rate = options.sensors.imu.rate_hz;
   clock.n = static_cast<int64_t>(std::floor(so.duration_s * clock.rate + 1e-9)) + 1;
   SetUpSequence(options, robot, clock.n, &result);
+  // Progress over the two time loops; the camera frames took about 30 % of the run time of a
+  // 600 s mine sequence, the IMU-rate channels the rest.
+  const bool camera = options.sensors.camera.enabled;
+  const double sensor_share = camera ? 0.7 : 1.0;
+  std::function<void(double)> sensor_progress, camera_progress;
+  if (options.progress) {
+    sensor_progress = [&](double f) { options.progress(sensor_share * f); };
+    camera_progress = [&](double f) { options.progress(sensor_share + (1 - sensor_share) * f); };
+  }
   const std::vector<TerrainType> labels =
-      SensorSampler(options, robot, setup, clock, &result).Run();
-  if (options.sensors.camera.enabled) FeatureTracker(options, &result).Run();
+      SensorSampler(options, robot, setup, clock, &result).Run(sensor_progress);
+  if (camera) FeatureTracker(options, &result).Run(camera_progress);
 
   // Annotations, statistics, calibration and sequence info.
   Sequence& seq = result.sequence;
@@ -1045,6 +1061,7 @@ SimulationResult Simulate(const SimulatorOptions& options) {
   WriteCalibration(options, robot, truth, clock.rate, &seq.calibration);
   WriteSequenceInfo(options, robot, clock, stats, &seq.info);
   if (options.output.round) RoundOutputs(options.output, &seq);
+  if (options.progress) options.progress(1.0);
   stats.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return result;

@@ -6,10 +6,12 @@
 #include <iosfwd>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/runner/estimator_runner.h"
+#include "vikd/runner/progress.h"
 
 namespace vikd {
 
@@ -26,6 +28,13 @@ struct BatchOptions {
   /// Runs (sequence × preset) in parallel on this many threads; each run is single-threaded and
   /// gives the same outputs as in a serial run. With jobs > 1 all sequences are read first.
   int jobs = 1;
+  /// Progress on `log` while runs go: serial, one line per run; with jobs > 1, one aggregate
+  /// line (runs done, ETA). Drawn only for kOn: an std::ostream cannot say whether it is a
+  /// terminal, so the program resolves kAuto (ResolveProgressMode) and RunBatch treats kAuto as
+  /// kOff.
+  ProgressMode progress = ProgressMode::kAuto;
+  /// The command that started the batch, for report.md (empty: not recorded).
+  std::string command_line;
   bool IsValid(std::string* why) const;
 };
 
@@ -37,10 +46,17 @@ struct BatchCell {
   evaluation::ErrorStatistics ape, rpe;
   double realtime_factor = 0;
   double update_median_ms = 0;
+  /// The run's metrics.json (null for a run that failed before it wrote one), for report.md.
+  evaluation::Json metrics;
 };
 
 struct BatchSummary {
-  std::vector<std::string> sequences;  // names, in run order (unreadable ones left out)
+  std::vector<std::string> sequences;      // names, in run order (unreadable ones left out)
+  std::vector<std::string> sequence_dirs;  // the directory of each of `sequences`
+  /// Sequences that could not be read: directory and error.
+  std::vector<std::pair<std::string, std::string>> unreadable;
+  /// [sequence]: the plot files written under OUT/<sequence>/ (empty without plots).
+  std::map<std::string, std::vector<std::string>> plots;
   std::vector<std::string> presets;
   std::map<std::string, std::map<std::string, BatchCell>> cells;  // [sequence][preset]
   bool all_ok = true;  // every sequence read and every preset ran
@@ -59,8 +75,9 @@ evaluation::Json MetricsJson(const std::string& sequence, const std::string& pre
                              const std::string& evaluation_error);
 
 /// Runs every preset on every sequence, writing OUT/<sequence>/<preset>/... and
-/// OUT/summary.{md,json}. Progress and per-run errors go to `log`; a run that fails is a
-/// "failed" cell, never a crash. Throws InputError for invalid options or configs.
+/// OUT/summary.{md,json} and OUT/report.md (runner/report.h). Progress and per-run errors go to
+/// `log`; a run that fails is a "failed" cell, never a crash. Throws InputError for invalid options
+/// or configs.
 BatchSummary RunBatch(const BatchOptions& options, std::ostream& log);
 
 }  // namespace vikd

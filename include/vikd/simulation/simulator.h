@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,10 @@ struct SimulatorOptions {
   std::string command_line;  // recorded in sequence.yaml's description when set
   /// Keep per-sample truth (feet in W, noise-free joints and IMU). Costs memory on long runs.
   bool keep_sample_truth = true;
+  /// Called with the fraction of the simulation done (0 to 1, non-decreasing, about every 1 %
+  /// of the IMU-rate channels and then of the camera frames; 1 at the end) for a progress
+  /// display; empty: none. It does not change the result.
+  std::function<void(double fraction)> progress;
   bool IsValid(std::string* why) const;
 };
 

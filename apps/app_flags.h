@@ -1,0 +1,52 @@
+// Flag parsing shared by the programs in apps/: --help that lists the program's own flags first,
+// and the command line as typed (for the run records).
+#pragma once
+
+#include <gflags/gflags.h>
+
+#include <iostream>
+#include <string>
+#include <vector>
+
+namespace vikd::app {
+
+// gflags' --help lists every linked flag grouped by source file, and glog's ~30 flags come
+// before the program's own. Here --help prints the usage and the program's flags (those
+// defined in `main_file`, i.e. __FILE__ of the program), and points to --helpfull for the rest;
+// --helpfull, --helpshort, --version etc. keep their gflags meaning. Returns true when help was
+// printed (the program then exits 0).
+inline bool ParseFlags(int* argc, char*** argv, const char* main_file) {
+  gflags::ParseCommandLineNonHelpFlags(argc, argv, true);
+  std::string help;
+  if (gflags::GetCommandLineOption("help", &help) && help == "true") {
+    std::vector<gflags::CommandLineFlagInfo> flags;
+    gflags::GetAllFlags(&flags);
+    std::cout << gflags::ProgramInvocationShortName() << ": " << gflags::ProgramUsage()
+              << "\n\n  Flags:\n";
+    for (const auto& flag : flags) {
+      if (flag.filename == main_file) std::cout << gflags::DescribeOneFlag(flag);
+    }
+    std::cout << "\n  Logging (glog) and gflags' own flags: --helpfull\n";
+    return true;
+  }
+  gflags::HandleCommandLineHelpFlags();
+  return false;
+}
+
+// The command line as a shell would take it back: arguments with spaces or shell
+// metacharacters in single quotes.
+inline std::string CommandLine(int argc, char** argv) {
+  std::string line;
+  for (int i = 0; i < argc; ++i) {
+    std::string arg = argv[i];
+    if (arg.empty() || arg.find_first_of(" \t\n'\"\\$`*?!;&|<>()[]{}#~") != std::string::npos) {
+      std::string quoted = "'";
+      for (char c : arg) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      arg = quoted + "'";
+    }
+    line += (i == 0 ? "" : " ") + arg;
+  }
+  return line;
+}
+
+}  // namespace vikd::app
