@@ -50,6 +50,20 @@ add_test(NAME install_prefix_vikd_run
     -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run_install_test.cmake)
 set_tests_properties(install_prefix_vikd_run PROPERTIES LABELS packaging TIMEOUT 600)
 
+# scripts/merge_summaries.py (standard library only) on vikd_run summaries (docs/scaling.md); it
+# runs vikd_run on the shipped sample, so it needs no torch.
+set(vikd_script_python "${VIKD_PYTHON}")
+if(NOT vikd_script_python)
+  find_program(VIKD_SCRIPT_PYTHON NAMES python3)
+  set(vikd_script_python "${VIKD_SCRIPT_PYTHON}")
+endif()
+if(vikd_script_python)
+  add_test(NAME merge_summaries
+    COMMAND ${vikd_script_python} ${CMAKE_CURRENT_SOURCE_DIR}/python/merge_summaries_test.py)
+  set_tests_properties(merge_summaries PROPERTIES LABELS python TIMEOUT 600
+    ENVIRONMENT "VIKD_BUILD_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+endif()
+
 # Training pipeline (apps/train): a tiny training run, ONNX export, C++ load (needs torch).
 if(VIKD_PYTHON)
   add_test(NAME python_training_pipeline

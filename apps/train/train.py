@@ -15,6 +15,17 @@ starts (an MSE-phase model has an untrained uncertainty head). Adam, lr 1e-4.
 Outputs in --out: best.pt (checkpoint), history.json (per-epoch losses and timing),
 evaluation.json, displacement.onnx + model.yaml (export.py), train.log (stdout copy).
 With a fixed --seed and --threads the run is reproducible.
+
+Progress: on a terminal (--progress auto) one line on stderr is redrawn in place with the
+epoch, its percent, the running loss and the ETA of the whole run; otherwise the output is
+the plain log (and, unless --quiet, ten lines per epoch).
+
+Several processes (PyTorch DistributedDataParallel, docs/scaling.md): started by torchrun,
+which sets WORLD_SIZE > 1, each process trains on its shard of the windows
+(DistributedSampler) with --batch windows per step, gradients averaged (an effective batch of
+WORLD_SIZE x --batch); rank 0 validates, logs and writes every file.
+
+    torchrun --standalone --nproc_per_node=4 apps/train/train.py --data ... --out ...
 """
 
 import argparse
@@ -32,6 +43,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import dataset  # noqa: E402
 import export  # noqa: E402
 import losses  # noqa: E402
+import progress  # noqa: E402
 from model import ResNet1D, count_parameters  # noqa: E402
 
 
@@ -76,29 +88,106 @@ def parse_args(argv):
     ap.add_argument("--no_sigma_calibration", action="store_true",
                     help="do not fit the per-axis sigma_scale on the validation windows")
     ap.add_argument("--quiet", action="store_true", help="no progress lines within an epoch")
+    ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
+                    help="in-place progress line with ETA on stderr; auto: when stderr is a "
+                         "terminal and not --quiet")
+    ap.add_argument("--device", default="cpu",
+                    help="cpu or cuda (with torchrun: cuda:LOCAL_RANK per process)")
     return ap.parse_args(argv)
 
 
+class Distributed:
+    """The processes of a torchrun launch (WORLD_SIZE, RANK, LOCAL_RANK); one process when
+    WORLD_SIZE is unset or 1, and then nothing here touches torch.distributed."""
+
+    def __init__(self, device_flag):
+        self.world = int(os.environ.get("WORLD_SIZE", "1"))
+        self.rank = 0
+        self.local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+        self.dist = None
+        cuda = device_flag.startswith("cuda")
+        if cuda:
+            # Deterministic cuBLAS (torch.use_deterministic_algorithms) needs a fixed workspace.
+            os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+        if cuda and self.world > 1:
+            self.device = torch.device("cuda", self.local_rank)
+            torch.cuda.set_device(self.device)
+        else:
+            self.device = torch.device(device_flag)
+        if self.world > 1:
+            import torch.distributed as dist
+            dist.init_process_group("nccl" if cuda else "gloo")
+            self.dist = dist
+            self.rank = dist.get_rank()
+
+    @property
+    def enabled(self):
+        return self.dist is not None
+
+    @property
+    def is_main(self):
+        return self.rank == 0
+
+    def sum(self, values):
+        """Element-wise sum over the processes (values as given with one process)."""
+        if not self.enabled:
+            return list(values)
+        t = torch.tensor(values, dtype=torch.float64, device=self.device)
+        self.dist.all_reduce(t)
+        return t.tolist()
+
+    def broadcast_flag(self, flag):
+        """Rank 0's flag on every process (a decision all must take together)."""
+        if not self.enabled:
+            return flag
+        t = torch.tensor([1 if flag else 0], dtype=torch.int64, device=self.device)
+        self.dist.broadcast(t, 0)
+        return bool(t.item())
+
+    def close(self):
+        if self.enabled:
+            self.dist.destroy_process_group()
+
+
 class Tee:
-    def __init__(self, path):
+    """Prints a line and appends it to train.log; with a progress line, erases it first."""
+
+    def __init__(self, path, line=None):
         self.file = open(path, "w")
+        self.line = line
 
     def __call__(self, *args):
         line = " ".join(str(a) for a in args)
+        if self.line is not None:
+            self.line.clear()
         print(line, flush=True)
         self.file.write(line + "\n")
         self.file.flush()
 
+    def close(self):
+        self.file.close()
+
+
+class NoLog:
+    """The log of a process other than rank 0: nothing printed or written."""
+
+    def __call__(self, *args):
+        pass
+
+    def close(self):
+        pass
+
 
 def predict(model, windows, batch=256):
     model.eval()
+    device = next(model.parameters()).device
     d_hat, u = [], []
     with torch.no_grad():
         for s in range(0, len(windows), batch):
             x, _ = windows.batch(np.arange(s, min(s + batch, len(windows))))
-            a, b = model(torch.from_numpy(x))
-            d_hat.append(a.numpy())
-            u.append(b.numpy())
+            a, b = model(torch.from_numpy(x).to(device))
+            d_hat.append(a.cpu().numpy())
+            u.append(b.cpu().numpy())
     if not d_hat:
         return np.zeros((0, 3)), np.zeros((0, 3))
     return np.concatenate(d_hat).astype(np.float64), np.concatenate(u).astype(np.float64)
@@ -156,16 +245,9 @@ def load_all(paths, args):
             for p in dataset.find_sequence_dirs(paths)]
 
 
-def main(argv=None):
-    args = parse_args(argv if argv is not None else sys.argv[1:])
-    os.makedirs(args.out, exist_ok=True)
-    log = Tee(os.path.join(args.out, "train.log"))
-    torch.set_num_threads(max(1, args.threads))
-    torch.manual_seed(args.seed)
-    torch.use_deterministic_algorithms(True)
-    rng = np.random.default_rng(args.seed)
+def load_splits(args, log):
+    """Train / val / test sequences (split by sequence unless given) and their windows."""
     t_start = time.time()
-
     sequences = load_all(args.data, args)
     val_seqs = load_all(args.val_data, args) if args.val_data else None
     test_seqs = load_all(args.test_data, args) if args.test_data else None
@@ -193,63 +275,159 @@ def main(argv=None):
         f"(load {time.time() - t_start:.1f} s)")
     if len(train_w) == 0 or len(val_w) == 0:
         raise SystemExit("no windows: sequences shorter than one window?")
-    train_mean = train_w.targets().mean(axis=0)
+    return (train_seqs, val_seqs, test_seqs), (train_w, val_w, val_epoch_w, test_w)
 
-    model = ResNet1D(width=args.width)
-    n_params = count_parameters(model)
-    log(f"model: resnet18_1d width {args.width}, {n_params:,d} parameters; torch "
-        f"{torch.__version__}, {torch.get_num_threads()} thread(s), seed {args.seed}")
-    opt = torch.optim.Adam(model.parameters(), lr=args.lr)
-    aug = dataset.Augmentation(args.gyro_bias_aug, args.accel_bias_aug, args.tilt_aug_deg,
-                               args.yaw_aug_deg)
-    history = []
-    best = {"loss": np.inf, "epoch": -1, "phase": None, "state": None}
-    per_epoch = len(train_w) if args.windows_per_epoch <= 0 else \
-        min(args.windows_per_epoch, len(train_w))
-    for epoch in range(args.epochs):
-        phase = "mse" if epoch < args.mse_epochs else "nll"
-        if phase != best["phase"]:
-            best.update(loss=np.inf, epoch=-1, phase=phase, state=None)
-        model.train()
+
+class EpochRunner:
+    """One epoch of training: the windows of this process in batches, the optimizer steps,
+    the in-place progress line. With one process the window order is rng's permutation, as it
+    always was; with several, DistributedSampler's shard (same length on every process, so
+    that every process takes the same number of steps)."""
+
+    def __init__(self, args, model, opt, train_w, aug, rng, dist, line):
+        self.args, self.model, self.opt, self.train_w = args, model, opt, train_w
+        self.aug, self.rng, self.dist, self.line = aug, rng, dist, line
+        self.per_epoch = len(train_w) if args.windows_per_epoch <= 0 else \
+            min(args.windows_per_epoch, len(train_w))
+        self.sampler = None
+        if dist.enabled:
+            self.sampler = torch.utils.data.DistributedSampler(
+                range(len(train_w)), num_replicas=dist.world, rank=dist.rank, shuffle=True,
+                seed=args.seed)
+        self.t_first = None  # start of the first epoch, for the ETA
+
+    def order(self, epoch):
+        if self.sampler is None:
+            return self.rng.permutation(len(self.train_w))[:self.per_epoch]
+        self.sampler.set_epoch(epoch)
+        per_rank = -(-self.per_epoch // self.dist.world)
+        return np.fromiter(iter(self.sampler), dtype=np.int64)[:per_rank]
+
+    def eta(self, epoch, epoch_fraction, t_start):
+        """Seconds left in the run, capped by --max_minutes."""
+        left = progress.eta(time.time() - self.t_first,
+                            (epoch + epoch_fraction) / self.args.epochs)
+        if self.args.max_minutes > 0:
+            cap = max(0.0, 60 * self.args.max_minutes - (time.time() - t_start))
+            left = cap if left is None else min(left, cap)
+        return left
+
+    def run(self, epoch, phase, t_start):
+        """Trains one epoch; returns (mean loss, windows, seconds) over all processes."""
+        args = self.args
+        self.model.train()
         t0 = time.time()
-        order = rng.permutation(len(train_w))[:per_epoch]
+        if self.t_first is None:
+            self.t_first = t0
+        order = self.order(epoch)
         total, count = 0.0, 0
         n_batches = (len(order) + args.batch - 1) // args.batch
         for b in range(n_batches):
             which = order[b * args.batch:(b + 1) * args.batch]
-            x, d = train_w.batch(which, aug, rng)
-            x, d = torch.from_numpy(x), torch.from_numpy(d)
-            d_hat, u = model(x)
+            x, d = self.train_w.batch(which, self.aug, self.rng)
+            x = torch.from_numpy(x).to(self.dist.device)
+            d = torch.from_numpy(d).to(self.dist.device)
+            d_hat, u = self.model(x)
             loss = losses.mse_loss(d_hat, d) if phase == "mse" else \
                 losses.robust_gaussian_nll(d_hat, u, d, args.huber_delta)
-            opt.zero_grad()
+            self.opt.zero_grad()
             loss.backward()
-            opt.step()
+            self.opt.step()
             total += float(loss) * len(which)
             count += len(which)
-            if not args.quiet and n_batches >= 20 and (b + 1) % (n_batches // 10) == 0:
+            rate = count * self.dist.world / max(time.time() - t0, 1e-9)
+            if self.line.enabled:
+                self.line.draw(progress.render_epoch_line(
+                    epoch + 1, args.epochs, phase, (b + 1) / n_batches, total / count, rate,
+                    self.eta(epoch, (b + 1) / n_batches, t_start)))
+            elif not args.quiet and n_batches >= 20 and (b + 1) % (n_batches // 10) == 0 \
+                    and self.dist.is_main:
                 print(f"  epoch {epoch + 1} {100 * (b + 1) // n_batches:3d}%  loss "
                       f"{total / count:.5f}  {count / (time.time() - t0):.0f} windows/s",
                       flush=True)
-        train_loss = total / count
-        t_train = time.time() - t0
-        val_loss, d_hat, u = evaluate_loss(model, val_epoch_w, phase, args.huber_delta)
-        val_rmse = rmse(val_epoch_w.targets() - d_hat)
-        improved = val_loss < best["loss"]
-        if improved:
-            best.update(loss=val_loss, epoch=epoch + 1, state=copy.deepcopy(model.state_dict()))
-        t_epoch = time.time() - t0
-        history.append({"epoch": epoch + 1, "phase": phase, "train_loss": train_loss,
-                        "val_loss": val_loss, "val_rmse_m": val_rmse.tolist(),
-                        "train_s": t_train, "epoch_s": t_epoch,
-                        "windows_per_s": count / t_train})
-        log(f"epoch {epoch + 1:3d}/{args.epochs} [{phase}] train {train_loss:.5f} "
-            f"val {val_loss:.5f}{' *' if improved else '  '} val rmse xyz "
-            f"{val_rmse[0]:.4f} {val_rmse[1]:.4f} {val_rmse[2]:.4f} m  "
-            f"{t_epoch:.1f} s ({count / t_train:.0f} windows/s)")
-        if args.max_minutes > 0 and time.time() - t_start > 60 * args.max_minutes:
-            log(f"stopping: --max_minutes {args.max_minutes} reached after epoch {epoch + 1}")
+        total, count = self.dist.sum([total, count])
+        return total / count, int(count), time.time() - t0
+
+
+def main(argv=None):
+    args = parse_args(argv if argv is not None else sys.argv[1:])
+    dist = Distributed(args.device)
+    line = progress.ProgressLine(dist.is_main and progress.resolve(
+        "off" if args.quiet and args.progress == "auto" else args.progress))
+    if dist.is_main:
+        os.makedirs(args.out, exist_ok=True)
+        log = Tee(os.path.join(args.out, "train.log"), line)
+    else:
+        log = NoLog()
+    torch.set_num_threads(max(1, args.threads))
+    torch.manual_seed(args.seed)
+    torch.use_deterministic_algorithms(True)
+    # One process: the seed's stream, as before; several: one stream per process, for the
+    # augmentation of its own shard.
+    rng = np.random.default_rng(args.seed if not dist.enabled else [args.seed, dist.rank])
+    t_start = time.time()
+
+    (train_seqs, val_seqs, test_seqs), (train_w, val_w, val_epoch_w, test_w) = \
+        load_splits(args, log)
+    train_mean = train_w.targets().mean(axis=0)
+
+    model = ResNet1D(width=args.width).to(dist.device)
+    n_params = count_parameters(model)
+    log(f"model: resnet18_1d width {args.width}, {n_params:,d} parameters; torch "
+        f"{torch.__version__}, {torch.get_num_threads()} thread(s), seed {args.seed}"
+        + (f", {dist.world} processes" if dist.enabled else ""))
+    trained = model
+    if dist.enabled:
+        # The MSE phase leaves the uncertainty head without gradients; DDP must not wait for
+        # them (they stay None, as in a single process, so Adam starts them at the NLL phase).
+        trained = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[dist.device.index] if dist.device.type == "cuda" else None,
+            find_unused_parameters=args.mse_epochs > 0)
+    opt = torch.optim.Adam(trained.parameters(), lr=args.lr)
+    aug = dataset.Augmentation(args.gyro_bias_aug, args.accel_bias_aug, args.tilt_aug_deg,
+                               args.yaw_aug_deg)
+    epochs = EpochRunner(args, trained, opt, train_w, aug, rng, dist, line)
+    per_epoch = epochs.per_epoch
+    history = []
+    best = {"loss": np.inf, "epoch": -1, "phase": None, "state": None}
+    for epoch in range(args.epochs):
+        phase = "mse" if epoch < args.mse_epochs else "nll"
+        if phase != best["phase"]:
+            best.update(loss=np.inf, epoch=-1, phase=phase, state=None)
+        t0 = time.time()
+        train_loss, count, t_train = epochs.run(epoch, phase, t_start)
+        stop = False
+        if dist.is_main:
+            val_loss, d_hat, u = evaluate_loss(model, val_epoch_w, phase, args.huber_delta)
+            val_rmse = rmse(val_epoch_w.targets() - d_hat)
+            improved = val_loss < best["loss"]
+            if improved:
+                best.update(loss=val_loss, epoch=epoch + 1,
+                            state=copy.deepcopy(model.state_dict()))
+            t_epoch = time.time() - t0
+            history.append({"epoch": epoch + 1, "phase": phase, "train_loss": train_loss,
+                            "val_loss": val_loss, "val_rmse_m": val_rmse.tolist(),
+                            "train_s": t_train, "epoch_s": t_epoch,
+                            "windows_per_s": count / t_train})
+            log(f"epoch {epoch + 1:3d}/{args.epochs} [{phase}] train {train_loss:.5f} "
+                f"val {val_loss:.5f}{' *' if improved else '  '} val rmse xyz "
+                f"{val_rmse[0]:.4f} {val_rmse[1]:.4f} {val_rmse[2]:.4f} m  "
+                f"{t_epoch:.1f} s ({count / t_train:.0f} windows/s)")
+            if args.max_minutes > 0 and time.time() - t_start > 60 * args.max_minutes:
+                log(f"stopping: --max_minutes {args.max_minutes} reached after epoch "
+                    f"{epoch + 1}")
+                stop = True
+            if not stop and epoch + 1 < args.epochs:
+                line.draw(f"epoch {epoch + 1}/{args.epochs} done  ETA "
+                          f"{progress.format_duration(epochs.eta(epoch + 1, 0.0, t_start))}",
+                          force=True)
+        if dist.broadcast_flag(stop):
             break
+    line.clear()
+    if not dist.is_main:
+        dist.close()
+        return None
+    model = model.cpu()  # evaluation and export on the CPU, as in a single-process run
 
     model.load_state_dict(best["state"])
     clamp = export.LOG_SIGMA_CLAMP
@@ -289,6 +467,8 @@ def main(argv=None):
         "metrics": evaluation,
         "sigma_scale": [float(v) for v in sigma_scale],
     }
+    if dist.enabled:
+        record["training"]["processes"] = dist.world
     torch.save({"state_dict": model.state_dict(), "width": args.width, "blocks": model.blocks,
                 "samples": args.samples, "window_s": args.window_s, "record": record},
                os.path.join(args.out, "best.pt"))
@@ -310,7 +490,8 @@ def main(argv=None):
         yaml_path = export.export_onnx(model, onnx_path, args.samples, args.window_s, record)
         log(f"exported {onnx_path} and {yaml_path}")
     log(f"best epoch {best['epoch']} ({best['phase']}), total {duration:.1f} s")
-    log.file.close()
+    log.close()
+    dist.close()
     return {"history": history, "evaluation": evaluation, "best_epoch": best["epoch"]}
 
 
