@@ -547,6 +547,10 @@ void FixedLagSmoother::Finish() {
     if (summary.termination_type == ceres::FAILURE) {
       stats_.events.push_back("batch solve failed: " + summary.message);
     }
+    stats_.batch_converged = summary.termination_type == ceres::CONVERGENCE;
+    stats_.batch_iterations = static_cast<int64_t>(summary.iterations.size());
+    stats_.batch_initial_cost = summary.initial_cost;
+    stats_.batch_final_cost = summary.final_cost;
     ++stats_.updates;
   }
   for (int i = 0; i < nodes_.size(); ++i) final_trajectory_.push_back(nodes_.at(i).State());
@@ -626,6 +630,12 @@ EstimatorStatistics FixedLagSmoother::Statistics() const {
       {"unused_measurements", st.unused_measurements},
       {"imu_samples_rejected", st.imu_samples_rejected}};
   for (const auto& [name, value] : counts) out.Add(name, static_cast<double>(value));
+  if (options_.batch) {
+    out.Add("batch/converged", st.batch_converged ? 1.0 : 0.0);
+    out.Add("batch/iterations", static_cast<double>(st.batch_iterations));
+    out.Add("batch/initial_cost", st.batch_initial_cost);
+    out.Add("batch/final_cost", st.batch_final_cost);
+  }
   for (const auto& p : plugins_) {
     for (const auto& [key, value] : p->Counters())
       out.Add("plugins/" + p->name() + "." + key, value);

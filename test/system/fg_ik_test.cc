@@ -131,7 +131,9 @@ TEST(FgIk, GaussNewtonBackendMatchesCeres) {
 // converged window at every update (one undamped Gauss-Newton step; a damped LM step crawls
 // along the weakly observable directions and leaves the window unconverged, which was the
 // dominant cause of a 2.1 m gap in an earlier version, docs/RESULTS.md).
-// Measured: RMS difference 0.15 m, final 0.001 m (GTSAM iSAM2 fixed-lag: 0.56 m from truth).
+// Measured (21 December 2026): RMS difference 0.002 m, final 0.0002 m, APE 0.0087 m fixed-lag
+// against 0.0081 m batch (GTSAM iSAM2 fixed-lag, earlier: 0.56 m from truth). The bounds are
+// about 10× these, so a regression to the earlier 0.15 m gap fails.
 TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   const Sequence seq = Simulate(sim::Scenario::kFlat, 120.0, 42);
   const int batch_iters = 100;
@@ -142,6 +144,11 @@ TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   batch.smoother.batch = true;
   batch.initial_guess = fl.final_I;
   const RunResult full = RunEstimator(seq, batch);
+  // The reference must be a converged batch solution, not the fixed-lag start left in place by
+  // a failed or truncated solve (which would pass the comparisons below trivially).
+  EXPECT_EQ(full.statistics.Get("batch/converged"), 1) << "batch reference did not converge";
+  EXPECT_GT(full.statistics.Get("batch/iterations"), 1);
+  EXPECT_LT(full.statistics.Get("batch/final_cost"), full.statistics.Get("batch/initial_cost"));
   ASSERT_EQ(fl.final_I.size(), full.final_I.size());
   double sum_sq = 0.0;
   for (size_t i = 0; i < fl.final_I.size(); ++i) {
@@ -153,10 +160,10 @@ TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   const double ape_fl = ApeRmse(seq, fl), ape_batch = ApeRmse(seq, full);
   std::cout << "fixed-lag vs batch, 120 s: RMS position difference " << rms << " m, final "
             << final_diff << " m; APE fixed-lag " << ape_fl << " m, batch " << ape_batch << " m\n";
-  EXPECT_LT(rms, 0.4);
-  EXPECT_LT(final_diff, 0.1);
-  EXPECT_LT(ape_batch, 0.6);
-  EXPECT_LT(ape_fl, ape_batch + 0.1);
+  EXPECT_LT(rms, 0.02);
+  EXPECT_LT(final_diff, 0.01);
+  EXPECT_LT(ape_batch, 0.05);
+  EXPECT_LT(ape_fl, ape_batch + 0.01);
 }
 
 }  // namespace

@@ -65,8 +65,12 @@ struct SmootherStats {
   int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
   int64_t marginalization_cholesky = 0;  // priors from the Cholesky fast path (Marginalizer)
   int64_t unused_measurements = 0;       // AddMeasurement calls no plugin consumed
-  int64_t imu_samples_rejected = 0;      // not finite, or not after the previous sample
-  std::vector<std::string> events;       // human-readable warnings (divergence, resets)
+  // Batch mode (SmootherOptions::batch): the final Ceres solve over the whole graph.
+  bool batch_converged = false;  // Ceres reported CONVERGENCE (not the iteration limit)
+  int64_t batch_iterations = 0;
+  double batch_initial_cost = 0.0, batch_final_cost = 0.0;
+  int64_t imu_samples_rejected = 0;  // not finite, or not after the previous sample
+  std::vector<std::string> events;   // human-readable warnings (divergence, resets)
 };
 
 class FixedLagSmoother : public Estimator, public SmootherContext {
