@@ -5,6 +5,7 @@
 #include <gflags/gflags.h>
 
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,17 @@ inline bool ParseFlags(int* argc, char*** argv, const char* main_file) {
   }
   gflags::HandleCommandLineHelpFlags();
   return false;
+}
+
+// A comma-separated flag value as its non-empty items.
+inline std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
 }
 
 // The command line as a shell would take it back: arguments with spaces or shell

@@ -10,10 +10,10 @@
 
 #include <cstdio>
 #include <exception>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "app_flags.h"
 #include "vikd/core/error.h"
 #include "vikd/rosbag/importer.h"
 #include "vikd/rosbag/topic_config.h"
@@ -27,16 +27,6 @@ DEFINE_bool(verify, true, "read the result back with the sequence reader");
 DEFINE_bool(progress, true, "show progress (percent of bag time, ETA) when stderr is a terminal");
 
 namespace {
-
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
 
 int Run() {
   if (FLAGS_bag.empty() || FLAGS_config.empty() || FLAGS_out.empty()) {
@@ -52,7 +42,7 @@ int Run() {
   vikd::TerminalProgress progress("vikd_import_rosbag:");
   if (FLAGS_progress) options.progress = progress.Callback();
   const vikd::RosbagImportReport report =
-      vikd::ImportRosbag(SplitList(FLAGS_bag), config, FLAGS_out, options);
+      vikd::ImportRosbag(vikd::app::SplitList(FLAGS_bag), config, FLAGS_out, options);
   progress.Finish();
   std::printf("%s", report.Text().c_str());
   return 0;

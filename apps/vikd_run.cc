@@ -18,7 +18,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
-#include <sstream>
 
 #include "app_flags.h"
 #include "vikd/core/error.h"
@@ -39,20 +38,6 @@ DEFINE_string(progress, "auto",
               "Progress on stderr (percent of sequence time, real-time factor, ETA; one "
               "aggregate line with --jobs > 1): auto (only when stderr is a terminal) | on | off");
 
-namespace {
-
-std::vector<std::string> Split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
   // CHOLMOD (SuiteSparse) starts its own OpenMP threads whatever Ceres' num_threads says, and
   // glibc hands memory back to the OS after every solve; both cost more than the solve itself
@@ -71,8 +56,8 @@ int main(int argc, char** argv) {
   FLAGS_logtostderr = true;
 
   vikd::BatchOptions options;
-  options.sequences = Split(FLAGS_sequence);
-  options.presets = Split(FLAGS_estimators);
+  options.sequences = vikd::app::SplitList(FLAGS_sequence);
+  options.presets = vikd::app::SplitList(FLAGS_estimators);
   options.out_dir = FLAGS_out;
   options.config_path = FLAGS_config;
   options.model_path = FLAGS_model;

@@ -10,7 +10,6 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -49,16 +48,6 @@ namespace fs = std::filesystem;
 const char* const kSequenceFiles[] = {"sequence.yaml",   "calibration.yaml", "imu.csv",
                                       "joints.csv",      "contacts.csv",     "features.csv",
                                       "groundtruth.csv", "terrain.csv",      "events.csv"};
-
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
 
 int Fail(const std::string& message, int code = 1) {
   std::cerr << "vikd_simulate: " << message << "\n";
@@ -128,7 +117,7 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   options->scenario.seed = static_cast<uint32_t>(FLAGS_seed);
   options->urdf = FLAGS_robot;
   options->base_frame = FLAGS_base_frame;
-  options->feet = SplitList(FLAGS_feet);
+  options->feet = vikd::app::SplitList(FLAGS_feet);
   options->imu_frame = FLAGS_imu_frame;
   options->camera_frame = FLAGS_camera_frame;
   options->name = FLAGS_name;

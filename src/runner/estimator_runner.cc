@@ -289,27 +289,17 @@ Timestamp InitializeAtGroundTruth(const Sequence& seq, const Eigen::Isometry3d& 
 // Copies `seq` into `cleaned` without its unusable IMU samples (ImuSampleUsable) when it has
 // any; returns how many were dropped (0: `cleaned` is untouched).
 int64_t DropUnusableImu(const Sequence& seq, Sequence* cleaned) {
-  int64_t dropped = 0;
-  Timestamp last = 0;
-  bool has_last = false;
+  std::vector<ImuSample> usable;
+  usable.reserve(seq.imu.size());
   for (const ImuSample& s : seq.imu) {
-    if (ImuSampleUsable(s, has_last, last)) {
-      last = s.t_ns;
-      has_last = true;
-    } else {
-      ++dropped;
+    if (ImuSampleUsable(s, !usable.empty(), usable.empty() ? 0 : usable.back().t_ns)) {
+      usable.push_back(s);
     }
   }
+  const int64_t dropped = static_cast<int64_t>(seq.imu.size() - usable.size());
   if (dropped == 0) return 0;
   *cleaned = seq;
-  cleaned->imu.clear();
-  has_last = false;
-  for (const ImuSample& s : seq.imu) {
-    if (!ImuSampleUsable(s, has_last, last)) continue;
-    cleaned->imu.push_back(s);
-    last = s.t_ns;
-    has_last = true;
-  }
+  cleaned->imu = std::move(usable);
   LOG(WARNING) << seq.dir << ": dropped " << dropped
                << " IMU sample(s) that are not finite or not after the previous one";
   return dropped;

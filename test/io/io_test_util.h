@@ -11,9 +11,15 @@
 #include <sstream>
 #include <string>
 
+#include "test_paths.h"
 #include "vikd/core/error.h"
+#include "vikd/io/sequence.h"
 
 namespace vikd::testing {
+
+/// The mini sequence's first IMU time and IMU period (400 Hz).
+inline constexpr int64_t kT0 = 1000000000000LL;
+inline constexpr int64_t kDt = 2500000;
 
 inline void WriteFile(const std::string& path, const std::string& text) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
@@ -107,8 +113,8 @@ inline std::string MiniCalibrationYaml(const std::string& urdf = "robot/mini.urd
 /// ground truth, features and one camera with 3 (empty) image files.
 inline void WriteMiniSequence(const std::string& dir, int imu_rows = 40) {
   namespace fs = std::filesystem;
-  const int64_t t0 = 1000000000000LL;
-  const int64_t dt = 2500000;  // 400 Hz
+  const int64_t t0 = kT0;
+  const int64_t dt = kDt;
   WriteFile(dir + "/robot/mini.urdf", MiniUrdf());
   WriteFile(dir + "/sequence.yaml",
             "name: mini\ndescription: a small test sequence\nduration_s: 0.1\n"
@@ -180,5 +186,28 @@ inline void ExpectInputError(const std::function<void()>& fn, const std::string&
   }
   ADD_FAILURE() << "expected an InputError from " << file_suffix;
 }
+
+/// A fresh mini sequence (WriteMiniSequence) in its own directory, with helpers to corrupt one
+/// of its files and to expect the reader's error. Its IMU runs at 400 Hz from kT0.
+class MiniSequenceTest : public ::testing::Test {
+ protected:
+  explicit MiniSequenceTest(const std::string& name) : name_(name) {}
+  void SetUp() override {
+    dir_ = TempDir(name_);
+    WriteMiniSequence(dir_);
+  }
+  std::string File(const std::string& name) const { return dir_ + "/" + name; }
+  void Replace(const std::string& name, const std::string& from, const std::string& to) {
+    ReplaceInFile(File(name), from, to);
+  }
+  void ExpectError(const std::string& file, int line, const char* field,
+                   const std::vector<std::string>& parts, const ReadOptions& options = {}) {
+    ExpectInputError([&] { ReadSequence(dir_, options); }, file, line, field, parts);
+  }
+  static std::string T(int i) { return std::to_string(kT0 + i * kDt); }
+
+  std::string name_;
+  std::string dir_;
+};
 
 }  // namespace vikd::testing

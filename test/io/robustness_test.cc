@@ -19,33 +19,19 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::vikd::testing::ExpectInputError;
+using ::vikd::testing::kDt;
+using ::vikd::testing::kT0;
 using ::vikd::testing::ReadFile;
 using ::vikd::testing::ReplaceInFile;
 using ::vikd::testing::WriteFile;
 
-constexpr int64_t kT0 = 1000000000000LL;
-constexpr int64_t kDt = 2500000;  // the mini sequence's IMU runs at 400 Hz, 40 rows
-
-class RobustnessTest : public ::testing::Test {
+class RobustnessTest : public vikd::testing::MiniSequenceTest {
  protected:
-  void SetUp() override {
-    dir_ = vikd::testing::TempDir("robustness");
-    vikd::testing::WriteMiniSequence(dir_);
-  }
-  std::string File(const std::string& name) const { return dir_ + "/" + name; }
-  void Replace(const std::string& name, const std::string& from, const std::string& to) {
-    ReplaceInFile(File(name), from, to);
-  }
-  void ExpectError(const std::string& file, int line, const char* field,
-                   const std::vector<std::string>& parts, const ReadOptions& options = {}) {
-    ExpectInputError([&] { ReadSequence(dir_, options); }, file, line, field, parts);
-  }
-  static std::string T(int i) { return std::to_string(kT0 + i * kDt); }
+  RobustnessTest() : MiniSequenceTest("robustness") {}
   // The IMU row i of the mini sequence as written (line i + 2).
   static std::string ImuRow(int i) {
     return T(i) + "," + std::to_string(0.01 * i) + ",0.02,-0.03,0.1,0.2,9.81";
   }
-  std::string dir_;
 };
 
 // ---- IMU samples beyond any sensor's full scale: dropped and counted ----

@@ -18,29 +18,15 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::vikd::testing::ExpectInputError;
+using ::vikd::testing::kDt;
+using ::vikd::testing::kT0;
 using ::vikd::testing::ReadFile;
 using ::vikd::testing::ReplaceInFile;
 using ::vikd::testing::WriteFile;
 
-constexpr int64_t kT0 = 1000000000000LL;
-constexpr int64_t kDt = 2500000;
-
-class SequenceTest : public ::testing::Test {
+class SequenceTest : public vikd::testing::MiniSequenceTest {
  protected:
-  void SetUp() override {
-    dir_ = vikd::testing::TempDir("sequence");
-    vikd::testing::WriteMiniSequence(dir_);
-  }
-  std::string File(const std::string& name) const { return dir_ + "/" + name; }
-  void Replace(const std::string& name, const std::string& from, const std::string& to) {
-    ReplaceInFile(File(name), from, to);
-  }
-  void ExpectError(const std::string& file, int line, const char* field,
-                   const std::vector<std::string>& parts, const ReadOptions& options = {}) {
-    ExpectInputError([&] { ReadSequence(dir_, options); }, file, line, field, parts);
-  }
-  static std::string T(int i) { return std::to_string(kT0 + i * kDt); }
-  std::string dir_;
+  SequenceTest() : MiniSequenceTest("sequence") {}
 };
 
 TEST_F(SequenceTest, ReadsTheMiniSequence) {
