@@ -30,6 +30,7 @@ WORLD_SIZE x --batch); rank 0 validates, logs and writes every file.
 
 import argparse
 import copy
+import datetime
 import json
 import os
 import sys
@@ -93,6 +94,9 @@ def parse_args(argv):
                          "terminal and not --quiet")
     ap.add_argument("--device", default="cpu",
                     help="cpu or cuda (with torchrun: cuda:LOCAL_RANK per process)")
+    ap.add_argument("--dist_timeout_s", type=float, default=1800.0,
+                    help="with several processes: how long a rendezvous or collective may "
+                         "wait for the others before the run fails")
     return ap.parse_args(argv)
 
 
@@ -100,7 +104,7 @@ class Distributed:
     """The processes of a torchrun launch (WORLD_SIZE, RANK, LOCAL_RANK); one process when
     WORLD_SIZE is unset or 1, and then nothing here touches torch.distributed."""
 
-    def __init__(self, device_flag):
+    def __init__(self, device_flag, timeout_s=1800.0):
         self.world = int(os.environ.get("WORLD_SIZE", "1"))
         self.rank = 0
         self.local_rank = int(os.environ.get("LOCAL_RANK", "0"))
@@ -116,7 +120,8 @@ class Distributed:
             self.device = torch.device(device_flag)
         if self.world > 1:
             import torch.distributed as dist
-            dist.init_process_group("nccl" if cuda else "gloo")
+            dist.init_process_group("nccl" if cuda else "gloo",
+                                    timeout=datetime.timedelta(seconds=timeout_s))
             self.dist = dist
             self.rank = dist.get_rank()
 
@@ -351,7 +356,7 @@ class EpochRunner:
 
 def main(argv=None):
     args = parse_args(argv if argv is not None else sys.argv[1:])
-    dist = Distributed(args.device)
+    dist = Distributed(args.device, args.dist_timeout_s)
     line = progress.ProgressLine(dist.is_main and progress.resolve(
         "off" if args.quiet and args.progress == "auto" else args.progress))
     if dist.is_main:
