@@ -75,7 +75,7 @@ void BM_EkfDisplacementUpdate(benchmark::State& state) {
   Eigen::Matrix3d H_pj;
   PredictCloneDisplacement(c.q_W_I, c.p_W_I, ekf.state().p_W_I, &h, &H_clone, &H_pj);
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, ekf.dim());
-  H.block<3, 6>(0, ErrorStateEkf::CloneOffset(0)) = H_clone;
+  H.block<3, 6>(0, ekf.CloneOffset(0)) = H_clone;
   H.block<3, 3>(0, kEkfP) = H_pj;
   const Eigen::Matrix3d R = 64 * 0.1 * 0.1 * Eigen::Matrix3d::Identity();
   for (auto _ : state) {

@@ -95,7 +95,7 @@ void EkfDisplacementUpdater::UpdateFromClone(int k, const DisplacementMeasuremen
   r.predicted = h;
   r.yaw = m.yaw;
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, filter.dim());
-  H.block<3, 6>(0, ErrorStateEkf::CloneOffset(k)) = H_clone;
+  H.block<3, 6>(0, filter.CloneOffset(k)) = H_clone;
   H.block<3, 3>(0, kEkfP) = H_pj;
   const Eigen::Matrix3d R_n = r.sigma.cwiseAbs2().cwiseProduct(options_.inflation).asDiagonal();
   r.accepted = filter.Update(m.d - h, H, R_n, &r.chi2);

@@ -25,6 +25,7 @@ bool Fail(std::string* why, const std::string& what) {
 bool EkfOptions::IsValid(std::string* why) const {
   if (!init.IsValid(why)) return false;
   if (!(leg_velocity_sigma_floor >= 0)) return Fail(why, "leg_velocity_sigma_floor must be >= 0");
+  if (!(leg_bias_random_walk > 0)) return Fail(why, "leg_bias_random_walk must be > 0");
   if (!(gate_probability > 0 && gate_probability < 1)) {
     return Fail(why, "gate_probability must be in (0, 1)");
   }
@@ -37,6 +38,9 @@ ErrorStateEkf::ErrorStateEkf(const EkfOptions& options, const ImuNoiseParams& im
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
   CHECK(imu_params_.IsValid(&why)) << why;
+  const bool leg_bias = options_.use_leg_odometry && options_.estimate_leg_bias;
+  core_dim_ = kEkfDim + (leg_bias ? 3 : 0);
+  P_.setIdentity(core_dim_, core_dim_);
   output_period_ns_ = FromSeconds(1.0 / options_.output_rate_hz);
 }
 
@@ -48,7 +52,7 @@ void ErrorStateEkf::Start(const NavState& state, const Eigen::Vector3d& gyro_bia
   CHECK(!initialized_) << "InitializeFromState on a running filter";
   const InitOptions& io = options_.init;
   x_ = state;
-  P_.setZero(kEkfDim, kEkfDim);
+  P_.setZero(core_dim_, core_dim_);
   clones_.clear();
   // The rotation error is in the body frame; the sigmas are for world tilt and yaw.
   const Eigen::Matrix3d R = state.q_W_I.normalized().toRotationMatrix();
@@ -62,6 +66,9 @@ void ErrorStateEkf::Start(const NavState& state, const Eigen::Vector3d& gyro_bia
       .setConstant(io.velocity_sigma_mps * io.velocity_sigma_mps);
   P_.block<3, 3>(kEkfBa, kEkfBa).diagonal().setConstant(io.accel_bias_sigma * io.accel_bias_sigma);
   P_.block<3, 3>(kEkfBg, kEkfBg).diagonal() = gyro_bias_sigma.cwiseAbs2();
+  if (core_dim_ > kEkfDim) {
+    P_.block<3, 3>(kEkfBv, kEkfBv).diagonal().setConstant(io.leg_bias_sigma * io.leg_bias_sigma);
+  }
   initialized_ = true;
   next_output_t_ = state.t_ns;
   // Keep only the sample at (or just before) the start: the left end of the next step.
@@ -116,13 +123,17 @@ void ErrorStateEkf::Propagate(const ImuSample& sample) {
     const auto t0 = std::chrono::steady_clock::now();
     EkfMatrix Phi, Q;
     EkfImuStep(w, f, dt, imu_params_, &x_, &Phi, &Q);
-    EkfMatrix P_cc = P_.topLeftCorner<kEkfDim, kEkfDim>();
-    P_cc = Phi * P_cc * Phi.transpose() + Q;
-    P_.topLeftCorner<kEkfDim, kEkfDim>() = 0.5 * (P_cc + P_cc.transpose());
-    const int n_clones = dim() - kEkfDim;
-    if (n_clones > 0) {  // the clones stay where they are: only their cross terms move
-      P_.topRightCorner(kEkfDim, n_clones) = Phi * P_.topRightCorner(kEkfDim, n_clones);
-      P_.bottomLeftCorner(n_clones, kEkfDim) = P_.topRightCorner(kEkfDim, n_clones).transpose();
+    EkfMatrix P_ii = P_.topLeftCorner<kEkfDim, kEkfDim>();
+    P_ii = Phi * P_ii * Phi.transpose() + Q;
+    P_.topLeftCorner<kEkfDim, kEkfDim>() = 0.5 * (P_ii + P_ii.transpose());
+    const int rest = dim() - kEkfDim;
+    if (rest > 0) {  // b_v and the clones stay where they are: only their cross terms move
+      P_.topRightCorner(kEkfDim, rest) = Phi * P_.topRightCorner(kEkfDim, rest);
+      P_.bottomLeftCorner(rest, kEkfDim) = P_.topRightCorner(kEkfDim, rest).transpose();
+    }
+    if (core_dim_ > kEkfDim) {
+      const double q = options_.leg_bias_random_walk * options_.leg_bias_random_walk * dt;
+      P_.block<3, 3>(kEkfBv, kEkfBv).diagonal().array() += q;
     }
     ++propagations_;
     propagate_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -148,10 +159,14 @@ void ErrorStateEkf::ApplyLegUpdates(Timestamp t_ns) {
       ++leg_late_;
       continue;
     }
-    Eigen::Matrix<double, 3, kEkfDim> H_core;
-    const Eigen::Vector3d r = m.v_I - PredictImuFrameVelocity(x_, &H_core);
+    Eigen::Matrix<double, 3, kEkfDim> H_imu;
+    Eigen::Vector3d r = m.v_I - PredictImuFrameVelocity(x_, &H_imu);
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, dim());  // clones: no direct effect
-    H.leftCols<kEkfDim>() = H_core;
+    H.leftCols<kEkfDim>() = H_imu;
+    if (core_dim_ > kEkfDim) {  // h = R_W_Iᵀ v_W_I + b_v
+      r -= x_.b_v;
+      H.block<3, 3>(0, kEkfBv).setIdentity();
+    }
     const Eigen::Matrix3d R_n = m.cov + floor2 * Eigen::Matrix3d::Identity();
     if (Update(r, H, R_n)) {
       ++leg_accepted_;
@@ -204,6 +219,7 @@ bool ErrorStateEkf::Update(const Eigen::VectorXd& r, const Eigen::MatrixXd& H,
 
 void ErrorStateEkf::ApplyCorrection(const Eigen::VectorXd& dx) {
   x_ = EkfBoxPlus(x_, dx.head<kEkfDim>());
+  if (core_dim_ > kEkfDim) x_.b_v += dx.segment<3>(kEkfBv);
   for (size_t k = 0; k < clones_.size(); ++k) {
     const int o = CloneOffset(static_cast<int>(k));
     EkfClone& c = clones_[k];
@@ -239,7 +255,7 @@ void ErrorStateEkf::RetireClonesBefore(Timestamp t_ns) {
   if (retire == 0) return;
   // Marginalizing a Gaussian's variables is dropping their rows and columns.
   std::vector<int> keep;
-  for (int i = 0; i < kEkfDim; ++i) keep.push_back(i);
+  for (int i = 0; i < core_dim_; ++i) keep.push_back(i);
   for (int i = CloneOffset(retire); i < dim(); ++i) keep.push_back(i);
   P_ = P_(keep, keep).eval();
   clones_.erase(clones_.begin(), clones_.begin() + retire);

@@ -338,6 +338,8 @@ EkfOptions FilterOptionsOf(const EstimatorConfig& config) {
   o.leg_velocity_sigma_floor = config.smoother.leg_velocity_sigma_floor;
   o.output_rate_hz = config.smoother.node_rate_hz;
   o.gate_probability = config.filter_gate_probability;
+  o.estimate_leg_bias = config.filter_leg_bias;
+  o.leg_bias_random_walk = config.filter_leg_bias_random_walk;
   return o;
 }
 

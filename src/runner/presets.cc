@@ -139,7 +139,9 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "min_relative_decrease",
                                               "factorization",
                                               "filter_gate_probability",
-                                              "filter_displacement_inflation"};
+                                              "filter_displacement_inflation",
+                                              "filter_leg_bias",
+                                              "filter_leg_bias_random_walk"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -181,6 +183,7 @@ void ValidateConfig(const YamlMap& m, const std::string& path, const EstimatorCo
   };
   check_scale("imu_gyro_noise_scale", config.imu_gyro_noise_scale);
   check_scale("filter_displacement_inflation", config.filter_displacement_inflation);
+  check_scale("filter_leg_bias_random_walk", config.filter_leg_bias_random_walk);
   if (!(config.filter_gate_probability > 0 && config.filter_gate_probability < 1)) {
     throw InputError(path, m.Line("filter_gate_probability"), "filter_gate_probability",
                      "expected a value in (0, 1)");
@@ -280,7 +283,9 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
           {"leg_model_noise_mps", &lo.model_noise_mps},
           {"leg_impact_noise_mps", &lo.impact_noise_mps},
           {"filter_gate_probability", &config->filter_gate_probability},
-          {"filter_displacement_inflation", &config->filter_displacement_inflation}});
+          {"filter_displacement_inflation", &config->filter_displacement_inflation},
+          {"filter_leg_bias_random_walk", &config->filter_leg_bias_random_walk}});
+  config->filter_leg_bias = m.Optional<bool>("filter_leg_bias", config->filter_leg_bias);
   ApplyChoice<LegOdometryOptions::VelocitySource>(
       m, path, "leg_velocity_source",
       {{"joint_velocity", LegOdometryOptions::VelocitySource::kJointVelocity},

@@ -38,8 +38,11 @@ void Feed(ErrorStateEkf* ekf, int n) {
   }
 }
 
+// With the leg velocity bias, so that the clones start after an 18-dimensional core.
 ErrorStateEkf Started() {
-  ErrorStateEkf ekf{EkfOptions(), ImuNoiseParams()};
+  EkfOptions o;
+  o.estimate_leg_bias = true;
+  ErrorStateEkf ekf{o, ImuNoiseParams()};
   ekf.AddImu(Sample(SomeState().t_ns, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 9.81)));
   ekf.InitializeFromState(SomeState());
   return ekf;
@@ -95,15 +98,15 @@ TEST(ErrorStateEkf, CloneCopiesThePoseWithItsCovariance) {
   Feed(&ekf, 40);
   const Eigen::MatrixXd P0 = ekf.covariance();
   ekf.AddClone();
-  ASSERT_EQ(ekf.dim(), kEkfDim + kEkfCloneDim);
+  ASSERT_EQ(ekf.dim(), ekf.core_dim() + kEkfCloneDim);
   ASSERT_EQ(ekf.clones().size(), 1u);
   EXPECT_EQ(ekf.clones()[0].t_ns, ekf.state().t_ns);
   const Eigen::MatrixXd& P = ekf.covariance();
-  const int o = ErrorStateEkf::CloneOffset(0);
-  EXPECT_EQ((P.topLeftCorner(kEkfDim, kEkfDim) - P0).norm(), 0.0);
+  const int o = ekf.CloneOffset(0);
+  EXPECT_EQ((P.topLeftCorner(ekf.core_dim(), ekf.core_dim()) - P0).norm(), 0.0);
   // The clone's error equals the core's [δθ, δp] at cloning: same rows, same block.
-  EXPECT_EQ((P.block(o, 0, 3, kEkfDim) - P0.middleRows(kEkfTheta, 3)).norm(), 0.0);
-  EXPECT_EQ((P.block(o + 3, 0, 3, kEkfDim) - P0.middleRows(kEkfP, 3)).norm(), 0.0);
+  EXPECT_EQ((P.block(o, 0, 3, ekf.core_dim()) - P0.middleRows(kEkfTheta, 3)).norm(), 0.0);
+  EXPECT_EQ((P.block(o + 3, 0, 3, ekf.core_dim()) - P0.middleRows(kEkfP, 3)).norm(), 0.0);
   EXPECT_EQ((P.block<3, 3>(o, o) - P0.block<3, 3>(kEkfTheta, kEkfTheta)).norm(), 0.0);
   EXPECT_EQ((P.block<3, 3>(o + 3, o + 3) - P0.block<3, 3>(kEkfP, kEkfP)).norm(), 0.0);
   EXPECT_EQ((P - P.transpose()).norm(), 0.0);
@@ -116,13 +119,15 @@ TEST(ErrorStateEkf, PropagationLeavesClonesAndTheCoreAsWithoutThem) {
   Feed(&with, 20);
   Feed(&without, 20);
   with.AddClone();
-  const int o = ErrorStateEkf::CloneOffset(0);
+  const int o = with.CloneOffset(0);
   const Eigen::Matrix<double, 6, 6> clone_block = with.covariance().block<6, 6>(o, o);
   Feed(&with, 100);
   Feed(&without, 100);
   EXPECT_EQ((with.covariance().block<6, 6>(o, o) - clone_block).norm(), 0.0);
-  EXPECT_LT((with.covariance().topLeftCorner(kEkfDim, kEkfDim) - without.covariance()).norm(),
-            1e-15 * without.covariance().norm());
+  EXPECT_LT(
+      (with.covariance().topLeftCorner(with.core_dim(), with.core_dim()) - without.covariance())
+          .norm(),
+      1e-15 * without.covariance().norm());
   EXPECT_EQ(EkfBoxMinus(with.state(), without.state()).norm(), 0.0);
   // The clone and the current pose decorrelate as the state moves on: the joint covariance
   // stays positive definite.
@@ -137,17 +142,21 @@ TEST(ErrorStateEkf, RetiringClonesMarginalizesThemAndKeepsTheRest) {
     ekf.AddClone();
     times.push_back(ekf.state().t_ns);
   }
-  ASSERT_EQ(ekf.dim(), kEkfDim + 5 * kEkfCloneDim);
+  ASSERT_EQ(ekf.dim(), ekf.core_dim() + 5 * kEkfCloneDim);
   const Eigen::MatrixXd P = ekf.covariance();
   ekf.RetireClonesBefore(times[2]);  // the two oldest go
   ASSERT_EQ(ekf.clones().size(), 3u);
   EXPECT_EQ(ekf.clones().front().t_ns, times[2]);
-  ASSERT_EQ(ekf.dim(), kEkfDim + 3 * kEkfCloneDim);
+  ASSERT_EQ(ekf.dim(), ekf.core_dim() + 3 * kEkfCloneDim);
   const Eigen::MatrixXd& Q = ekf.covariance();
-  const int kept = ErrorStateEkf::CloneOffset(2);
-  EXPECT_EQ((Q.topLeftCorner(kEkfDim, kEkfDim) - P.topLeftCorner(kEkfDim, kEkfDim)).norm(), 0.0);
+  const int kept = ekf.CloneOffset(2);
+  EXPECT_EQ((Q.topLeftCorner(ekf.core_dim(), ekf.core_dim()) -
+             P.topLeftCorner(ekf.core_dim(), ekf.core_dim()))
+                .norm(),
+            0.0);
   EXPECT_EQ((Q.bottomRightCorner(18, 18) - P.bottomRightCorner(18, 18)).norm(), 0.0);
-  EXPECT_EQ((Q.topRightCorner(kEkfDim, 18) - P.block(0, kept, kEkfDim, 18)).norm(), 0.0);
+  EXPECT_EQ((Q.topRightCorner(ekf.core_dim(), 18) - P.block(0, kept, ekf.core_dim(), 18)).norm(),
+            0.0);
   EXPECT_EQ(ekf.FindClone(times[1], 1000), -1);
   EXPECT_EQ(ekf.FindClone(times[3] + 500, 1000), 1);
   ekf.RetireClonesBefore(times[0]);  // nothing older: no change
@@ -171,7 +180,7 @@ TEST(ErrorStateEkf, UpdateEqualsTheDenseJosephForm) {
   Eigen::Matrix3d Hp;
   ASSERT_TRUE(PredictCloneDisplacement(c0.q_W_I, c0.p_W_I, x0.p_W_I, &h, &Hc, &Hp));
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, n);
-  H.block<3, 6>(0, ErrorStateEkf::CloneOffset(1)) = Hc;
+  H.block<3, 6>(0, ekf.CloneOffset(1)) = Hc;
   H.block<3, 3>(0, kEkfP) = Hp;
   const Eigen::Matrix3d R = Eigen::Vector3d(1e-4, 2e-4, 4e-4).asDiagonal();
   const Eigen::Vector3d r(0.004, -0.003, 0.002);
@@ -183,7 +192,8 @@ TEST(ErrorStateEkf, UpdateEqualsTheDenseJosephForm) {
   EXPECT_LT((ekf.covariance() - P_joseph).norm(), 1e-12 * P.norm());
   const Eigen::VectorXd dx = K * r;
   EXPECT_LT((EkfBoxMinus(ekf.state(), x0) - dx.head<kEkfDim>()).norm(), 1e-12);
-  const int o = ErrorStateEkf::CloneOffset(1);
+  EXPECT_LT((ekf.state().b_v - x0.b_v - dx.segment<3>(kEkfBv)).norm(), 1e-12);
+  const int o = ekf.CloneOffset(1);
   EXPECT_LT((ekf.clones()[1].p_W_I - c0.p_W_I - dx.segment<3>(o + 3)).norm(), 1e-12);
   EXPECT_EQ(Eigen::LLT<Eigen::MatrixXd>(ekf.covariance()).info(), Eigen::Success);
 }
@@ -200,7 +210,7 @@ TEST(ErrorStateEkf, GateRejectsACorruptedDisplacement) {
   Eigen::Matrix3d Hp;
   ASSERT_TRUE(PredictCloneDisplacement(c.q_W_I, c.p_W_I, ekf.state().p_W_I, &h, &Hc, &Hp));
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, ekf.dim());
-  H.block<3, 6>(0, ErrorStateEkf::CloneOffset(0)) = Hc;
+  H.block<3, 6>(0, ekf.CloneOffset(0)) = Hc;
   H.block<3, 3>(0, kEkfP) = Hp;
   const Eigen::Matrix3d R = 0.05 * 0.05 * Eigen::Matrix3d::Identity();
   const NavState before = ekf.state();

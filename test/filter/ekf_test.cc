@@ -64,6 +64,7 @@ TEST(EkfModels, ImuFrameVelocityJacobianMatchesNumeric) {
   }
 }
 
+// The 15-dimensional filter (no leg velocity bias, the default): the covariance is an EkfMatrix.
 ErrorStateEkf Started() {
   EkfOptions o;
   ErrorStateEkf ekf(o, ImuNoiseParams());
@@ -123,12 +124,87 @@ TEST(ErrorStateEkf, StandingStillStaysPut) {
   ASSERT_TRUE(ekf.initialized());
   EXPECT_LT(ekf.state().p_W_I.norm(), 1e-3);
   EXPECT_LT(ekf.state().v_W_I.norm(), 1e-4);
-  EXPECT_EQ(Eigen::LLT<EkfMatrix>(ekf.covariance()).info(), Eigen::Success);
+  EXPECT_EQ(Eigen::LLT<Eigen::MatrixXd>(ekf.covariance()).info(), Eigen::Success);
   const EstimatorStatistics st = ekf.Statistics();
   EXPECT_GT(st.Get("leg_updates"), 1800);
   EXPECT_EQ(st.Get("leg_updates_rejected"), 0);
   // 20 Hz output over 19.5 s after the 0.5 s stationary start.
   EXPECT_NEAR(static_cast<double>(ekf.final_trajectory().size()), 19.5 * 20 + 1, 2);
+}
+
+// The leg velocity bias b_v (an option): three more core coordinates after the IMU's, with the
+// prior σ of InitOptions and a variance that grows by the random walk while nothing observes it.
+TEST(ErrorStateEkf, LegBiasStateHasItsPriorAndRandomWalk) {
+  EkfOptions o;
+  o.estimate_leg_bias = true;
+  o.init.leg_bias_sigma = 0.01;
+  o.leg_bias_random_walk = 0.002;
+  ErrorStateEkf ekf(o, ImuNoiseParams());
+  ekf.InitializeFromState(SomeState());
+  ASSERT_EQ(ekf.core_dim(), kEkfDim + 3);
+  ASSERT_EQ(ekf.dim(), kEkfDim + 3);
+  EXPECT_EQ(ekf.CloneOffset(0), kEkfDim + 3);
+  EXPECT_NEAR(ekf.covariance()(kEkfBv, kEkfBv), 1e-4, 1e-18);
+  const Timestamp dt = FromSeconds(1.0 / 400.0);
+  for (int k = 0; k <= 800; ++k) {  // 2 s
+    ImuSample s;
+    s.t_ns = SomeState().t_ns + k * dt;
+    s.accel = Eigen::Vector3d(0, 0, 9.81);
+    ekf.AddImu(s);
+  }
+  const Eigen::Matrix3d P_bb = ekf.covariance().block<3, 3>(kEkfBv, kEkfBv);
+  EXPECT_LT((P_bb - (1e-4 + 0.002 * 0.002 * 2.0) * Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  // Nothing couples b_v to the IMU states before a leg update.
+  EXPECT_EQ(ekf.covariance().block(kEkfBv, 0, 3, kEkfDim).norm(), 0.0);
+  // Without leg odometry there is no b_v to estimate.
+  EkfOptions no_legs = o;
+  no_legs.use_leg_odometry = false;
+  EXPECT_EQ(ErrorStateEkf(no_legs, ImuNoiseParams()).core_dim(), kEkfDim);
+  EXPECT_EQ(ErrorStateEkf(EkfOptions(), ImuNoiseParams()).core_dim(), kEkfDim);  // default off
+}
+
+// Standing still, the legs report a constant velocity b (ṽ_I = R_W_Iᵀ v_W_I + b_v, the
+// smoother's LegVelocityFactor model) and a position sensor holds the filter in place: the bias
+// state takes up b, with the sign of the model, and the velocity stays zero. Without the bias
+// state the legs' b becomes velocity instead.
+TEST(ErrorStateEkf, LegBiasStateAbsorbsAConstantLegVelocityError) {
+  const Eigen::Vector3d b(0.04, -0.03, 0.02);
+  auto run = [&](bool estimate) {
+    EkfOptions o;
+    o.estimate_leg_bias = estimate;
+    o.init.leg_bias_sigma = 0.1;
+    o.gate_probability = 0.999999;
+    ErrorStateEkf ekf(o, ImuNoiseParams());
+    NavState start;
+    start.t_ns = 1000000000;
+    ekf.InitializeFromState(start);
+    const Timestamp dt = FromSeconds(1.0 / 400.0);
+    for (int k = 1; k <= 4000; ++k) {  // 10 s
+      ImuSample s;
+      s.t_ns = start.t_ns + k * dt;
+      s.accel = Eigen::Vector3d(0, 0, ImuNoiseParams().gravity_magnitude);
+      if (k % 4 == 0) {
+        LegVelocityMeasurement m;
+        m.t_ns = s.t_ns;
+        m.v_I = b;
+        m.cov = 1e-4 * Eigen::Matrix3d::Identity();
+        ekf.AddLegVelocity(m);
+      }
+      ekf.AddImu(s);
+      if (k % 40 == 0) {  // position at 10 Hz, σ 1 cm
+        Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, ekf.dim());
+        H.block<3, 3>(0, kEkfP).setIdentity();
+        ekf.Update(-ekf.state().p_W_I, H, 1e-4 * Eigen::Matrix3d::Identity());
+      }
+    }
+    return ekf.state();
+  };
+  const NavState with = run(true);
+  EXPECT_LT((with.b_v - b).norm(), 2e-3) << with.b_v.transpose();
+  EXPECT_LT(with.v_W_I.norm(), 2e-3);
+  const NavState without = run(false);
+  EXPECT_EQ(without.b_v.norm(), 0.0);
+  EXPECT_GT(without.v_W_I.norm(), 0.3 * b.norm());
 }
 
 }  // namespace

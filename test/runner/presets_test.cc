@@ -56,6 +56,8 @@ min_relative_decrease: 0.01
 factorization: simplicial
 filter_gate_probability: 0.95
 filter_displacement_inflation: 16
+filter_leg_bias: false
+filter_leg_bias_random_walk: 0.003
 )");
   EstimatorConfig c;
   std::string why;
@@ -80,6 +82,8 @@ filter_displacement_inflation: 16
   EXPECT_EQ(c.smoother.solver.factorization, GaussNewtonOptions::Factorization::kSimplicial);
   EXPECT_EQ(c.filter_gate_probability, 0.95);
   EXPECT_EQ(c.filter_displacement_inflation, 16);
+  EXPECT_FALSE(c.filter_leg_bias);
+  EXPECT_EQ(c.filter_leg_bias_random_walk, 0.003);
   EXPECT_EQ(FilterOptionsOf(c).gate_probability, 0.95);
   EXPECT_EQ(FilterDisplacementOptionsOf(c).inflation, Eigen::Vector3d::Constant(16));
   EXPECT_EQ(FilterDisplacementOptionsOf(c).rate_hz, 10);
@@ -150,7 +154,8 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
         "displacement_gate_probability: 1.0\n", "displacement_oracle_bias_m: [1, 2]\n",
         "displacement_correlation_inflation_factor: 0\n",
         "init_stationary_gyro_bias_sigma_factor: -1\n", "filter_gate_probability: 1\n",
-        "filter_displacement_inflation: 0\n"}) {
+        "filter_displacement_inflation: 0\n", "filter_leg_bias_random_walk: 0\n",
+        "filter_leg_bias: maybe\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

@@ -3,13 +3,17 @@
 // through an EkfUpdater, filter/ekf_displacement.h), on the Estimator interface.
 //
 // State R_W_I, p_W_I, v_W_I, b_a, b_g with the 15-dimensional error state of
-// filter/ekf_models.h, augmented by stochastic clones: copies (R_W_I, p_W_I) of the pose at past
-// times, each with its 6-dimensional error [δθ, δp], that relative measurements (the learned
-// displacement from t_i to now) refer to. The covariance is over [core, clone 0, clone 1, …],
-// oldest clone first. Every IMU sample propagates the mean and the covariance (P_cc ← Φ P_cc Φᵀ +
-// Q, P_cX ← Φ P_cX: clones do not move), the inputs averaged over the sample interval; every
-// leg-odometry velocity (legs/, the same measurements and covariances the smoother uses, plus the
-// same σ floor) is an update of h = R_W_Iᵀ v_W_I. Every update is gated at `gate_probability` by
+// filter/ekf_models.h, optionally the leg-odometry velocity bias b_v (3 more, a random walk, the
+// smoother's model: docs/estimation.md "Leg velocity bias"), together the core; augmented by
+// stochastic clones: copies (R_W_I, p_W_I) of the pose at past times, each with its
+// 6-dimensional error [δθ, δp], that relative measurements (the learned displacement from t_i to
+// now) refer to. The covariance is over [core, clone 0, clone 1, …], oldest clone first. Every
+// IMU sample propagates the mean and the covariance (P_ii ← Φ P_ii Φᵀ + Q on the IMU block,
+// P_iX ← Φ P_iX for everything else: b_v and the clones do not move; b_v's variance grows by
+// its random walk), the inputs averaged over the sample interval; every leg-odometry velocity
+// (legs/, the same measurements and covariances the smoother uses, plus the same σ floor) is an
+// update of h = R_W_Iᵀ v_W_I + b_v (LegVelocityFactor's model). Every update is gated at
+// `gate_probability` by
 // the χ² of its innovation and applied in Joseph form. The covariance is symmetrized after every
 // step and checked positive definite in debug builds. The start is the smoother's (stationary or
 // a given state, InitOptions sigmas).
@@ -42,6 +46,11 @@ struct EkfOptions {
   /// Added in quadrature to every leg velocity's σ [m/s] (the smoother's
   /// leg_velocity_sigma_floor: unmodelled effects the per-leg model misses).
   double leg_velocity_sigma_floor = 0.02;
+  /// Estimate the leg velocity bias b_v (prior σ init.leg_bias_sigma, random walk below). Off
+  /// by default: it makes the filter more consistent but less accurate (docs/estimation.md "The
+  /// filter", "Leg velocity bias").
+  bool estimate_leg_bias = false;
+  double leg_bias_random_walk = 1e-4;  // m/s/√s, the smoother's leg_bias_random_walk
   /// Updates whose innovation χ² exceeds this quantile are rejected (and counted).
   double gate_probability = 0.99;
   double output_rate_hz = 20.0;
@@ -55,6 +64,7 @@ struct EkfClone {
   Eigen::Vector3d p_W_I = Eigen::Vector3d::Zero();
 };
 constexpr int kEkfCloneDim = 6;  // [δθ, δp]
+constexpr int kEkfBv = kEkfDim;  // b_v's error block follows the IMU's, when estimated
 
 /// The uncertainty of one output state: position covariance in W and the variance of yaw (the
 /// rotation error about W's z axis), for consistency (NEES) checks against ground truth.
@@ -101,9 +111,12 @@ class ErrorStateEkf : public Estimator {
   void AddUpdater(std::unique_ptr<EkfUpdater> updater);
 
   const NavState& state() const { return x_; }
-  /// The covariance over the core error state and the clones (dim() × dim()).
+  /// The covariance over the core error state (IMU, then b_v if estimated) and the clones
+  /// (dim() × dim()).
   const Eigen::MatrixXd& covariance() const { return P_; }
   int dim() const { return static_cast<int>(P_.rows()); }
+  /// 15, or 18 with the leg velocity bias.
+  int core_dim() const { return core_dim_; }
   /// A generic update: residual r = z − h(x̂), Jacobian H of h in the error state (dim()
   /// columns, clones included), noise R_n. Returns false (state unchanged) when the innovation
   /// χ² exceeds the gate or the innovation covariance is not positive definite (counted).
@@ -120,7 +133,7 @@ class ErrorStateEkf : public Estimator {
   /// One per output state (final_trajectory()), same order.
   const std::vector<EkfOutputCovariance>& output_covariances() const { return output_cov_; }
   /// The first column of clone k's error block in the covariance.
-  static int CloneOffset(int k) { return kEkfDim + kEkfCloneDim * k; }
+  int CloneOffset(int k) const { return core_dim_ + kEkfCloneDim * k; }
   /// The index of the clone nearest t_ns within `tolerance_ns`, or −1.
   int FindClone(Timestamp t_ns, Timestamp tolerance_ns) const;
 
@@ -133,6 +146,7 @@ class ErrorStateEkf : public Estimator {
 
   EkfOptions options_;
   ImuNoiseParams imu_params_;
+  int core_dim_ = kEkfDim;
   bool initialized_ = false;
   NavState x_;
   Eigen::MatrixXd P_ = Eigen::MatrixXd::Identity(kEkfDim, kEkfDim);

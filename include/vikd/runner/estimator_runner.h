@@ -38,6 +38,12 @@ struct EstimatorConfig {
   /// seeds, and EKF-IKD lost no APE or RPE against EKF-IK in the geometric mean of any terrain
   /// (docs/estimation.md "The filter").
   double filter_displacement_inflation = 64.0;
+  /// EKF-IK, EKF-IKD: estimate the leg velocity bias b_v as the smoother does (prior σ
+  /// init_leg_bias_sigma), with this random-walk density [m/s/√s]. Off: on the validation seeds
+  /// it lowered the position NEES (soft 224 → 76 at 1e-4) but raised APE and RPE on every
+  /// terrain (docs/estimation.md "The filter").
+  bool filter_leg_bias = false;
+  double filter_leg_bias_random_walk = 1e-4;
   /// Contact and leg-velocity options; contact thresholds come from the calibration.
   LegOdometryOptions leg_odometry;
   double leg_touchdown_debounce_s = 0.0;
