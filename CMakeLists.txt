@@ -79,6 +79,9 @@ foreach(module IN LISTS VIKD_MODULES)
   add_library(${target} STATIC ${module_sources})
   add_library(vikd::${module} ALIAS ${target})
   target_include_directories(${target} PUBLIC
+# The image front-end (vision/feature_tracker.h) takes cv::Mat, so OpenCV is public there; only the
+# components it uses (KLT in video, the essential matrix in calib3d, PNG reading in imgcodecs).
+set(VIKD_THIRD_PARTY_vision opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_calib3d)
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_options(${target} PRIVATE ${VIKD_WARNINGS})
