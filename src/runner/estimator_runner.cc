@@ -14,6 +14,7 @@
 #include "vikd/robot/robot_model.h"
 #include "vikd/runner/consistency.h"
 #include "vikd/runner/sequence_inputs.h"
+#include "vikd/vision/feature_tracker.h"
 
 namespace vikd {
 namespace {
@@ -98,6 +99,11 @@ bool EstimatorConfig::IsValid(std::string* why) const {
     return false;
   }
   if (use_displacement && !displacement.IsValid(why)) return false;
+  if (use_vision && family == Family::kFilter) {
+    if (why) *why = "vision is implemented for the smoother (FG-VIK, FG-VIKD) only";
+    return false;
+  }
+  if (use_vision && !vision.IsValid(why)) return false;
   if (!(displacement.rate_hz > 0)) {
     if (why) *why = "displacement_rate_hz must be > 0";
     return false;
@@ -218,13 +224,86 @@ std::vector<LegVelocityMeasurement> LegMeasurementsOf(const Sequence& seq,
   return std::move(run.measurements);
 }
 
+const CameraCalibration& VisionCamera(const Sequence& seq, const EstimatorConfig& config) {
+  for (const CameraCalibration& c : seq.calibration.cameras) {
+    if (c.id == config.vision.camera_id) return c;
+  }
+  throw InputError(
+      seq.calibration.path.empty() ? seq.dir + "/calibration.yaml" : seq.calibration.path, 0,
+      "cameras",
+      config.preset + " needs camera " + std::to_string(config.vision.camera_id) +
+          " in calibration.yaml (vision_camera_id)");
+}
+
+// The vision camera's observations, one FeatureFrame per image: features.csv when the sequence
+// has it, else the image front-end (FeatureTracker) over cam<k>/.
+std::vector<FeatureFrame> FeatureFramesOf(const Sequence& seq, const EstimatorConfig& config) {
+  const int cam = config.vision.camera_id;
+  std::vector<FeatureFrame> frames;
+  if (seq.HasFeatures()) {
+    for (const FeatureObservation& f : seq.features) {
+      if (f.camera_id != cam) continue;
+      if (frames.empty() || frames.back().t_ns != f.t_ns) {
+        frames.emplace_back();
+        frames.back().t_ns = f.t_ns;
+        frames.back().camera_id = cam;
+      }
+      frames.back().features.push_back(f);
+    }
+    return frames;
+  }
+  FeatureTracker tracker{PinholeRadtanCamera(VisionCamera(seq, config))};
+  for (const CameraFrame& image : seq.images) {
+    if (image.camera_id != cam) continue;
+    FeatureFrame frame;
+    frame.t_ns = image.t_ns;
+    frame.camera_id = cam;
+    frame.features = tracker.Track(image.t_ns, ReadGrayImage(image.image_path)).features;
+    frames.push_back(std::move(frame));
+  }
+  if (frames.empty()) {
+    throw InputError(seq.dir, 0, "features.csv",
+                     config.preset + " needs features.csv or images of camera " +
+                         std::to_string(cam) + " (cam" + std::to_string(cam) + "/)");
+  }
+  return frames;
+}
+
+// Node times with vision: every camera frame, and the regular node clock (from the first IMU
+// sample) wherever no frame is within half a period: before the first frame, in blackouts.
+std::vector<Timestamp> VisionNodeSchedule(const Sequence& seq,
+                                          const std::vector<FeatureFrame>& frames,
+                                          double node_rate_hz) {
+  const Timestamp period = FromSeconds(1.0 / node_rate_hz);
+  std::vector<Timestamp> times;
+  size_t f = 0;
+  for (Timestamp t = seq.imu.front().t_ns; t <= seq.imu.back().t_ns; t += period) {
+    while (f < frames.size() && frames[f].t_ns < t - period / 2) times.push_back(frames[f++].t_ns);
+    const bool frame_near = f < frames.size() && frames[f].t_ns <= t + period / 2;
+    if (!frame_near) times.push_back(t);
+  }
+  while (f < frames.size()) times.push_back(frames[f++].t_ns);
+  std::sort(times.begin(), times.end());
+  times.erase(std::unique(times.begin(), times.end()), times.end());
+  return times;
+}
+
+std::unique_ptr<FactorPlugin> MakeVisionPlugin(const Sequence& seq, const EstimatorConfig& config) {
+  const CameraCalibration& cam = VisionCamera(seq, config);
+  auto model = std::make_shared<const ReprojectionModel>(seq.calibration.imu, cam);
+  return std::make_unique<VisionPlugin>(std::move(model), cam.pixel_noise, config.vision);
+}
+
 // The FG preset's smoother with its plugins; `displacement` receives the learned-displacement
 // plugin (or nullptr) so that its records can be collected after the run.
 std::unique_ptr<Estimator> MakeSmoother(const Sequence& seq, const EstimatorConfig& config,
                                         const Eigen::Isometry3d& T_I_G,
                                         const DisplacementPlugin** displacement) {
+  SmootherOptions options = config.smoother;
+  // Vision: nodes at the camera's frames (VisionNodeSchedule), requested by the feeder.
+  if (config.use_vision) options.external_node_trigger = true;
   auto smoother =
-      std::make_unique<FixedLagSmoother>(config.smoother, ImuParamsOf(seq.calibration.imu, config));
+      std::make_unique<FixedLagSmoother>(options, ImuParamsOf(seq.calibration.imu, config));
   *displacement = nullptr;
   for (auto& plugin : MakePlugins(config)) {
     if (auto* d = dynamic_cast<DisplacementPlugin*>(plugin.get())) {
@@ -233,6 +312,7 @@ std::unique_ptr<Estimator> MakeSmoother(const Sequence& seq, const EstimatorConf
     }
     smoother->AddPlugin(std::move(plugin));
   }
+  if (config.use_vision) smoother->AddPlugin(MakeVisionPlugin(seq, config));
   if (!config.initial_guess.empty()) {
     const std::vector<NavState>* guess = &config.initial_guess;
     smoother->SetInitialGuess([guess](Timestamp t, NavState* s) {
@@ -305,11 +385,19 @@ int64_t DropUnusableImu(const Sequence& seq, Sequence* cleaned) {
   return dropped;
 }
 
-// Feeds IMU and leg measurements in time order (legs up to each IMU sample first), skipping
-// IMU samples at or before `fed_until`.
+// Camera inputs of a vision preset: the frames and the node times they impose.
+struct VisionInputs {
+  std::vector<FeatureFrame> frames;
+  std::vector<Timestamp> node_times;
+};
+
+// Feeds IMU, leg and camera measurements in time order (legs and frames up to each IMU sample
+// first, so a frame is with the plugin before the sample that creates its node), requesting the
+// vision node times as the samples reach them; skips IMU samples at or before `fed_until`.
 void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasurement>& legs,
-                     Timestamp fed_until, const ProgressCallback& progress, Estimator* estimator) {
-  size_t leg_i = 0;
+                     const VisionInputs& vision, Timestamp fed_until,
+                     const ProgressCallback& progress, Estimator* estimator) {
+  size_t leg_i = 0, frame_i = 0, node_i = 0;
   const Timestamp t_first = seq.imu.front().t_ns;
   const double total = DeltaSeconds(t_first, seq.imu.back().t_ns);
   int last_percent = -1;
@@ -317,6 +405,12 @@ void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasureme
     if (s.t_ns <= fed_until) continue;
     while (leg_i < legs.size() && legs[leg_i].t_ns <= s.t_ns) {
       estimator->AddLegVelocity(legs[leg_i++]);
+    }
+    while (frame_i < vision.frames.size() && vision.frames[frame_i].t_ns <= s.t_ns) {
+      estimator->AddMeasurement(vision.frames[frame_i++]);
+    }
+    while (node_i < vision.node_times.size() && vision.node_times[node_i] <= s.t_ns) {
+      estimator->RequestNode(vision.node_times[node_i++]);
     }
     estimator->AddImu(s);
     if (progress) {
@@ -388,7 +482,12 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
   if (config.smoother.init.mode == InitOptions::Mode::kGroundTruth) {
     fed_until = InitializeAtGroundTruth(seq, T_I_G, estimator.get());
   }
-  FeedInTimeOrder(seq, legs, fed_until, progress, estimator.get());
+  VisionInputs vision;
+  if (config.use_vision && config.family == EstimatorConfig::Family::kSmoother) {
+    vision.frames = FeatureFramesOf(seq, config);
+    vision.node_times = VisionNodeSchedule(seq, vision.frames, config.smoother.node_rate_hz);
+  }
+  FeedInTimeOrder(seq, legs, vision, fed_until, progress, estimator.get());
   estimator->Finish();
 
   result.processing_s =

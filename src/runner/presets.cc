@@ -141,7 +141,16 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "filter_gate_probability",
                                               "filter_displacement_inflation",
                                               "filter_leg_bias",
-                                              "filter_leg_bias_random_walk"};
+                                              "filter_leg_bias_random_walk",
+                                              "vision_camera_id",
+                                              "vision_huber_threshold",
+                                              "vision_min_track_observations",
+                                              "vision_min_parallax_deg",
+                                              "vision_min_depth_m",
+                                              "vision_max_depth_m",
+                                              "vision_insertion_gate_px",
+                                              "vision_solve_gate_px",
+                                              "vision_max_landmarks"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -203,11 +212,6 @@ const std::vector<std::string>& KnownPresets() {
   return kPresets;
 }
 
-bool IsPresetImplemented(const std::string& name) {
-  return name == "FG-IK" || name == "FG-IKD" || name == "EKF-IK" || name == "EKF-IKD" ||
-         name == "EKF-ID";
-}
-
 bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* why) {
   const auto& known = KnownPresets();
   if (std::find(known.begin(), known.end(), name) == known.end()) {
@@ -217,20 +221,14 @@ bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* w
     if (why) *why = os.str();
     return false;
   }
-  if (!IsPresetImplemented(name)) {
-    if (why) {
-      *why = "preset '" + name +
-             "' is not implemented in this build yet (the vision front-end is pending; "
-             "implemented: FG-IK, FG-IKD, EKF-IK, EKF-IKD, EKF-ID)";
-    }
-    return false;
-  }
   EstimatorConfig c;
   c.preset = name;
   c.smoother.node_rate_hz = 20.0;
   c.smoother.lag_s = 5.0;
   c.smoother.use_leg_odometry = name != "EKF-ID";
-  c.use_displacement = name == "FG-IKD" || name == "EKF-IKD" || name == "EKF-ID";
+  c.use_displacement =
+      name == "FG-IKD" || name == "FG-VIKD" || name == "EKF-IKD" || name == "EKF-ID";
+  c.use_vision = name == "FG-VIK" || name == "FG-VIKD";
   if (name.rfind("EKF-", 0) == 0) c.family = EstimatorConfig::Family::kFilter;
   // A walking robot's IMU sees touchdown impacts that its at-rest noise densities do not
   // describe; chosen on validation seeds (docs/estimation.md "IMU noise in motion").
@@ -270,6 +268,18 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                       {"num_threads", &s.solver.num_threads},
                       {"first_estimate_jacobians", &s.window.first_estimate_jacobians}});
   ApplyDisplacementKeys(m, path, config);
+  VisionPluginOptions& v = config->vision;
+  ApplyScalarKeys(m, {{"vision_camera_id", &v.camera_id},
+                      {"vision_huber_threshold", &v.huber_threshold},
+                      {"vision_min_track_observations", &v.min_track_observations},
+                      {"vision_min_parallax_deg", &v.min_parallax_deg},
+                      {"vision_min_depth_m", &v.min_depth_m},
+                      {"vision_max_depth_m", &v.max_depth_m},
+                      {"vision_insertion_gate_px", &v.insertion_gate_px},
+                      {"vision_solve_gate_px", &v.solve_gate_px},
+                      {"vision_max_landmarks", &v.max_landmarks}});
+  std::string vision_why;
+  if (!v.IsValid(&vision_why)) throw InputError(path, 0, "vision_*", vision_why);
   ApplyLinearSolver(m, path, &s.solver);
   LegOdometryOptions& lo = config->leg_odometry;
   ApplyScalarKeys(

@@ -89,8 +89,10 @@ TEST(RunBatch, FilterAndSmootherPresetsRunSideBySide) {
   EXPECT_TRUE(c.use_displacement && c.smoother.use_leg_odometry);
   ASSERT_TRUE(MakePreset("EKF-ID", &c, &why)) << why;
   EXPECT_TRUE(c.use_displacement && !c.smoother.use_leg_odometry);
-  EXPECT_FALSE(MakePreset("FG-VIK", &c, &why));
-  EXPECT_THAT(why, HasSubstr("not implemented"));
+  ASSERT_TRUE(MakePreset("FG-VIK", &c, &why)) << why;
+  EXPECT_TRUE(c.use_vision && !c.use_displacement && c.smoother.use_leg_odometry);
+  ASSERT_TRUE(MakePreset("FG-VIKD", &c, &why)) << why;
+  EXPECT_TRUE(c.use_vision && c.use_displacement);
   const fs::path out = testing::TempDir("runner_batch_ekf");
   BatchOptions o;
   o.sequences = {testing::SourcePath("data/sequences/slippery_30s")};

@@ -38,7 +38,6 @@ TEST(Determinism, EveryPresetGivesBitIdenticalOutputsTwice) {
   const Sequence seq = ReadSequence(testing::SourcePath("data/sequences/slippery_30s"));
   int ran = 0;
   for (const std::string& preset : KnownPresets()) {
-    if (!IsPresetImplemented(preset)) continue;
     EstimatorConfig c;
     std::string why;
     ASSERT_TRUE(MakePreset(preset, &c, &why)) << why;
@@ -53,7 +52,7 @@ TEST(Determinism, EveryPresetGivesBitIdenticalOutputsTwice) {
     EXPECT_EQ(a.displacement_records.empty(), !c.use_displacement) << preset;
     ++ran;
   }
-  EXPECT_EQ(ran, 5);  // FG-IK, FG-IKD, EKF-IK, EKF-IKD, EKF-ID
+  EXPECT_EQ(ran, 7);  // all presets, FG-VIK and FG-VIKD on the sequence's features.csv
 }
 
 }  // namespace

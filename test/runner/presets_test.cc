@@ -58,6 +58,8 @@ filter_gate_probability: 0.95
 filter_displacement_inflation: 16
 filter_leg_bias: false
 filter_leg_bias_random_walk: 0.003
+vision_max_landmarks: 120
+vision_min_parallax_deg: 2.5
 )");
   EstimatorConfig c;
   std::string why;
@@ -84,6 +86,8 @@ filter_leg_bias_random_walk: 0.003
   EXPECT_EQ(c.filter_displacement_inflation, 16);
   EXPECT_FALSE(c.filter_leg_bias);
   EXPECT_EQ(c.filter_leg_bias_random_walk, 0.003);
+  EXPECT_EQ(c.vision.max_landmarks, 120);
+  EXPECT_EQ(c.vision.min_parallax_deg, 2.5);
   EXPECT_EQ(FilterOptionsOf(c).gate_probability, 0.95);
   EXPECT_EQ(FilterDisplacementOptionsOf(c).inflation, Eigen::Vector3d::Constant(16));
   EXPECT_EQ(FilterDisplacementOptionsOf(c).rate_hz, 10);
@@ -147,15 +151,26 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
     EXPECT_NE(std::string(e.what()).find("not_a_key"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find(":2"), std::string::npos) << e.what();
   }
-  for (const char* text :
-       {"leg_velocity_source: fast\n", "sparse_library: MKL\n", "imu_accel_noise_scale: -1\n",
-        "init: later\n", "solver_backend: gtsam\n", "factorization: qr\n",
-        "min_relative_decrease: 1.5\n", "displacement_heading: north\n", "displacement_axes: yz\n",
-        "displacement_gate_probability: 1.0\n", "displacement_oracle_bias_m: [1, 2]\n",
-        "displacement_correlation_inflation_factor: 0\n",
-        "init_stationary_gyro_bias_sigma_factor: -1\n", "filter_gate_probability: 1\n",
-        "filter_displacement_inflation: 0\n", "filter_leg_bias_random_walk: 0\n",
-        "filter_leg_bias: maybe\n"}) {
+  for (const char* text : {"leg_velocity_source: fast\n",
+                           "sparse_library: MKL\n",
+                           "imu_accel_noise_scale: -1\n",
+                           "init: later\n",
+                           "solver_backend: gtsam\n",
+                           "factorization: qr\n",
+                           "min_relative_decrease: 1.5\n",
+                           "displacement_heading: north\n",
+                           "displacement_axes: yz\n",
+                           "displacement_gate_probability: 1.0\n",
+                           "displacement_oracle_bias_m: [1, 2]\n",
+                           "displacement_correlation_inflation_factor: 0\n",
+                           "init_stationary_gyro_bias_sigma_factor: -1\n",
+                           "filter_gate_probability: 1\n",
+                           "filter_displacement_inflation: 0\n",
+                           "filter_leg_bias_random_walk: 0\n",
+                           "filter_leg_bias: maybe\n",
+                           "vision_min_track_observations: 1\n",
+                           "vision_max_depth_m: 0.1\n",
+                           "vision_max_landmarks: 1.5\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

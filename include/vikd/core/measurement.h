@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "vikd/core/types.h"
 
@@ -15,6 +16,17 @@ class Measurement {
   virtual Timestamp time_ns() const = 0;
   /// Short name of the kind ("features", ...), for counters and messages.
   virtual std::string kind() const = 0;
+};
+
+/// The feature observations of one camera image (features.csv rows of one timestamp and camera,
+/// or a FeatureTracker frame): what the vision plugin consumes.
+class FeatureFrame : public Measurement {
+ public:
+  Timestamp t_ns = 0;
+  int camera_id = 0;
+  std::vector<FeatureObservation> features;
+  Timestamp time_ns() const override { return t_ns; }
+  std::string kind() const override { return "features"; }
 };
 
 }  // namespace vikd

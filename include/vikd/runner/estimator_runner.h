@@ -14,6 +14,7 @@
 #include "vikd/estimation/estimator.h"
 #include "vikd/estimation/factor_plugin.h"
 #include "vikd/estimation/fixed_lag_smoother.h"
+#include "vikd/estimation/vision_plugin.h"
 #include "vikd/filter/ekf_displacement.h"
 #include "vikd/filter/error_state_ekf.h"
 #include "vikd/io/sequence.h"
@@ -55,6 +56,11 @@ struct EstimatorConfig {
   /// The displacement factors: rate, inflation, residual model, gate, oracle (config keys
   /// displacement_*, docs/estimation.md "Configuration file").
   DisplacementPluginOptions displacement;
+  /// Visual landmarks (FG-VIK, FG-VIKD): the camera's tracks (features.csv) as reprojection
+  /// factors; nodes at the camera's frames (docs/estimation.md "Visual factors"; config keys
+  /// vision_*).
+  bool use_vision = false;
+  VisionPluginOptions vision;
   /// Multipliers of the calibration's IMU white-noise densities (gyro, accelerometer), for
   /// recordings whose IMU is noisier in motion than at rest (vibration, impacts).
   double imu_gyro_noise_scale = 1.0;

@@ -11,8 +11,6 @@ namespace vikd {
 
 /// Every preset name vikd_run accepts, in the paper's order.
 const std::vector<std::string>& KnownPresets();
-/// Presets implemented in this build (the rest are rejected with a clear message).
-bool IsPresetImplemented(const std::string& name);
 
 /// Fills `config` for a preset. Returns false with a message listing the known presets for an
 /// unknown name, or saying what is missing for a preset this build does not implement.

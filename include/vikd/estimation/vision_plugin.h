@@ -1,0 +1,121 @@
+// VisionPlugin: visual landmarks in the window (FG-VIK, FG-VIKD), on the FactorPlugin contract.
+//
+// Input: FeatureFrame measurements of one camera (features.csv, or the image front-end), each
+// attached to the node at its time (the runner puts nodes at the camera's frames). Per track:
+//   1. observations are kept pending until `min_track_observations` nodes in the window saw it;
+//   2. the landmark is triangulated (midpoint of the rays through the current node estimates)
+//      and accepted only with enough parallax, a depth in [min_depth_m, max_depth_m] in every
+//      camera and every observation within `insertion_gate_px`; then it becomes a world-point
+//      block p_W[3] with one ReprojectionFactor (Huber loss) per observation;
+//   3. later observations of a landmark are added when they reproject within
+//      `insertion_gate_px` at the node's (IMU-propagated) estimate;
+//   4. at every new node, before the solve, every observation is checked against the previous
+//      solve's estimate: beyond `solve_gate_px` (or behind the camera) it is removed, and a
+//      landmark left with fewer than two observations is removed with its factors;
+//   5. the number of landmarks in the window is capped (`max_landmarks`): at the cap, no new
+//      track is triangulated.
+// A track that fails triangulation on parallax or depth stays pending and is tried again with
+// each new observation; one that fails on reprojection loses its worst observation (a wrong
+// association) and is tried again while it keeps `min_track_observations`. A culled landmark's
+// track is ignored from then on.
+//
+// Leaving the window (the rule of docs/estimation.md "Visual factors"): when a node is
+// marginalized, its reprojection factors are removed first (their information is dropped, not
+// put into the prior), and a landmark left with fewer than two observations goes with them. The
+// prior therefore never links the nodes that saw a landmark, and stays as sparse as FG-IK's;
+// vision constrains the motion inside the window, the prior carries the IMU and leg
+// information of the nodes that left.
+#pragma once
+
+#include <Eigen/Core>
+#include <deque>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "vikd/estimation/factor_plugin.h"
+#include "vikd/vision/reprojection_model.h"
+
+namespace vikd {
+
+struct VisionPluginOptions {
+  int camera_id = 0;
+  /// Huber threshold on the whitened residual (σ units); 0: no robust loss.
+  double huber_threshold = 1.5;
+  /// Nodes of the window that must have seen a track before it is triangulated.
+  int min_track_observations = 3;
+  /// Smallest angle between two of the track's rays [deg].
+  double min_parallax_deg = 1.0;
+  double min_depth_m = 0.2;
+  double max_depth_m = 40.0;
+  /// Reprojection error bound [px] for every observation at triangulation and for a new one.
+  double insertion_gate_px = 5.0;
+  /// Reprojection error bound [px] after a solve; beyond, the observation is removed.
+  double solve_gate_px = 5.0;
+  int max_landmarks = 300;
+  /// A frame attaches to a node within this time [s]; later frames wait, older ones are dropped.
+  double node_tolerance_s = 0.002;
+  bool IsValid(std::string* why) const;
+};
+
+class VisionPlugin : public FactorPlugin {
+ public:
+  /// `pixel_sigma` σ [px] of every observation (calibration.yaml cameras[].pixel_noise).
+  VisionPlugin(std::shared_ptr<const ReprojectionModel> model, double pixel_sigma,
+               const VisionPluginOptions& options);
+
+  std::string name() const override { return "vision"; }
+  bool OnMeasurement(const Measurement& measurement, SmootherContext& context) override;
+  void OnNodeAdded(Node& node, SmootherContext& context) override;
+  void OnNodeLeaving(const Node& node, SmootherContext& context,
+                     std::vector<double*>* marginalize) override;
+  void OnReset() override;
+  std::vector<std::pair<std::string, double>> Counters() const override;
+
+  /// Landmarks in the window now, and their world points (for tests and plots).
+  int num_landmarks() const;
+  std::vector<Eigen::Vector3d> LandmarkPoints() const;
+
+ private:
+  struct Observation {
+    Node* node = nullptr;
+    Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+    FactorId factor = -1;  // -1 while pending
+  };
+  struct Track {
+    std::vector<Observation> obs;
+    double p_W[3] = {0, 0, 0};  // the landmark block (stable: tracks_ never moves its values)
+    bool triangulated = false;
+    bool culled = false;
+    int64_t last_node_index = -1;
+  };
+
+  const FeatureFrame* FrameFor(const Node& node);
+  void CheckLandmarks(SmootherContext& context);
+  void AddObservation(Track& track, Node& node, const Eigen::Vector2d& uv,
+                      SmootherContext& context);
+  bool Triangulate(const Track& track, Eigen::Vector3d* p_W, std::string* why);
+  void DropWorstObservation(Track& track, const Eigen::Vector3d& p_W);
+  bool ReprojectionError(const Node& node, const double* p_W, const Eigen::Vector2d& uv,
+                         double* error_px) const;
+  void AddFactor(Track& track, Observation& o, SmootherContext& context);
+  void RemoveLandmark(Track& track, SmootherContext& context);
+  void ForgetEndedPendingTracks(int64_t node_index);
+
+  std::shared_ptr<const ReprojectionModel> model_;
+  double pixel_sigma_;
+  VisionPluginOptions options_;
+  std::deque<FeatureFrame> frames_;
+  std::unordered_map<int64_t, Track> tracks_;
+  int landmarks_ = 0;
+  // Counters.
+  int64_t frames_used_ = 0, frames_dropped_ = 0, observations_added_ = 0;
+  int64_t landmarks_triangulated_ = 0, landmarks_removed_ = 0, landmarks_dropped_leaving_ = 0;
+  int64_t rejected_insertion_ = 0, rejected_after_solve_ = 0, observations_dropped_leaving_ = 0;
+  int64_t triangulation_parallax_ = 0, triangulation_depth_ = 0, triangulation_error_ = 0;
+  int64_t cap_reached_ = 0, max_landmarks_seen_ = 0;
+};
+
+}  // namespace vikd

@@ -1,0 +1,320 @@
+#include "vikd/estimation/vision_plugin.h"
+
+#include <ceres/loss_function.h>
+#include <glog/logging.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
+#include "vikd/factors/reprojection_factor.h"
+
+namespace vikd {
+namespace {
+
+bool Fail(std::string* why, const std::string& what) {
+  if (why) *why = what;
+  return false;
+}
+
+Eigen::Isometry3d PoseOf(const Node& node) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(node.pose[6], node.pose[3], node.pose[4], node.pose[5])
+                   .normalized()
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(node.pose[0], node.pose[1], node.pose[2]);
+  return T;
+}
+
+}  // namespace
+
+bool VisionPluginOptions::IsValid(std::string* why) const {
+  if (camera_id < 0) return Fail(why, "camera_id must be >= 0");
+  if (!(huber_threshold >= 0)) return Fail(why, "huber_threshold must be >= 0");
+  if (min_track_observations < 2) return Fail(why, "min_track_observations must be >= 2");
+  if (!(min_parallax_deg >= 0 && min_parallax_deg < 90)) {
+    return Fail(why, "min_parallax_deg must be in [0, 90)");
+  }
+  if (!(min_depth_m > 0 && max_depth_m > min_depth_m)) {
+    return Fail(why, "need 0 < min_depth_m < max_depth_m");
+  }
+  if (!(insertion_gate_px > 0) || !(solve_gate_px > 0)) {
+    return Fail(why, "insertion_gate_px and solve_gate_px must be > 0");
+  }
+  if (max_landmarks < 1) return Fail(why, "max_landmarks must be >= 1");
+  if (!(node_tolerance_s >= 0)) return Fail(why, "node_tolerance_s must be >= 0");
+  return true;
+}
+
+VisionPlugin::VisionPlugin(std::shared_ptr<const ReprojectionModel> model, double pixel_sigma,
+                           const VisionPluginOptions& options)
+    : model_(std::move(model)), pixel_sigma_(pixel_sigma), options_(options) {
+  std::string why;
+  CHECK(options_.IsValid(&why)) << why;
+  CHECK(model_ != nullptr);
+  CHECK(pixel_sigma_ > 0 && std::isfinite(pixel_sigma_)) << "pixel_sigma " << pixel_sigma_;
+}
+
+bool VisionPlugin::OnMeasurement(const Measurement& measurement, SmootherContext& /*context*/) {
+  const auto* frame = dynamic_cast<const FeatureFrame*>(&measurement);
+  if (frame == nullptr || frame->camera_id != options_.camera_id) return false;
+  frames_.push_back(*frame);
+  return true;
+}
+
+// The buffered frame at the node's time; frames before it (no node was made for them) go.
+const FeatureFrame* VisionPlugin::FrameFor(const Node& node) {
+  const Timestamp tol = FromSeconds(options_.node_tolerance_s);
+  while (!frames_.empty() && frames_.front().t_ns < node.t_ns - tol) {
+    frames_.pop_front();
+    ++frames_dropped_;
+  }
+  if (frames_.empty() || std::llabs(frames_.front().t_ns - node.t_ns) > tol) return nullptr;
+  return &frames_.front();
+}
+
+void VisionPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
+  CheckLandmarks(context);
+  const FeatureFrame* frame = FrameFor(node);
+  if (frame == nullptr) {
+    ForgetEndedPendingTracks(node.index);
+    return;
+  }
+  ++frames_used_;
+  for (const FeatureObservation& f : frame->features) {
+    Track& track = tracks_[f.track_id];
+    track.last_node_index = node.index;
+    if (track.culled) continue;
+    AddObservation(track, node, f.uv, context);
+  }
+  frames_.pop_front();
+  ForgetEndedPendingTracks(node.index);
+}
+
+// Step 4 of the header: the previous solve's estimate against every observation.
+void VisionPlugin::CheckLandmarks(SmootherContext& context) {
+  for (auto& [id, track] : tracks_) {
+    if (!track.triangulated) continue;
+    for (Observation& o : track.obs) {
+      double e = 0.0;
+      if (ReprojectionError(*o.node, track.p_W, o.uv, &e) && e <= options_.solve_gate_px) continue;
+      context.problem().RemoveFactor(o.factor);
+      o.factor = -2;  // marked for erasing below
+      ++rejected_after_solve_;
+    }
+    track.obs.erase(std::remove_if(track.obs.begin(), track.obs.end(),
+                                   [](const Observation& o) { return o.factor == -2; }),
+                    track.obs.end());
+    if (track.obs.size() < 2) {
+      RemoveLandmark(track, context);
+      track.culled = true;
+    }
+  }
+}
+
+void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2d& uv,
+                                  SmootherContext& context) {
+  Observation o;
+  o.node = &node;
+  o.uv = uv;
+  if (track.triangulated) {
+    double e = 0.0;
+    if (!ReprojectionError(node, track.p_W, uv, &e) || e > options_.insertion_gate_px) {
+      ++rejected_insertion_;
+      return;
+    }
+    track.obs.push_back(o);
+    AddFactor(track, track.obs.back(), context);
+    return;
+  }
+  track.obs.push_back(o);
+  if (static_cast<int>(track.obs.size()) < options_.min_track_observations) return;
+  if (landmarks_ >= options_.max_landmarks) {
+    ++cap_reached_;
+    return;
+  }
+  Eigen::Vector3d p_W;
+  std::string why;
+  // A wrong association among the pending observations fails the reprojection test: the worst
+  // observation goes (counted as rejected) and the rest is tried again while enough remain.
+  while (!Triangulate(track, &p_W, &why)) {
+    if (why != "reprojection" ||
+        static_cast<int>(track.obs.size()) <= options_.min_track_observations) {
+      return;
+    }
+    DropWorstObservation(track, p_W);
+    ++rejected_insertion_;
+  }
+  std::copy(p_W.data(), p_W.data() + 3, track.p_W);
+  track.triangulated = true;
+  ++landmarks_;
+  ++landmarks_triangulated_;
+  max_landmarks_seen_ = std::max<int64_t>(max_landmarks_seen_, landmarks_);
+  context.problem().AddBlock(track.p_W, BlockSpec::Euclidean(3));
+  for (Observation& ob : track.obs) AddFactor(track, ob, context);
+}
+
+// Midpoint triangulation: the point nearest (in least squares) to every ray c_k + s d_k.
+bool VisionPlugin::Triangulate(const Track& track, Eigen::Vector3d* p_W, std::string* why) {
+  const Eigen::Isometry3d& T_I_C = model_->T_I_C();
+  std::vector<Eigen::Isometry3d> T_W_C;
+  std::vector<Eigen::Vector3d> d_W;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const Observation& o : track.obs) {
+    Eigen::Vector3d ray_C;
+    if (!model_->camera().Unproject(o.uv, &ray_C)) continue;
+    T_W_C.push_back(PoseOf(*o.node) * T_I_C);
+    d_W.push_back((T_W_C.back().linear() * ray_C).normalized());
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d_W.back() * d_W.back().transpose();
+    A += P;
+    b += P * T_W_C.back().translation();
+  }
+  double max_cos = 1.0;
+  for (size_t i = 0; i < d_W.size(); ++i) {
+    for (size_t j = i + 1; j < d_W.size(); ++j) max_cos = std::min(max_cos, d_W[i].dot(d_W[j]));
+  }
+  const double parallax_deg = std::acos(std::clamp(max_cos, -1.0, 1.0)) * 180.0 / M_PI;
+  if (d_W.size() < 2 || parallax_deg < options_.min_parallax_deg) {
+    ++triangulation_parallax_;
+    return Fail(why, "parallax");
+  }
+  *p_W = A.ldlt().solve(b);
+  for (size_t k = 0; k < T_W_C.size(); ++k) {
+    const double z = (T_W_C[k].inverse() * *p_W).z();
+    if (!(z >= options_.min_depth_m && z <= options_.max_depth_m)) {
+      ++triangulation_depth_;
+      return Fail(why, "depth");
+    }
+  }
+  for (const Observation& o : track.obs) {
+    double e = 0.0;
+    if (!ReprojectionError(*o.node, p_W->data(), o.uv, &e) || e > options_.insertion_gate_px) {
+      ++triangulation_error_;
+      return Fail(why, "reprojection");
+    }
+  }
+  return true;
+}
+
+void VisionPlugin::DropWorstObservation(Track& track, const Eigen::Vector3d& p_W) {
+  double worst = -1.0;
+  size_t worst_k = 0;
+  for (size_t k = 0; k < track.obs.size(); ++k) {
+    double e = 0.0;
+    if (!ReprojectionError(*track.obs[k].node, p_W.data(), track.obs[k].uv, &e)) {
+      e = std::numeric_limits<double>::infinity();
+    }
+    if (e > worst) {
+      worst = e;
+      worst_k = k;
+    }
+  }
+  track.obs.erase(track.obs.begin() + static_cast<std::ptrdiff_t>(worst_k));
+}
+
+bool VisionPlugin::ReprojectionError(const Node& node, const double* p_W, const Eigen::Vector2d& uv,
+                                     double* error_px) const {
+  Eigen::Vector2d predicted;
+  if (model_->ProjectWorldPoint(node.pose, p_W, &predicted) != ReprojectionStatus::kOk) {
+    return false;
+  }
+  *error_px = (predicted - uv).norm();
+  return true;
+}
+
+void VisionPlugin::AddFactor(Track& track, Observation& o, SmootherContext& context) {
+  ceres::LossFunction* loss =
+      options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
+  o.factor =
+      context.problem().AddFactor(std::make_unique<ReprojectionFactor>(model_, o.uv, pixel_sigma_),
+                                  loss, {o.node->pose, track.p_W}, "reprojection");
+  ++observations_added_;
+}
+
+void VisionPlugin::RemoveLandmark(Track& track, SmootherContext& context) {
+  if (!track.triangulated) return;
+  context.problem().RemoveBlock(track.p_W);  // and its factors
+  track.triangulated = false;
+  track.obs.clear();
+  --landmarks_;
+  ++landmarks_removed_;
+}
+
+// Tracks not seen at this node have ended (track ids are not reused): pending ones can no longer
+// reach a triangulation, culled ones need no marker.
+void VisionPlugin::ForgetEndedPendingTracks(int64_t node_index) {
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    const Track& t = it->second;
+    if (!t.triangulated && t.last_node_index < node_index) {
+      it = tracks_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+void VisionPlugin::OnNodeLeaving(const Node& node, SmootherContext& context,
+                                 std::vector<double*>* /*marginalize*/) {
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    Track& track = it->second;
+    auto seen = std::find_if(track.obs.begin(), track.obs.end(),
+                             [&](const Observation& o) { return o.node == &node; });
+    if (seen != track.obs.end()) {
+      if (seen->factor >= 0) {
+        context.problem().RemoveFactor(seen->factor);
+        ++observations_dropped_leaving_;
+      }
+      track.obs.erase(seen);
+    }
+    if (track.triangulated && track.obs.size() < 2) {
+      RemoveLandmark(track, context);
+      ++landmarks_dropped_leaving_;
+      --landmarks_removed_;  // counted as leaving, not as culled
+      it = tracks_.erase(it);
+    } else if (!track.triangulated && track.obs.empty()) {
+      it = tracks_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+void VisionPlugin::OnReset() {
+  // The problem was replaced: its blocks and factors are gone with it.
+  tracks_.clear();
+  frames_.clear();
+  landmarks_ = 0;
+}
+
+int VisionPlugin::num_landmarks() const { return landmarks_; }
+
+std::vector<Eigen::Vector3d> VisionPlugin::LandmarkPoints() const {
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& [id, t] : tracks_) {
+    if (t.triangulated) out.emplace_back(t.p_W[0], t.p_W[1], t.p_W[2]);
+  }
+  return out;
+}
+
+std::vector<std::pair<std::string, double>> VisionPlugin::Counters() const {
+  return {{"frames", static_cast<double>(frames_used_)},
+          {"frames_without_node", static_cast<double>(frames_dropped_)},
+          {"observations_added", static_cast<double>(observations_added_)},
+          {"landmarks_triangulated", static_cast<double>(landmarks_triangulated_)},
+          {"landmarks_max", static_cast<double>(max_landmarks_seen_)},
+          {"landmarks_culled", static_cast<double>(landmarks_removed_)},
+          {"landmarks_left_with_window", static_cast<double>(landmarks_dropped_leaving_)},
+          {"observations_rejected_at_insertion", static_cast<double>(rejected_insertion_)},
+          {"observations_rejected_after_solve", static_cast<double>(rejected_after_solve_)},
+          {"observations_dropped_leaving", static_cast<double>(observations_dropped_leaving_)},
+          {"triangulation_low_parallax", static_cast<double>(triangulation_parallax_)},
+          {"triangulation_bad_depth", static_cast<double>(triangulation_depth_)},
+          {"triangulation_bad_reprojection", static_cast<double>(triangulation_error_)},
+          {"landmark_cap_reached", static_cast<double>(cap_reached_)}};
+}
+
+}  // namespace vikd

@@ -1,0 +1,124 @@
+// FG-VIK: the simulator's camera tracks, the reprojection model and the smoother together.
+// Seeds 7611–7613 are used by no other test, training run or table.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "test_paths.h"
+#include "vikd/evaluation/evaluate.h"
+#include "vikd/runner/presets.h"
+#include "vikd/simulation/simulator.h"
+#include "vikd/vision/reprojection_model.h"
+
+namespace vikd {
+namespace {
+
+namespace ev = evaluation;
+
+sim::SimulationResult Simulate(sim::Scenario scenario, double duration_s, uint64_t seed,
+                               bool noise) {
+  sim::SimulatorOptions o;
+  o.urdf = testing::SourcePath("data/robots/anymal_c_class.urdf");
+  o.scenario.scenario = scenario;
+  o.scenario.duration_s = duration_s;
+  o.scenario.seed = seed;
+  if (!noise) o.sensors = sim::SensorOptions::NoiseFree();
+  return sim::Simulate(o);
+}
+
+// The true landmark seen from the true IMU pose through calibration.yaml's camera and
+// extrinsics lands on the simulator's noise-free pixel: the model and the simulator agree.
+TEST(FgVik, SimulatedTracksAreTheReprojectionModelOfTheTruth) {
+  const sim::SimulationResult r = Simulate(sim::Scenario::kFlat, 6.0, 7611, false);
+  const Sequence& seq = r.sequence;
+  ASSERT_FALSE(seq.features.empty());
+  const ReprojectionModel model(seq.calibration.imu, seq.calibration.cameras.at(0));
+  const Eigen::Isometry3d T_I_G = ImuToGroundTruthFrame(seq.calibration);
+  size_t g = 0;
+  std::vector<double> errors;
+  for (size_t k = 0; k < seq.features.size(); ++k) {
+    const FeatureObservation& f = seq.features[k];
+    while (g + 1 < seq.groundtruth.size() && seq.groundtruth[g].t_ns < f.t_ns) ++g;
+    const GroundTruthState& gt = seq.groundtruth[g];
+    if (gt.t_ns != f.t_ns) continue;  // frames fall on ground-truth samples
+    Eigen::Isometry3d T_W_G = Eigen::Isometry3d::Identity();
+    T_W_G.linear() = gt.q_W.toRotationMatrix();
+    T_W_G.translation() = gt.p_W;
+    const Eigen::Isometry3d T_W_I = T_W_G * T_I_G.inverse();
+    const Eigen::Quaterniond q(T_W_I.linear());
+    const double pose[7] = {T_W_I.translation().x(),
+                            T_W_I.translation().y(),
+                            T_W_I.translation().z(),
+                            q.x(),
+                            q.y(),
+                            q.z(),
+                            q.w()};
+    const Eigen::Vector3d& p_W = r.truth.scene.landmarks.at(r.truth.features[k].landmark).p_W;
+    Eigen::Vector2d uv;
+    ASSERT_EQ(model.ProjectWorldPoint(pose, p_W.data(), &uv), ReprojectionStatus::kOk);
+    errors.push_back((uv - f.uv).norm());
+  }
+  ASSERT_GT(errors.size(), 1000u);
+  std::sort(errors.begin(), errors.end());
+  // 0.007 px today: the ground truth is stored to 1e-9 m / 1e-9 rad; 1 mm of extrinsic error
+  // at 5 m would be 0.1 px.
+  EXPECT_LT(errors.back(), 0.02) << "median " << errors[errors.size() / 2];
+}
+
+RunResult RunPreset(const Sequence& seq, const std::string& preset) {
+  EstimatorConfig c;
+  std::string why;
+  EXPECT_TRUE(MakePreset(preset, &c, &why)) << why;
+  return RunEstimator(seq, c);
+}
+
+double Ape(const Sequence& seq, const RunResult& r) {
+  return ev::Evaluate(ev::TrajectoryFromGroundTruth(seq.groundtruth, "groundtruth"),
+                      ev::TrajectoryFromPoses(r.final_G, "estimate"), ev::EvaluationOptions())
+      .ape.rmse;
+}
+
+// The window with landmarks on the simulator's noisy tracks (0.8 px, 2 % wrong associations):
+// landmarks are triangulated, capped, gated and leave with the window; the estimate is finite
+// and close to the truth.
+TEST(FgVik, NoisyTracksBuildLandmarksAndRejectOutliers) {
+  const sim::SimulationResult r = Simulate(sim::Scenario::kFlat, 20.0, 7612, true);
+  const RunResult vik = RunPreset(r.sequence, "FG-VIK");
+  const EstimatorStatistics& st = vik.statistics;
+  int64_t outliers = 0;
+  for (const sim::FeatureTruth& f : r.truth.features) outliers += f.outlier ? 1 : 0;
+  ASSERT_GT(outliers, 100);
+  EXPECT_GT(st.Get("plugins/vision.landmarks_triangulated"), 300);
+  EXPECT_GT(st.Get("plugins/vision.observations_added"), 8000);
+  EXPECT_LE(st.Get("plugins/vision.landmarks_max"), VisionPluginOptions().max_landmarks);
+  EXPECT_GT(st.Get("plugins/vision.landmarks_left_with_window"), 200);
+  // Wrong associations are mostly caught before they reach the window or right after.
+  const double rejected = st.Get("plugins/vision.observations_rejected_at_insertion") +
+                          st.Get("plugins/vision.observations_rejected_after_solve") +
+                          st.Get("plugins/vision.triangulation_bad_reprojection");
+  EXPECT_GT(st.Get("plugins/vision.observations_rejected_at_insertion"),
+            0.6 * static_cast<double>(outliers));
+  std::printf(
+      "outliers %lld, rejected %.0f (insertion %.0f, after solve %.0f, triangulation %.0f)\n",
+      static_cast<long long>(outliers), rejected,
+      st.Get("plugins/vision.observations_rejected_at_insertion"),
+      st.Get("plugins/vision.observations_rejected_after_solve"),
+      st.Get("plugins/vision.triangulation_bad_reprojection"));
+  for (const PoseSample& p : vik.final_G) ASSERT_TRUE(p.p.allFinite());
+  EXPECT_LT(Ape(r.sequence, vik), 0.03);
+}
+
+// With tracks as accurate as their stated σ (noise-free simulation: 0.01 px), vision must not
+// pull the window off: FG-VIK stays within 1.5x of FG-IK.
+TEST(FgVik, ExactTracksKeepTheWindowOnTheTruth) {
+  const sim::SimulationResult r = Simulate(sim::Scenario::kFlat, 20.0, 7613, false);
+  const double ik = Ape(r.sequence, RunPreset(r.sequence, "FG-IK"));
+  const double vik = Ape(r.sequence, RunPreset(r.sequence, "FG-VIK"));
+  EXPECT_LT(vik, 1.5 * ik + 2e-4) << "FG-IK " << ik << " FG-VIK " << vik;
+}
+
+}  // namespace
+}  // namespace vikd
