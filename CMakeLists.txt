@@ -63,6 +63,9 @@ set(VIKD_THIRD_PARTY_core Eigen3::Eigen Ceres::ceres glog::glog)
 set(VIKD_THIRD_PARTY_PRIVATE_robot ${urdfdom_LIBRARIES})
 set(VIKD_THIRD_PARTY_io yaml-cpp)
 set(VIKD_THIRD_PARTY_PRIVATE_learning yaml-cpp ${OpenCV_LIBS})
+# The image front-end (vision/feature_tracker.h) takes cv::Mat, so OpenCV is public there; only the
+# components it uses (KLT in video, the essential matrix in calib3d, PNG reading in imgcodecs).
+set(VIKD_THIRD_PARTY_vision opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_calib3d)
 set(VIKD_THIRD_PARTY_PRIVATE_runner yaml-cpp nlohmann_json::nlohmann_json)
 set(VIKD_THIRD_PARTY_evaluation nlohmann_json::nlohmann_json)
 set(VIKD_MODULE_TARGETS "")
@@ -79,9 +82,6 @@ foreach(module IN LISTS VIKD_MODULES)
   add_library(${target} STATIC ${module_sources})
   add_library(vikd::${module} ALIAS ${target})
   target_include_directories(${target} PUBLIC
-# The image front-end (vision/feature_tracker.h) takes cv::Mat, so OpenCV is public there; only the
-# components it uses (KLT in video, the essential matrix in calib3d, PNG reading in imgcodecs).
-set(VIKD_THIRD_PARTY_vision opencv_core opencv_imgproc opencv_imgcodecs opencv_video opencv_calib3d)
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_options(${target} PRIVATE ${VIKD_WARNINGS})
