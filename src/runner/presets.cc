@@ -142,6 +142,7 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "filter_displacement_inflation",
                                               "filter_leg_bias",
                                               "filter_leg_bias_random_walk",
+                                              "use_leg_odometry",
                                               "vision_camera_id",
                                               "vision_huber_threshold",
                                               "vision_min_track_observations",
@@ -266,7 +267,8 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                       {"initial_trust_region_radius", &s.solver.initial_trust_region_radius},
                       {"max_time_s", &s.solver.max_time_s},
                       {"num_threads", &s.solver.num_threads},
-                      {"first_estimate_jacobians", &s.window.first_estimate_jacobians}});
+                      {"first_estimate_jacobians", &s.window.first_estimate_jacobians},
+                      {"use_leg_odometry", &s.use_leg_odometry}});
   ApplyDisplacementKeys(m, path, config);
   VisionPluginOptions& v = config->vision;
   ApplyScalarKeys(m, {{"vision_camera_id", &v.camera_id},

@@ -59,6 +59,7 @@ filter_displacement_inflation: 16
 filter_leg_bias: false
 filter_leg_bias_random_walk: 0.003
 vision_max_landmarks: 120
+use_leg_odometry: false
 vision_min_parallax_deg: 2.5
 )");
   EstimatorConfig c;
@@ -87,6 +88,7 @@ vision_min_parallax_deg: 2.5
   EXPECT_FALSE(c.filter_leg_bias);
   EXPECT_EQ(c.filter_leg_bias_random_walk, 0.003);
   EXPECT_EQ(c.vision.max_landmarks, 120);
+  EXPECT_FALSE(c.smoother.use_leg_odometry);
   EXPECT_EQ(c.vision.min_parallax_deg, 2.5);
   EXPECT_EQ(FilterOptionsOf(c).gate_probability, 0.95);
   EXPECT_EQ(FilterDisplacementOptionsOf(c).inflation, Eigen::Vector3d::Constant(16));
