@@ -7,15 +7,16 @@
 # Per-run metrics stay in $OUT; VIKD_BENCH_TABLE_ONLY=1 prints the table of the last runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/sim_cache.sh
 BUILD_DIR=${VIKD_BUILD_DIR:-build}
 OUT=${VIKD_BENCH_OUT:-out/bench}
 REPEATS=${VIKD_BENCH_REPEATS:-3}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$BUILD_DIR" -j"$(nproc)" --target vikd_run vikd_simulate >/dev/null
 SEQ="$OUT/flat_120s_seed42"
-if [ ! -f "$SEQ/imu.csv" ]; then
-  "$BUILD_DIR"/apps/vikd_simulate --scenario=flat --duration_s=120 --seed=42 --out="$SEQ" >/dev/null
-fi
+# Regenerated whenever the simulator changed (scripts/sim_cache.sh): the benchmark measures the
+# sequence the current code produces.
+simulate_cached "$SEQ" "$BUILD_DIR"/apps/vikd_simulate --scenario=flat --duration_s=120 --seed=42
 mkdir -p "$OUT"
 echo "solver_backend: ceres" >"$OUT/ceres_backend.yaml"
 run() {  # name preset [config]

@@ -5,6 +5,7 @@
 # Usage: bash scripts/run_evaluation.sh [OUT] (default out/evaluation).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/sim_cache.sh
 BUILD_DIR=${VIKD_BUILD_DIR:-build}
 OUT=${1:-out/evaluation}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
@@ -14,14 +15,13 @@ SEQS=()
 seed=7001
 for scenario in flat slippery soft obstacle; do
   dir="$OUT/sequences/${scenario}_120s_seed$seed"
-  [ -f "$dir/imu.csv" ] || "$BUILD_DIR"/apps/vikd_simulate --scenario=$scenario --duration_s=120 \
-      --seed=$seed --out="$dir" >/dev/null
+  simulate_cached "$dir" "$BUILD_DIR"/apps/vikd_simulate --scenario=$scenario --duration_s=120 \
+      --seed=$seed
   SEQS+=("$dir")
   seed=$((seed + 1))
 done
 MINE="$OUT/sequences/mine_600s_seed7005"
-[ -f "$MINE/imu.csv" ] || "$BUILD_DIR"/apps/vikd_simulate --scenario=mine --duration_s=600 \
-    --seed=7005 --out="$MINE" >/dev/null
+simulate_cached "$MINE" "$BUILD_DIR"/apps/vikd_simulate --scenario=mine --duration_s=600 --seed=7005
 ESTIMATORS=${VIKD_ESTIMATORS:-FG-IK,FG-IKD}
 (IFS=,; "$BUILD_DIR"/apps/vikd_run --sequence="${SEQS[*]}" --estimators="$ESTIMATORS" \
     --out="$OUT/terrain" --rpe_delta_m=5)
