@@ -30,13 +30,15 @@ for r in $(seq 1 "$REPEATS"); do
   run "fg_ik_20hz.$r" FG-IK
   run "fg_ik_40hz.$r" FG-IK data/config/fg_ik_40hz.yaml
   run "fg_ikd_20hz.$r" FG-IKD
+  run "fg_ikd_40hz.$r" FG-IKD data/config/fg_ikd_40hz.yaml
   run "fg_ik_20hz_ceres.$r" FG-IK "$OUT/ceres_backend.yaml"
   run "fg_ikd_20hz_ceres.$r" FG-IKD "$OUT/ceres_backend.yaml"
 done
 /usr/bin/python3 - "$OUT" "$REPEATS" <<'PY'
 import glob, json, re, statistics, sys
 out, repeats = sys.argv[1], int(sys.argv[2])
-names = ["fg_ik_20hz", "fg_ik_40hz", "fg_ikd_20hz", "fg_ik_20hz_ceres", "fg_ikd_20hz_ceres"]
+names = ["fg_ik_20hz", "fg_ik_40hz", "fg_ikd_20hz", "fg_ikd_40hz", "fg_ik_20hz_ceres",
+         "fg_ikd_20hz_ceres"]
 print(f"median of {repeats} interleaved runs (by real-time factor); RTF range in brackets")
 print("| run | nodes | update ms p50 / p90 / p99 / max | solve ms p50 | marg. ms p50 | RTF | peak RSS [MB] | APE [m] |")
 print("|---|---|---|---|---|---|---|---|")
