@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -78,12 +79,22 @@ bool IsComment(const std::string& line) {
 }
 
 // Parses a whole token as a double (std::from_chars, a leading '+' allowed).
+// A second sign after '+' ("+-1") is rejected; from_chars would read it as the sign. A number
+// that underflows (a subnormal such as 5e-324, which FormatDouble writes) reads as that tiny
+// value, one that overflows as infinity (rejected by the caller), as in the CSV reader.
 bool ParseDoubleToken(const std::string& token, double* value) {
   const char* begin = token.data();
   const char* end = token.data() + token.size();
-  if (begin != end && *begin == '+') ++begin;
+  if (begin != end && *begin == '+') {
+    ++begin;
+    if (begin != end && (*begin == '-' || *begin == '+')) return false;
+  }
   if (begin == end) return false;
   const auto [ptr, ec] = std::from_chars(begin, end, *value);
+  if (ec == std::errc::result_out_of_range && ptr == end) {
+    *value = std::strtod(std::string(begin, end).c_str(), nullptr);
+    return true;
+  }
   return ec == std::errc() && ptr == end;
 }
 
@@ -574,8 +585,8 @@ bool ParseSecondsToNs(const std::string& text, Timestamp* t_ns) {
   digits = digits.substr(first_nonzero);
   const int64_t shift = exponent - frac_digits + 9;  // ns = digits · 10^shift
   uint64_t value = 0;
-  const uint64_t kMax = static_cast<uint64_t>(std::numeric_limits<int64_t>::max());
-  auto append_digit = [&value, kMax](int d) {
+  constexpr uint64_t kMax = static_cast<uint64_t>(std::numeric_limits<int64_t>::max());
+  auto append_digit = [&value](int d) {
     if (value > (kMax - static_cast<uint64_t>(d)) / 10) return false;
     value = value * 10 + static_cast<uint64_t>(d);
     return true;

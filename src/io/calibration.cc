@@ -4,6 +4,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "vikd/core/error.h"
@@ -73,10 +74,15 @@ std::optional<RobotModel> ReadRobotSection(const YamlMap& top, const fs::path& d
   if (urdf.empty()) robot->Fail("urdf", "expected a path to a URDF file, got an empty string");
   fs::path urdf_path(urdf);
   if (urdf_path.is_relative()) urdf_path = dir / urdf_path;
-  r.urdf = fs::weakly_canonical(urdf_path).string();
-  if (!fs::is_regular_file(r.urdf)) {
+  // The error_code overloads: a path the OS refuses (too long, a loop of links) is bad input
+  // like a missing file, not a std::filesystem_error escaping the reader.
+  std::error_code ec;
+  const fs::path canonical = fs::weakly_canonical(urdf_path, ec);
+  r.urdf = ec ? urdf_path.lexically_normal().string() : canonical.string();
+  if (!fs::is_regular_file(r.urdf, ec)) {
     robot->Fail("urdf", "URDF file does not exist: " + r.urdf +
-                            " (relative paths are relative to the calibration file's folder)");
+                            " (relative paths are relative to the calibration file's folder)" +
+                            (ec ? " (" + ec.message() + ")" : std::string()));
   }
   r.base_frame = robot->Required<std::string>("base_frame");
   if (r.base_frame.empty()) {

@@ -37,15 +37,26 @@ std::string JoinNames(const std::vector<std::string>& names) {
   return s;
 }
 
+// Removes one leading '+' (from_chars takes none). False for a cell left empty or with a second
+// sign ("+-1", "++1"), which from_chars would otherwise read as a signed number.
+bool StripPlus(std::string_view* cell) {
+  if (!cell->empty() && cell->front() == '+') {
+    cell->remove_prefix(1);
+    if (!cell->empty() && (cell->front() == '-' || cell->front() == '+')) return false;
+  }
+  return !cell->empty();
+}
+
 }  // namespace
 
 bool ParseDouble(std::string_view cell, double* value) {
-  if (!cell.empty() && cell.front() == '+') cell.remove_prefix(1);
-  if (cell.empty()) return false;
+  if (!StripPlus(&cell)) return false;
   const char* end = cell.data() + cell.size();
   const auto result = std::from_chars(cell.data(), end, *value, std::chars_format::general);
   if (result.ec == std::errc::result_out_of_range) {
     // Subnormal underflow is fine (reads as a tiny number); overflow is reported as non-finite.
+    // Only when the whole cell is the number: "1e-999abc" is text, not a tiny number.
+    if (result.ptr != end) return false;
     *value = std::strtod(std::string(cell).c_str(), nullptr);
     return true;
   }
@@ -53,8 +64,7 @@ bool ParseDouble(std::string_view cell, double* value) {
 }
 
 bool ParseInt64(std::string_view cell, int64_t* value) {
-  if (!cell.empty() && cell.front() == '+') cell.remove_prefix(1);
-  if (cell.empty()) return false;
+  if (!StripPlus(&cell)) return false;
   const char* end = cell.data() + cell.size();
   const auto result = std::from_chars(cell.data(), end, *value, 10);
   return result.ec == std::errc() && result.ptr == end;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <system_error>
 #include <utility>
 
 #include "readers_internal.h"
@@ -238,7 +239,8 @@ std::vector<CameraFrame> ReadCamera(const std::string& path, int camera_id,
     order.Check(csv, c[0], f.t_ns);
     f.camera_id = camera_id;
     f.image_path = (image_dir / csv.Text(c[1])).string();
-    if (check_files && !fs::is_regular_file(f.image_path)) {
+    std::error_code ec;  // a name the OS refuses (too long) is a missing file, not an exception
+    if (check_files && !fs::is_regular_file(f.image_path, ec)) {
       csv.Fail(c[1], "image file does not exist: " + f.image_path + " (missing file)");
     }
   }
@@ -256,7 +258,10 @@ void CheckImuStream(const ImuRead& imu, double max_gap_s, const std::string& pat
                                           : std::string()));
   }
   for (size_t i = 1; i < s.size(); ++i) {
-    const double gap = DeltaSeconds(s[i - 1].t_ns, s[i].t_ns);
+    // The samples are strictly increasing, so the difference fits in uint64 even when it does
+    // not in int64 (DeltaSeconds would overflow for stamps of opposite signs, e.g. -9e18, 9e18).
+    const uint64_t gap_ns = static_cast<uint64_t>(s[i].t_ns) - static_cast<uint64_t>(s[i - 1].t_ns);
+    const double gap = static_cast<double>(gap_ns) * 1e-9;
     if (gap > max_gap_s) {
       throw InputError(
           path, imu.lines[i], time_field,
@@ -819,7 +824,8 @@ std::vector<CameraFrame> ReadImages(const std::string& dir,
   std::vector<CameraFrame> images;
   for (const CameraCalibration& c : cameras) {
     const std::string path = JoinedPath(dir, "cam" + std::to_string(c.id) + "/data.csv");
-    if (!fs::exists(path)) continue;
+    std::error_code ec;
+    if (!fs::exists(path, ec)) continue;
     std::vector<CameraFrame> frames = ReadCameraCsv(path, c.id);
     images.insert(images.end(), frames.begin(), frames.end());
   }
@@ -854,7 +860,10 @@ Sequence ReadSequence(const std::string& dir, const ReadOptions& options) {
   Sequence seq;
   seq.dir = fs::absolute(dir).lexically_normal().string();
   const auto file = [&dir](const std::string& name) { return JoinedPath(dir, name); };
-  const auto exists = [&file](const std::string& name) { return fs::exists(file(name)); };
+  const auto exists = [&file](const std::string& name) {
+    std::error_code ec;
+    return fs::exists(file(name), ec);
+  };
 
   seq.info = ReadSequenceYaml(file("sequence.yaml"));
   const std::string calibration_path = fs::path(seq.info.calibration).is_absolute()

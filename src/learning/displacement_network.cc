@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/dnn.hpp>
+#include <system_error>
 
 #include "vikd/core/error.h"
 #include "vikd/learning/onnx_signature.h"
@@ -81,7 +82,8 @@ bool DisplacementNetworkOptions::IsValid(std::string* why) const {
 }
 
 DisplacementModelInfo ReadDisplacementModelYaml(const std::string& path) {
-  if (!std::filesystem::exists(path)) {
+  std::error_code ec;  // a path the OS refuses (too long) is a missing file, not an exception
+  if (!std::filesystem::exists(path, ec)) {
     throw InputError(path, 0, "", "model.yaml not found (it must sit beside the ONNX model)");
   }
   YAML::Node root;
@@ -199,12 +201,13 @@ DisplacementNetwork::DisplacementNetwork(const DisplacementNetworkOptions& optio
   if (!options.IsValid(&why)) throw InputError("DisplacementNetworkOptions", 0, "", why);
   namespace fs = std::filesystem;
   const std::string& model = options.model_path;
-  if (!fs::exists(model)) throw InputError(model, 0, "", "ONNX model file not found");
+  std::error_code ec;  // a path the OS refuses (too long) is a missing file, not an exception
+  if (!fs::exists(model, ec)) throw InputError(model, 0, "", "ONNX model file not found");
   std::string config = options.config_path;
   if (config.empty()) {
     const fs::path stem_yaml = fs::path(model).replace_extension(".yaml");
-    config = fs::exists(stem_yaml) ? stem_yaml.string()
-                                   : (fs::path(model).parent_path() / "model.yaml").string();
+    config = fs::exists(stem_yaml, ec) ? stem_yaml.string()
+                                       : (fs::path(model).parent_path() / "model.yaml").string();
   }
   Impl& m = *impl_;
   m.info = ReadDisplacementModelYaml(config);

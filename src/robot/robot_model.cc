@@ -51,6 +51,28 @@ const char* TypeName(int type) {
   }
 }
 
+// Throws InputError when following parent joints up from some link does not reach a root:
+// urdfdom accepts a joint whose parent and child are the same link (and so a loop), and every
+// walk up the tree below (leg chains, link poses) would then never end.
+void CheckTreeHasNoLoop(urdf::ModelInterface* model, const std::string& source_name) {
+  const size_t max_depth = model->links_.size();
+  for (const auto& [name, start] : model->links_) {
+    urdf::LinkConstSharedPtr l = start;
+    for (size_t depth = 0; l && l->parent_joint; ++depth) {
+      if (depth >= max_depth) {
+        const std::string what = "the URDF's joints form a loop: following the parents of link '" +
+                                 name + "' never reaches the root (loop through link '" + l->name +
+                                 "', joint '" + l->parent_joint->name + "'); expected a tree";
+        // A loop also makes links own each other (urdfdom's child_links are shared_ptr): break
+        // the cycles, or the rejected model leaks.
+        for (auto& entry : model->links_) entry.second->child_links.clear();
+        throw InputError(source_name, 0, "joint", what);
+      }
+      l = model->getLink(l->parent_joint->parent_link_name);
+    }
+  }
+}
+
 // Pose of `link` in the tree root's frame with every movable joint at zero, and the names of
 // the joints on the way (root first).
 Eigen::Isometry3d PoseInRootAtZero(const urdf::ModelInterface& model, const std::string& link,
@@ -136,6 +158,7 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
   impl->base = base_frame;
   impl->model = parsed;
   const urdf::ModelInterface& model = *parsed;
+  CheckTreeHasNoLoop(parsed.get(), source_name);
 
   for (const auto& [name, joint] : model.joints_) {
     if (!joint || !IsMovable(*joint)) continue;

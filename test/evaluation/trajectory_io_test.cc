@@ -162,6 +162,29 @@ TEST_F(TrajectoryIoTest, TumBadInputNamesFileLineAndField) {
               ThrowsMessage<InputError>(HasSubstr("missing.tum: cannot open")));
 }
 
+// Numbers as the CSV reader parses them (found in the review for fuzz/trajectory_*): a subnormal
+// that FormatDouble writes reads back (it used to be "expected a number"), a second sign does
+// not.
+TEST_F(TrajectoryIoTest, SubnormalNumbersReadBackAndDoubleSignsAreRejected) {
+  Trajectory t;
+  t.poses.resize(2);
+  t.poses[1].t_ns = 1000000000;
+  t.poses[0].p.x() = std::numeric_limits<double>::denorm_min();
+  t.poses[1].p.y() = -2.5e-310;
+  for (TrajectoryFormat format :
+       {TrajectoryFormat::kTum, TrajectoryFormat::kEuroc, TrajectoryFormat::kKitti}) {
+    const std::string path = Path("subnormal." + ToString(format));
+    WriteTrajectory(t, path, format);
+    const Trajectory back = ReadTrajectory(path, format);
+    ASSERT_EQ(back.size(), 2u) << ToString(format);
+    EXPECT_EQ(back.poses[0].p.x(), std::numeric_limits<double>::denorm_min());
+    EXPECT_EQ(back.poses[1].p.y(), -2.5e-310);
+  }
+  const std::string path = Write("signs.tum", "1.0 +-1 0 0 0 0 0 1\n");
+  EXPECT_THAT([&] { ReadTumTrajectory(path); },
+              ThrowsMessage<InputError>(HasSubstr(":1: field 'tx': expected a number, got '+-1'")));
+}
+
 // Foreign trajectory files are read as evo reads them: evo checks neither order nor repeats
 // (evo/tools/file_interface.py); its nearest-time association takes the earlier of equal stamps.
 TEST_F(TrajectoryIoTest, AnExactDuplicateRowIsDroppedAndCounted) {

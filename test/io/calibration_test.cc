@@ -174,6 +174,13 @@ TEST_F(CalibrationTest, UrdfAndFrameProblems) {
   ExpectError(7, "imu.T_B_I", {"not both"});
 }
 
+// Found by fuzzing (fuzz/calibration_yaml): a URDF path the OS refuses escaped the reader as a
+// std::filesystem_error ("File name too long") instead of an InputError naming the field.
+TEST_F(CalibrationTest, AUrdfPathTooLongForTheOsIsAMissingFile) {
+  Replace("urdf: robot/mini.urdf", "urdf: robot/" + std::string(5000, 'x') + ".urdf");
+  ExpectError(2, "robot.urdf", {"URDF file does not exist", "File name too long"});
+}
+
 TEST_F(CalibrationTest, FrameWithoutRobotIsRejected) {
   WriteFile(path_,
             "imu:\n  frame: imu_link\n  rate_hz: 200\n  gyroscope_noise_density: 1\n"

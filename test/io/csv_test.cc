@@ -37,6 +37,16 @@ TEST(ParseNumbers, AcceptsDecimalExponentAndSign) {
   EXPECT_TRUE(std::isnan(v));
   EXPECT_TRUE(ParseDouble("1e400", &v));
   EXPECT_TRUE(std::isinf(v));
+  EXPECT_TRUE(ParseDouble("1e-400", &v));  // underflow: a tiny number
+  EXPECT_EQ(v, 0.0);
+  // Found in the review for the fuzz targets (fuzz/csv_reader replays them): an out-of-range
+  // number followed by text was accepted as the number, and a second sign after '+' was read as
+  // the sign.
+  EXPECT_FALSE(ParseDouble("1e-400abc", &v));
+  EXPECT_FALSE(ParseDouble("1e400x", &v));
+  EXPECT_FALSE(ParseDouble("+-1.5", &v));
+  EXPECT_FALSE(ParseDouble("++1.5", &v));
+  EXPECT_FALSE(ParseDouble("+", &v));
 
   int64_t i = 0;
   EXPECT_TRUE(ParseInt64("1403715524912143104", &i));
@@ -47,6 +57,9 @@ TEST(ParseNumbers, AcceptsDecimalExponentAndSign) {
   EXPECT_FALSE(ParseInt64("1e9", &i));
   EXPECT_FALSE(ParseInt64("99999999999999999999", &i));  // overflow
   EXPECT_FALSE(ParseInt64("", &i));
+  EXPECT_FALSE(ParseInt64("+-7", &i));
+  EXPECT_TRUE(ParseInt64("+7", &i));
+  EXPECT_EQ(i, 7);
 }
 
 TEST(FormatDouble, RoundTripsExactly) {

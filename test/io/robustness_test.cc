@@ -178,6 +178,23 @@ TEST_F(RobustnessTest, EmptyFilesAreRejectedAndHeaderOnlyOptionalFilesAreEmpty) 
   EXPECT_EQ(s.joints.names.size(), 6u);
 }
 
+// ---- found in the review for the fuzz targets (fuzz/imu_csv, fuzz/csv_reader) ----
+
+TEST_F(RobustnessTest, AnImuGapTooLargeForInt64IsStillAGap) {
+  // 1.8e19 ns between two samples overflows int64: the gap used to wrap to a negative number,
+  // pass the check, and reach the estimators as a span of -4e8 s.
+  WriteFile(File("imu.csv"),
+            "#t_ns,wx,wy,wz,ax,ay,az\n"
+            "-9000000000000000000,0,0,0,0,0,9.81\n"
+            "9000000000000000000,0,0,0,0,0,9.81\n");
+  ExpectError("imu.csv", 3, "t_ns", {"IMU gap of 1.8e+10 s", "max_imu_gap_s"});
+}
+
+TEST_F(RobustnessTest, TextAfterAnUnderflowingNumberIsRejected) {
+  Replace("imu.csv", ImuRow(3), T(3) + ",1e-400abc,0.02,-0.03,0.1,0.2,9.81");
+  ExpectError("imu.csv", 5, "wx", {"expected a finite number, got '1e-400abc'"});
+}
+
 // The shipped and shared real sequences lie within the default ranges.
 TEST(RobustnessRealData, ShippedAndSharedSequencesDropNothing) {
   const std::string sample = std::string(VIKD_SOURCE_DIR) + "/data/sequences/slippery_30s";

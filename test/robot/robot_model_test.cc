@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 #include <vector>
@@ -385,6 +387,27 @@ TEST(RobotModelErrorTest, MalformedXml) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.file(), "bad.urdf");
     EXPECT_THAT(e.what(), HasSubstr("not a valid URDF"));
+  }
+}
+
+// Found by fuzzing (fuzz/urdf): urdfdom accepts a joint whose parent is its own child link, and
+// the walk from the foot up to the base then never ended (a hang that also grew memory).
+TEST(RobotModelErrorTest, AJointLoopIsRejected) {
+  std::ifstream in(ProjectUrdf());
+  std::string xml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string from =
+      "<joint name=\"RF_KFE\" type=\"revolute\">\n    <parent link=\"RF_THIGH\"/>";
+  const size_t at = xml.find(from);
+  ASSERT_NE(at, std::string::npos);
+  xml.replace(at, from.size(),
+              "<joint name=\"RF_KFE\" type=\"revolute\">\n    <parent link=\"RF_SHANK\"/>");
+  try {
+    RobotModel::FromUrdfString(xml, "base", kAnymalFeet, "loop.urdf");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "loop.urdf");
+    EXPECT_THAT(e.what(), HasSubstr("the URDF's joints form a loop"));
+    EXPECT_THAT(e.what(), HasSubstr("RF_KFE"));
   }
 }
 
