@@ -38,6 +38,22 @@ vikd_find_python_with_torch(VIKD_PYTHON)
 
 set(VIKD_WARNINGS -Wall -Wextra -Werror -Wno-deprecated-declarations)
 
+# libFuzzer targets (fuzz/, docs/robustness.md "Fuzzing and sanitizers"): every module is
+# compiled with coverage instrumentation and ASan/UBSan, so this is a separate build
+# (scripts/run_fuzzers.sh uses build-fuzz), never a release one.
+option(VIKD_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+if(VIKD_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "VIKD_BUILD_FUZZERS=ON needs clang with libFuzzer, the C++ compiler is "
+                        "${CMAKE_CXX_COMPILER_ID} (${CMAKE_CXX_COMPILER}). Configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++ (Debian: apt-get install clang "
+                        "libclang-rt-14-dev), or run scripts/run_fuzzers.sh.")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Modules, bottom to top (docs/architecture.md). Each links only what it uses: the vikd modules
 # it includes (PUBLIC, so their headers reach its users), third-party libraries in its headers
 # (PUBLIC) and those only in its sources (PRIVATE). A module may include a module only if it is
@@ -174,6 +190,9 @@ if(VIKD_BUILD_TESTS)
 endif()
 if(VIKD_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(VIKD_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- install and export (find_package(vikd)) ----

@@ -71,3 +71,17 @@ if(VIKD_PYTHON)
             ${VIKD_PYTHON} ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   set_tests_properties(python_training_pipeline PROPERTIES LABELS python TIMEOUT 900)
 endif()
+
+# The fuzz targets' entries (fuzz/, built here with the normal compiler and without libFuzzer)
+# over the committed corpora: inputs that once crashed a reader stay checked in every build.
+file(GLOB vikd_fuzz_replay_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/fuzz/*_fuzzer.cc")
+add_executable(vikd_fuzz_replay ${vikd_fuzz_replay_sources}
+  ${PROJECT_SOURCE_DIR}/fuzz/fuzz_support.cc ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cc)
+target_compile_options(vikd_fuzz_replay PRIVATE ${VIKD_WARNINGS})
+target_compile_definitions(vikd_fuzz_replay PRIVATE VIKD_FUZZ_REPLAY
+  VIKD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(vikd_fuzz_replay PRIVATE vikd_io vikd_robot vikd_evaluation vikd_learning
+                      gflags)
+add_test(NAME fuzz_corpus_replay
+  COMMAND vikd_fuzz_replay ${PROJECT_SOURCE_DIR}/fuzz/corpus)
+set_tests_properties(fuzz_corpus_replay PROPERTIES LABELS fuzz TIMEOUT 120)

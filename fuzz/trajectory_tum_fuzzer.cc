@@ -1,0 +1,12 @@
+// tum trajectory files as vikd_evaluate reads them (ReadTrajectory), then the evaluation of
+// the trajectory against itself: a file the reader accepts must evaluate to finite numbers.
+#include "fuzz_target.h"
+#include "trajectory_check.h"
+
+VIKD_FUZZ_TARGET(trajectory_tum) {
+  const std::string path = vikd::fuzz::WriteInput(data, size, "trajectory.txt");
+  vikd::fuzz::RunReader("trajectory_tum", [&] {
+    vikd::fuzz::CheckTrajectoryFile(path, vikd::evaluation::TrajectoryFormat::kTum);
+  });
+  return 0;
+}
