@@ -8,10 +8,11 @@
 #
 # Seeds: scenario k (0-based, in the order given) uses seed + 100·k for every seed in
 # FIRST..LAST. Each sequence is simulated once (cached under DIR/seq, keyed on the simulator
-# binary) and run through EKF-ID, EKF-IK, EKF-IKD, FG-IK and FG-IKD by one vikd_run with
-# --jobs N. --icub adds EKF-IK and FG-IK on the real iCub recordings in ../shared/data (with
-# data/config/icub_walking.yaml). Prints the per-sequence rows, the per-terrain table next to
-# the paper's numbers, the targets, and the filters' NEES (scripts/paper_tables.py).
+# binary and command, scripts/sim_cache.sh) and run through EKF-ID, EKF-IK, EKF-IKD, FG-IK and
+# FG-IKD by one vikd_run with --jobs N. --icub adds EKF-IK and FG-IK on the real iCub
+# recordings in ../shared/data (with data/config/icub_walking.yaml). Prints the per-sequence
+# rows, the per-terrain table next to the paper's numbers, the targets, and the filters' NEES
+# (scripts/paper_tables.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${VIKD_BUILD_DIR:-build}
@@ -42,7 +43,6 @@ FIRST=${SEEDS%-*}
 LAST=${SEEDS#*-}
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$BUILD_DIR" -j"$(nproc)" --target vikd_run vikd_simulate >/dev/null
-SIM_KEY=$(sha1sum "$BUILD_DIR/apps/vikd_simulate" | cut -c1-12)
 mkdir -p "$OUT/bin" "$OUT/seq"
 cp "$BUILD_DIR/apps/vikd_run" "$BUILD_DIR/apps/vikd_simulate" "$OUT/bin/"
 BIN="$OUT/bin"
@@ -55,14 +55,12 @@ for scenario in "${SCEN_ARR[@]}"; do
   for seed in $(seq "$FIRST" "$LAST"); do LIST+=("$scenario:$((seed + 100 * k))"); done
   k=$((k + 1))
 done
-export BIN OUT SIM_KEY DURATION
+export BIN OUT DURATION
 printf '%s\n' "${LIST[@]}" | xargs -P "$JOBS" -I{} bash -c '
+  source scripts/sim_cache.sh
   IFS=: read -r scenario seed <<<"{}"
-  seq="$OUT/seq/${scenario}_${seed}"
-  if [ ! -f "$seq/imu.csv" ] || [ "$(cat "$seq/.simulator" 2>/dev/null)" != "$SIM_KEY" ]; then
-    "$BIN"/vikd_simulate --scenario=$scenario --duration_s=$DURATION --seed=$seed \
-        --camera=false --overwrite --out="$seq" >/dev/null && echo "$SIM_KEY" >"$seq/.simulator"
-  fi'
+  simulate_cached "$OUT/seq/${scenario}_${seed}" "$BIN"/vikd_simulate --scenario=$scenario \
+      --duration_s=$DURATION --seed=$seed --camera=false'
 SEQS=$(printf "$OUT/seq/%s," $(printf '%s\n' "${LIST[@]}" | tr : _))
 SEQS=${SEQS%,}
 

@@ -21,11 +21,10 @@ bool Fail(std::string* why, const std::string& what) {
 }
 
 Eigen::Isometry3d PoseOf(const Node& node) {
+  const NavState s = node.State();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(node.pose[6], node.pose[3], node.pose[4], node.pose[5])
-                   .normalized()
-                   .toRotationMatrix();
-  T.translation() = Eigen::Vector3d(node.pose[0], node.pose[1], node.pose[2]);
+  T.linear() = s.q_W_I.toRotationMatrix();
+  T.translation() = s.p_W_I;
   return T;
 }
 
@@ -111,6 +110,7 @@ void VisionPlugin::CheckLandmarks(SmootherContext& context) {
     if (track.obs.size() < 2) {
       RemoveLandmark(track, context);
       track.culled = true;
+      ++landmarks_culled_;
     }
   }
 }
@@ -137,11 +137,10 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
     return;
   }
   Eigen::Vector3d p_W;
-  std::string why;
   // A wrong association among the pending observations fails the reprojection test: the worst
   // observation goes (counted as rejected) and the rest is tried again while enough remain.
-  while (!Triangulate(track, &p_W, &why)) {
-    if (why != "reprojection" ||
+  for (Triangulation t; (t = Triangulate(track, &p_W)) != Triangulation::kOk;) {
+    if (t != Triangulation::kBadReprojection ||
         static_cast<int>(track.obs.size()) <= options_.min_track_observations) {
       return;
     }
@@ -158,7 +157,7 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
 }
 
 // Midpoint triangulation: the point nearest (in least squares) to every ray c_k + s d_k.
-bool VisionPlugin::Triangulate(const Track& track, Eigen::Vector3d* p_W, std::string* why) {
+VisionPlugin::Triangulation VisionPlugin::Triangulate(const Track& track, Eigen::Vector3d* p_W) {
   const Eigen::Isometry3d& T_I_C = model_->T_I_C();
   std::vector<Eigen::Isometry3d> T_W_C;
   std::vector<Eigen::Vector3d> d_W;
@@ -180,24 +179,24 @@ bool VisionPlugin::Triangulate(const Track& track, Eigen::Vector3d* p_W, std::st
   const double parallax_deg = std::acos(std::clamp(max_cos, -1.0, 1.0)) * 180.0 / M_PI;
   if (d_W.size() < 2 || parallax_deg < options_.min_parallax_deg) {
     ++triangulation_parallax_;
-    return Fail(why, "parallax");
+    return Triangulation::kLowParallax;
   }
   *p_W = A.ldlt().solve(b);
   for (size_t k = 0; k < T_W_C.size(); ++k) {
     const double z = (T_W_C[k].inverse() * *p_W).z();
     if (!(z >= options_.min_depth_m && z <= options_.max_depth_m)) {
       ++triangulation_depth_;
-      return Fail(why, "depth");
+      return Triangulation::kBadDepth;
     }
   }
   for (const Observation& o : track.obs) {
     double e = 0.0;
     if (!ReprojectionError(*o.node, p_W->data(), o.uv, &e) || e > options_.insertion_gate_px) {
       ++triangulation_error_;
-      return Fail(why, "reprojection");
+      return Triangulation::kBadReprojection;
     }
   }
-  return true;
+  return Triangulation::kOk;
 }
 
 void VisionPlugin::DropWorstObservation(Track& track, const Eigen::Vector3d& p_W) {
@@ -241,7 +240,6 @@ void VisionPlugin::RemoveLandmark(Track& track, SmootherContext& context) {
   track.triangulated = false;
   track.obs.clear();
   --landmarks_;
-  ++landmarks_removed_;
 }
 
 // Tracks not seen at this node have ended (track ids are not reused): pending ones can no longer
@@ -273,7 +271,6 @@ void VisionPlugin::OnNodeLeaving(const Node& node, SmootherContext& context,
     if (track.triangulated && track.obs.size() < 2) {
       RemoveLandmark(track, context);
       ++landmarks_dropped_leaving_;
-      --landmarks_removed_;  // counted as leaving, not as culled
       it = tracks_.erase(it);
     } else if (!track.triangulated && track.obs.empty()) {
       it = tracks_.erase(it);
@@ -306,7 +303,7 @@ std::vector<std::pair<std::string, double>> VisionPlugin::Counters() const {
           {"observations_added", static_cast<double>(observations_added_)},
           {"landmarks_triangulated", static_cast<double>(landmarks_triangulated_)},
           {"landmarks_max", static_cast<double>(max_landmarks_seen_)},
-          {"landmarks_culled", static_cast<double>(landmarks_removed_)},
+          {"landmarks_culled", static_cast<double>(landmarks_culled_)},
           {"landmarks_left_with_window", static_cast<double>(landmarks_dropped_leaving_)},
           {"observations_rejected_at_insertion", static_cast<double>(rejected_insertion_)},
           {"observations_rejected_after_solve", static_cast<double>(rejected_after_solve_)},

@@ -96,7 +96,10 @@ class VisionPlugin : public FactorPlugin {
   void CheckLandmarks(SmootherContext& context);
   void AddObservation(Track& track, Node& node, const Eigen::Vector2d& uv,
                       SmootherContext& context);
-  bool Triangulate(const Track& track, Eigen::Vector3d* p_W, std::string* why);
+  enum class Triangulation { kOk, kLowParallax, kBadDepth, kBadReprojection };
+  /// The midpoint estimate goes to *p_W whenever the rays allow one (also on kBadDepth and
+  /// kBadReprojection).
+  Triangulation Triangulate(const Track& track, Eigen::Vector3d* p_W);
   void DropWorstObservation(Track& track, const Eigen::Vector3d& p_W);
   bool ReprojectionError(const Node& node, const double* p_W, const Eigen::Vector2d& uv,
                          double* error_px) const;
@@ -112,7 +115,7 @@ class VisionPlugin : public FactorPlugin {
   int landmarks_ = 0;
   // Counters.
   int64_t frames_used_ = 0, frames_dropped_ = 0, observations_added_ = 0;
-  int64_t landmarks_triangulated_ = 0, landmarks_removed_ = 0, landmarks_dropped_leaving_ = 0;
+  int64_t landmarks_triangulated_ = 0, landmarks_culled_ = 0, landmarks_dropped_leaving_ = 0;
   int64_t rejected_insertion_ = 0, rejected_after_solve_ = 0, observations_dropped_leaving_ = 0;
   int64_t triangulation_parallax_ = 0, triangulation_depth_ = 0, triangulation_error_ = 0;
   int64_t cap_reached_ = 0, max_landmarks_seen_ = 0;
