@@ -37,6 +37,12 @@ DEFINE_string(base_frame, "base", "URDF base link");
 DEFINE_string(feet, "LF_FOOT,RF_FOOT,LH_FOOT,RH_FOOT", "comma-separated URDF foot frames");
 DEFINE_string(imu_frame, "imu_link", "URDF link of the IMU (empty: base origin)");
 DEFINE_string(camera_frame, "depth_camera_front_color_optical_frame", "URDF link of camera 0");
+DEFINE_double(step_frequency_base_spread_hz, 0.3,
+              "spread of the per-sequence cadence at zero speed f0 in [min, min + spread] Hz "
+              "(GaitOptions; docs/simulator.md \"Speed dependence\"); applied only when given");
+DEFINE_double(step_frequency_wander_hz, 0.15,
+              "random wander of the cadence, uniform in +-this [Hz] (GaitOptions); applied only "
+              "when given");
 DEFINE_string(progress, "auto",
               "progress on stderr (percent of sequence time, real-time factor, ETA): auto (only "
               "when stderr is a terminal) | on | off");
@@ -131,6 +137,17 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   options->sensors.camera.enabled = FLAGS_camera;
   if (!FLAGS_vibration) options->sensors.imu.touchdown_vibration = false;
   options->sensors.joints.torques = FLAGS_torques;
+  // Gait overrides: only flags given on the command line change GaitOptions, so the defaults
+  // stay those of the library (and the files byte-identical to a run without the flags).
+  auto given = [](const char* flag) {
+    return !gflags::GetCommandLineFlagInfoOrDie(flag).is_default;
+  };
+  if (given("step_frequency_base_spread_hz")) {
+    options->scenario.gait.step_frequency_base_spread_hz = FLAGS_step_frequency_base_spread_hz;
+  }
+  if (given("step_frequency_wander_hz")) {
+    options->scenario.gait.step_frequency_wander_hz = FLAGS_step_frequency_wander_hz;
+  }
 }
 
 // Readies --out for the sequence files; returns 0, or the exit code after printing the message.

@@ -4,6 +4,7 @@
 #   bash scripts/run_multiseed.sh [--out DIR] [--scenarios flat,slippery,soft,obstacle]
 #        [--seeds FIRST-LAST] [--duration_s 120] [--config FILE] [--variant NAME=FILE ...]
 #        [--mine_seed N --mine_duration_s 600] [--model FILE.onnx] [--jobs N]
+#        [--sim_args "VIKD_SIMULATE FLAGS"]
 #
 # Seeds: scenario k (0-based, in the order given) uses seed + 100·k for every seed in
 # FIRST..LAST, so no two sequences share a motion plan (vikd_simulate draws the same commands
@@ -12,6 +13,11 @@
 # file for the FG-IKD variant only, shown as a column). A run that fails is a row marked failed
 # and counted in the table, never dropped silently. Sequences are cached under DIR/seq keyed on
 # the simulator binary, so a rebuilt simulator regenerates them.
+# --sim_args (default: $VIKD_SIM_ARGS, else none) adds vikd_simulate flags to every sequence,
+# split on whitespace, e.g. --sim_args "--step_frequency_base_spread_hz=0
+# --step_frequency_wander_hz=0"; they are part of the cache key, so changing them re-simulates.
+# VIKD_BUILD_DIR (default build) holds the binaries; they are rebuilt first unless
+# VIKD_SKIP_BUILD=1 (then the binaries there are used as they are).
 # Prints the per-sequence table and the geometric means (scripts/multiseed_table.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,6 +33,7 @@ MINE_SEED=""
 MINE_DURATION=600
 MODEL=""
 JOBS=$(nproc)
+SIM_ARGS=${VIKD_SIM_ARGS:-}
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) OUT=$2; shift 2 ;;
@@ -39,15 +46,19 @@ while [ $# -gt 0 ]; do
     --mine_duration_s) MINE_DURATION=$2; shift 2 ;;
     --jobs) JOBS=$2; shift 2 ;;
     --model) MODEL=$(realpath "$2"); shift 2 ;;
-    -h|--help) sed -n 2,18p "$0"; exit 0 ;;
+    --sim_args) SIM_ARGS=$2; shift 2 ;;
+    -h|--help) sed -n 2,21p "$0"; exit 0 ;;
     *) echo "run_multiseed.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
 FIRST=${SEEDS%-*}
 LAST=${SEEDS#*-}
-cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$BUILD_DIR" -j"$(nproc)" --target vikd_run vikd_simulate >/dev/null
+if [ "${VIKD_SKIP_BUILD:-0}" != 1 ]; then
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build "$BUILD_DIR" -j"$(nproc)" --target vikd_run vikd_simulate >/dev/null
+fi
 SIM_KEY=$(sha1sum "$BUILD_DIR/apps/vikd_simulate" | cut -c1-12)
+SIM_KEY+=${SIM_ARGS:+ $SIM_ARGS}  # the cache key: binary + extra flags (none: binary only)
 # Run from a snapshot of the binaries, so that a rebuild during the sweep cannot mix versions.
 mkdir -p "$OUT/bin"
 cp "$BUILD_DIR/apps/vikd_run" "$BUILD_DIR/apps/vikd_simulate" "$OUT/bin/"
@@ -67,14 +78,15 @@ done
 mkdir -p "$OUT/seq" "$OUT/runs"
 VARIANT_ARGS=""
 for v in "${VARIANTS[@]+"${VARIANTS[@]}"}"; do VARIANT_ARGS+="$v;"; done
-export BIN OUT CONFIG SIM_KEY VARIANT_ARGS MODEL
+export BIN OUT CONFIG SIM_KEY SIM_ARGS VARIANT_ARGS MODEL
 printf '%s\n' "${JOBS_LIST[@]}" | xargs -P "$JOBS" -I{} bash -c '
   IFS=: read -r scenario seed duration <<<"{}"
   name=${scenario}_${seed}
   seq="$OUT/seq/$name"
   if [ ! -f "$seq/imu.csv" ] || [ "$(cat "$seq/.simulator" 2>/dev/null)" != "$SIM_KEY" ]; then
+    read -r -a sim_args <<<"$SIM_ARGS"
     "$BIN"/vikd_simulate --scenario=$scenario --duration_s=$duration --seed=$seed \
-        --camera=false --overwrite --out="$seq" >/dev/null && echo "$SIM_KEY" >"$seq/.simulator"
+        --camera=false "${sim_args[@]}" --overwrite --out="$seq" >/dev/null && echo "$SIM_KEY" >"$seq/.simulator"
   fi
   delta=5; [ "$scenario" = mine ] && delta=10
   run() {  # run PRESETS OUTDIR [CONFIG]

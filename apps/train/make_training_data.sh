@@ -12,7 +12,9 @@
 # path in train and val/test.
 # Sequences are simulated without the camera (features are not used for training), then
 # exported with vikd_export_windows (IMU + ground truth in the IMU frame, samples.npy).
-# VIKD_SIMULATE / VIKD_EXPORT_WINDOWS override the tool paths.
+# VIKD_SIMULATE / VIKD_EXPORT_WINDOWS override the tool paths. VIKD_SIM_ARGS adds vikd_simulate
+# flags to every sequence (split on whitespace; default none, which gives the shipped recipe),
+# e.g. VIKD_SIM_ARGS="--step_frequency_base_spread_hz=0 --step_frequency_wander_hz=0".
 set -euo pipefail
 build="${1:-build}"
 out="${2:-out/train_data}"
@@ -23,17 +25,18 @@ exporter="${VIKD_EXPORT_WINDOWS:-$build/apps/vikd_export_windows}"
 for tool in "$sim" "$exporter"; do
   [[ -x "$tool" ]] || { echo "missing $tool (build it first)" >&2; exit 1; }
 done
+read -r -a sim_args <<<"${VIKD_SIM_ARGS:-}"
 mkdir -p "$out/raw" "$out/raw_test"
 s=0
 for scenario in flat slippery soft obstacle; do
   s=$((s + 1))
   for seed in $(seq $((100 * s + 1)) $((100 * s + per))); do
     "$sim" --scenario="$scenario" --duration_s="$duration" --seed="$seed" --camera=false \
-      --overwrite --out="$out/raw/${scenario}_${seed}" | tail -1
+      ${sim_args[@]+"${sim_args[@]}"} --overwrite --out="$out/raw/${scenario}_${seed}" | tail -1
   done
   for seed in $((9000 + 100 * s + 1)) $((9000 + 100 * s + 2)); do
     "$sim" --scenario="$scenario" --duration_s="$duration" --seed="$seed" --camera=false \
-      --overwrite --out="$out/raw_test/${scenario}_${seed}" | tail -1
+      ${sim_args[@]+"${sim_args[@]}"} --overwrite --out="$out/raw_test/${scenario}_${seed}" | tail -1
   done
 done
 "$exporter" --sequence="$out/raw" --out="$out/export"

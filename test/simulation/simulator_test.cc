@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -540,6 +541,83 @@ TEST(SimulatorTest, CadenceAndBounceGrowWithSpeed) {
     if (speed > 0.6) fast_a += hi - lo, ++fast_n;
   }
   EXPECT_GT(fast_a / fast_n, 1.5 * slow_a / slow_n) << "bounce should grow with speed";
+}
+
+// Residual RMS [Hz] of a straight-line fit of the cadence (gait cycles per s) to the hip speed
+// s = |(vx, 1.4 vy)| + |ωz|·r_hip of the base (docs/simulator.md "Speed dependence"), both
+// averaged over 1 s and sampled at 10 Hz over three sequences (flat, noise free, 60 s each);
+// *slope is the fitted Hz per m/s. Only samples away from standstills and where s stays below
+// 0.6 m/s within ±1.5 s count: there the clamp and the stride-length rule (which raises the
+// cadence up to 1 s before and after fast walking) are inactive.
+double CadenceResidualAfterSpeedFit(double base_spread_hz, double wander_hz, double* slope) {
+  std::vector<double> speeds, freqs;
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    SimulatorOptions o = Options(Scenario::kFlat, 60.0, seed, false);
+    o.sensors.camera.enabled = false;
+    o.scenario.gait.step_frequency_base_spread_hz = base_spread_hz;
+    o.scenario.gait.step_frequency_wander_hz = wander_hz;
+    const SimulationResult r = Simulate(o);
+    double hip_radius = 0.0;
+    for (const LegInfo& leg : r.truth.gait.legs) {
+      hip_radius = std::max(hip_radius, leg.nominal_B.head<2>().norm());
+    }
+    std::vector<double> t_k, s_k, f_k;
+    for (double t = 1.0; t < o.scenario.duration_s - 1.0; t += 0.1) {
+      // Averages over 1 s, so that the body oscillations (sway, surge) drop out.
+      const BaseState a = r.truth.gait.base.Evaluate(t - 0.5);
+      const BaseState b = r.truth.gait.base.Evaluate(t + 0.5);
+      const Eigen::Vector2d v_H =
+          Eigen::Rotation2Dd(-0.5 * (a.yaw + b.yaw)) *
+          Eigen::Vector2d(b.p_W_B.x() - a.p_W_B.x(), b.p_W_B.y() - a.p_W_B.y());
+      t_k.push_back(t);
+      s_k.push_back(std::hypot(v_H.x(), 1.4 * v_H.y()) + std::abs(b.yaw - a.yaw) * hip_radius);
+      f_k.push_back(b.phase - a.phase);
+    }
+    for (size_t k = 15; k + 15 < t_k.size(); ++k) {
+      bool standing = false;
+      for (const StandWindow& w : r.truth.gait.stands) {
+        if (t_k[k] > w.t_start - 2.0 && t_k[k] < w.t_end + 2.0) standing = true;
+      }
+      if (standing) continue;
+      if (*std::max_element(s_k.begin() + k - 15, s_k.begin() + k + 16) > 0.6) continue;
+      speeds.push_back(s_k[k]);
+      freqs.push_back(f_k[k]);
+    }
+  }
+  EXPECT_GT(speeds.size(), 100u);
+  const double n = speeds.size();
+  double ms = 0, mf = 0;
+  for (size_t i = 0; i < speeds.size(); ++i) ms += speeds[i] / n, mf += freqs[i] / n;
+  double sxy = 0, sxx = 0;
+  for (size_t i = 0; i < speeds.size(); ++i) {
+    sxy += (speeds[i] - ms) * (freqs[i] - mf);
+    sxx += (speeds[i] - ms) * (speeds[i] - ms);
+  }
+  *slope = sxy / sxx;
+  double ss = 0;
+  for (size_t i = 0; i < speeds.size(); ++i) {
+    const double e = freqs[i] - mf - *slope * (speeds[i] - ms);
+    ss += e * e;
+  }
+  return std::sqrt(ss / n);
+}
+
+// GaitOptions::step_frequency_base_spread_hz = step_frequency_wander_hz = 0 (vikd_simulate
+// --step_frequency_base_spread_hz=0 --step_frequency_wander_hz=0) leave the cadence a function
+// of the speed: what is left around the fit comes from turns (hip speed counts ωz·r_hip), the
+// cadence low-pass and the stride-length rule, not from the per-sequence f0 and the wander.
+TEST(SimulatorTest, CadenceFollowsTheSpeedWithoutBaseSpreadAndWander) {
+  double slope_default = 0.0, slope_fixed = 0.0;
+  const double residual_default = CadenceResidualAfterSpeedFit(0.3, 0.15, &slope_default);
+  const double residual_fixed = CadenceResidualAfterSpeedFit(0.0, 0.0, &slope_fixed);
+  std::printf(
+      "cadence residual after the speed fit: default %.3f Hz (slope %.2f), "
+      "no spread/wander %.3f Hz (slope %.2f)\n",
+      residual_default, slope_default, residual_fixed, slope_fixed);
+  // Measured 0.168 Hz (default) and 0.036 Hz (no spread/wander).
+  EXPECT_LT(residual_fixed, 0.4 * residual_default);
+  EXPECT_LT(residual_fixed, 0.07);
+  EXPECT_GT(slope_fixed, 0.4);
 }
 
 TEST(SimulatorTest, WalkGaitKeepsThreeFeetDown) {
