@@ -10,7 +10,7 @@
 #include <iterator>
 
 #include "vikd/factors/tangent_sparsity.h"
-#include "vikd/optimization/supernodal_cholesky.h"
+#include "vikd/optimization/unit_system.h"
 
 namespace vikd {
 namespace {
@@ -54,25 +54,7 @@ struct GaussNewtonWindowSolver::Impl {
     int block = 0;  // index of the block within the factor
   };
 
-  // Key of the cached analysis.
-  std::vector<int> sizes;      // unit sizes, base order
-  std::vector<int64_t> pairs;  // i * nu + j, i < j, base unit indices, sorted
-  bool analyzed = false;
-  int64_t analyses = 0;
-
-  // Layout (valid while `analyzed`), indexed by elimination position unless noted.
-  std::vector<int> pos_of_base;   // base unit index -> position
-  std::vector<int> col_start;     // first scalar column of the unit at a position
-  std::vector<int> unit_size;     // size of the unit at a position
-  std::vector<int> height;        // stored rows per scalar column of a unit column
-  std::vector<int64_t> base;      // value index of the first entry of a unit column
-  std::vector<int> pair_offset;   // [row_pos * nu + col_pos] (row ≤ col): row offset in column
-  Eigen::SparseMatrix<double> H;  // upper unit pattern, full diagonal units
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>>
-      ldlt;
-  SupernodalCholesky supernodal;
-  bool use_supernodal = true;
-  int dimension = 0;
+  UnitSystem sys;
 
   // Per-solve scratch.
   std::vector<int> blocks;         // base order: block slots
@@ -86,11 +68,6 @@ struct GaussNewtonWindowSolver::Impl {
   std::vector<double> backup;
   FactorLinearization lin;
 
-  void Analyze(bool fill_reducing);
-  bool Factorize();
-  void Solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* x);
-  int64_t FactorNonzeros() const;
-
   // The steps of GaussNewtonWindowSolver::Solve.
   int Prepare(const WindowProblem& window, const std::vector<double*>& order, bool fill_reducing,
               Clock::time_point t_start, GaussNewtonSummary* summary);
@@ -99,114 +76,10 @@ struct GaussNewtonWindowSolver::Impl {
   bool CollectFactorUnits(const WindowProblem& window, bool same_sizes);
   void Reanalyze(bool same_sizes, bool fill_reducing);
   bool LinearizeAndAssemble(const WindowProblem& window, double* cost, std::string* message);
-  void AssembleFactor(size_t r_begin, size_t r_end, double* values);
+  void AssembleFactor(size_t r_begin, size_t r_end);
   bool ApplyStep(const std::vector<BlockSlot>& slots, const Eigen::VectorXd& delta);
   void RestoreBlocks(const std::vector<BlockSlot>& slots);
 };
-
-void GaussNewtonWindowSolver::Impl::Analyze(bool fill_reducing) {
-  const int nu = static_cast<int>(sizes.size());
-  // Elimination order of the units.
-  std::vector<int> base_at(nu);
-  for (int i = 0; i < nu; ++i) base_at[i] = i;
-  if (fill_reducing && nu > 2) {
-    std::vector<Eigen::Triplet<int>> t;
-    t.reserve(2 * pairs.size() + nu);
-    for (int i = 0; i < nu; ++i) t.emplace_back(i, i, 1);
-    for (int64_t p : pairs) {
-      const int i = static_cast<int>(p / nu), j = static_cast<int>(p % nu);
-      t.emplace_back(i, j, 1);
-      t.emplace_back(j, i, 1);
-    }
-    Eigen::SparseMatrix<int> pattern(nu, nu);
-    pattern.setFromTriplets(t.begin(), t.end());
-    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
-    Eigen::AMDOrdering<int> amd;
-    amd(pattern, perm);
-    // Eigen's orderings return P⁻¹ as SimplicialCholesky applies them (A → P A Pᵀ with
-    // P = perm⁻¹): perm.indices()[k] is the unit eliminated k-th.
-    for (int k = 0; k < nu; ++k) base_at[k] = perm.indices()[k];
-  }
-  pos_of_base.assign(nu, -1);
-  for (int k = 0; k < nu; ++k) pos_of_base[base_at[k]] = k;
-  unit_size.resize(nu);
-  col_start.resize(nu + 1);
-  col_start[0] = 0;
-  for (int k = 0; k < nu; ++k) {
-    unit_size[k] = sizes[base_at[k]];
-    col_start[k + 1] = col_start[k] + unit_size[k];
-  }
-  dimension = col_start[nu];
-
-  // Row units of each unit column (upper triangle incl. the diagonal), ascending.
-  std::vector<std::vector<int>> rows(nu);
-  for (int k = 0; k < nu; ++k) rows[k].push_back(k);
-  for (int64_t p : pairs) {
-    int a = pos_of_base[p / nu], b = pos_of_base[p % nu];
-    if (a > b) std::swap(a, b);
-    rows[b].push_back(a);
-  }
-  pair_offset.assign(static_cast<size_t>(nu) * nu, -1);
-  height.resize(nu);
-  base.resize(nu);
-  int64_t nnz = 0;
-  for (int c = 0; c < nu; ++c) {
-    std::vector<int>& r = rows[c];
-    std::sort(r.begin(), r.end());
-    r.erase(std::unique(r.begin(), r.end()), r.end());
-    int h = 0;
-    for (int ru : r) {
-      pair_offset[static_cast<size_t>(ru) * nu + c] = h;
-      h += unit_size[ru];
-    }
-    height[c] = h;
-    base[c] = nnz;
-    nnz += static_cast<int64_t>(h) * unit_size[c];
-  }
-  // The CSC arrays directly: column j of unit c holds the rows of its row units in order.
-  H.resize(dimension, dimension);
-  H.resizeNonZeros(nnz);
-  int* outer = H.outerIndexPtr();
-  int* inner = H.innerIndexPtr();
-  for (int c = 0; c < nu; ++c) {
-    for (int j = 0; j < unit_size[c]; ++j) {
-      int64_t idx = base[c] + static_cast<int64_t>(j) * height[c];
-      outer[col_start[c] + j] = static_cast<int>(idx);
-      for (int ru : rows[c]) {
-        for (int i = 0; i < unit_size[ru]; ++i) inner[idx++] = col_start[ru] + i;
-      }
-    }
-  }
-  outer[dimension] = static_cast<int>(nnz);
-  std::fill(H.valuePtr(), H.valuePtr() + nnz, 0.0);
-  if (use_supernodal) {
-    supernodal.Analyze(H);
-  } else {
-    ldlt.analyzePattern(H);
-  }
-  analyzed = true;
-  ++analyses;
-}
-
-bool GaussNewtonWindowSolver::Impl::Factorize() {
-  if (use_supernodal) return supernodal.Factorize(H);
-  ldlt.factorize(H);
-  return ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0;
-}
-
-void GaussNewtonWindowSolver::Impl::Solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* x) {
-  if (use_supernodal) {
-    *x = rhs;
-    supernodal.SolveInPlace(x);
-  } else {
-    *x = ldlt.solve(rhs);
-  }
-}
-
-int64_t GaussNewtonWindowSolver::Impl::FactorNonzeros() const {
-  return use_supernodal ? supernodal.factor_nonzeros()
-                        : ldlt.matrixL().nestedExpression().nonZeros() + H.rows();
-}
 
 // Lays out the blocks, units and used units of the factors, and redoes the analysis when the
 // cached one does not cover them. Returns the number of variable blocks (0: nothing to solve).
@@ -216,7 +89,7 @@ int GaussNewtonWindowSolver::Impl::Prepare(const WindowProblem& window,
   const int nb = CollectBlocks(window, order);
   if (nb == 0) return 0;
   BuildUnits(window.slots(), nb);
-  const bool same_sizes = analyzed && new_sizes == sizes;
+  const bool same_sizes = sys.analyzed() && new_sizes == sys.sizes();
   const bool contained = CollectFactorUnits(window, same_sizes);
   const auto t_key = Clock::now();
   // A pattern contained in the cached one reuses it (the missing couplings are explicit zeros):
@@ -229,8 +102,8 @@ int GaussNewtonWindowSolver::Impl::Prepare(const WindowProblem& window,
   }
   summary->analyze_s = Seconds(t_key, Clock::now());
   summary->layout_s = Seconds(t_start, t_key);
-  summary->dimension = dimension;
-  for (UnitRef& r : refs) r.pos = pos_of_base[r.pos];
+  summary->dimension = sys.dimension();
+  for (UnitRef& r : refs) r.pos = sys.Position(r.pos);
   return nb;
 }
 
@@ -299,7 +172,6 @@ bool GaussNewtonWindowSolver::Impl::CollectFactorUnits(const WindowProblem& wind
                                                        bool same_sizes) {
   // Used units of every factor (base unit indices for now), and whether the cached pattern
   // contains all their couplings.
-  const int nu = static_cast<int>(units.size());
   refs.clear();
   factor_refs.clear();
   bool contained = same_sizes;
@@ -318,9 +190,7 @@ bool GaussNewtonWindowSolver::Impl::CollectFactorUnits(const WindowProblem& wind
     }
     for (size_t a = first; contained && a < refs.size(); ++a) {
       for (size_t c = a + 1; c < refs.size(); ++c) {
-        const int pa = pos_of_base[refs[a].pos], pc = pos_of_base[refs[c].pos];
-        const size_t key = static_cast<size_t>(std::min(pa, pc)) * nu + std::max(pa, pc);
-        if (pair_offset[key] < 0) {
+        if (!sys.HasPair(sys.Position(refs[a].pos), sys.Position(refs[c].pos))) {
           contained = false;
           break;
         }
@@ -348,24 +218,18 @@ void GaussNewtonWindowSolver::Impl::Reanalyze(bool same_sizes, bool fill_reducin
   std::sort(wanted.begin(), wanted.end());
   wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
   if (same_sizes) {
-    std::vector<int64_t> merged;
-    std::set_union(pairs.begin(), pairs.end(), wanted.begin(), wanted.end(),
-                   std::back_inserter(merged));
-    if (merged.size() <= wanted.size() + wanted.size() / 4) wanted = std::move(merged);
+    sys.AnalyzeMerged(new_sizes, std::move(wanted), fill_reducing);
+  } else {
+    sys.Analyze(new_sizes, std::move(wanted), fill_reducing);
   }
-  sizes = new_sizes;
-  pairs = std::move(wanted);
-  Analyze(fill_reducing);
 }
 
 // Linearizes every factor and assembles H and g; the total cost in `cost`. False, with
 // `message`, when a factor fails to evaluate.
 bool GaussNewtonWindowSolver::Impl::LinearizeAndAssemble(const WindowProblem& window, double* cost,
                                                          std::string* message) {
-  double* values = H.valuePtr();
-  const int64_t nnz = H.nonZeros();
-  std::fill(values, values + nnz, 0.0);
-  g.setZero(dimension);
+  sys.SetZero();
+  g.setZero(sys.dimension());
   double c = 0.0;
   size_t fi = 0;
   for (const auto& [id, f] : window.factors()) {
@@ -376,39 +240,25 @@ bool GaussNewtonWindowSolver::Impl::LinearizeAndAssemble(const WindowProblem& wi
       return false;
     }
     c += lin.cost;
-    AssembleFactor(r_begin, r_end, values);
+    AssembleFactor(r_begin, r_end);
   }
   *cost = c;
   return true;
 }
 
-// Adds the linearization in `lin` (used units refs[r_begin, r_end)) to g and to the H values.
-void GaussNewtonWindowSolver::Impl::AssembleFactor(size_t r_begin, size_t r_end, double* values) {
-  const int nu = static_cast<int>(units.size());
+// Adds the linearization in `lin` (used units refs[r_begin, r_end)) to g and to H.
+void GaussNewtonWindowSolver::Impl::AssembleFactor(size_t r_begin, size_t r_end) {
   const int nr = lin.num_residuals();
   const auto r = lin.r();
-  using J3 = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>, 0,
-                        Eigen::OuterStride<>>;
-  using H3 = Eigen::Map<Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
   for (size_t a = r_begin; a < r_end; ++a) {
     const UnitRef& ua = refs[a];
     const auto Ja = lin.J(ua.block).middleCols(ua.column, ua.size);
-    g.segment(col_start[ua.pos], ua.size).noalias() += Ja.transpose() * r;
+    g.segment(sys.ColStart(ua.pos), ua.size).noalias() += Ja.transpose() * r;
     for (size_t b = r_begin; b < r_end; ++b) {
       const UnitRef& ub = refs[b];
       if (ub.pos < ua.pos) continue;  // upper triangle: row position ≤ column position
-      const int off = pair_offset[static_cast<size_t>(ua.pos) * nu + ub.pos];
-      double* dst = values + base[ub.pos] + off;
-      if (ua.size == 3 && ub.size == 3) {
-        const J3 A(lin.data(ua.block) + ua.column, nr, 3, Eigen::OuterStride<>(lin.cols(ua.block)));
-        const J3 B(lin.data(ub.block) + ub.column, nr, 3, Eigen::OuterStride<>(lin.cols(ub.block)));
-        H3(dst, 3, 3, Eigen::OuterStride<>(height[ub.pos])).noalias() +=
-            A.transpose().lazyProduct(B);
-      } else {
-        Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> blk(
-            dst, ua.size, ub.size, Eigen::OuterStride<>(height[ub.pos]));
-        blk.noalias() += Ja.transpose() * lin.J(ub.block).middleCols(ub.column, ub.size);
-      }
+      sys.AddProduct(ua.pos, ub.pos, lin.data(ua.block) + ua.column, lin.cols(ua.block),
+                     lin.data(ub.block) + ub.column, lin.cols(ub.block), nr);
     }
   }
 }
@@ -429,7 +279,7 @@ bool GaussNewtonWindowSolver::Impl::ApplyStep(const std::vector<BlockSlot>& slot
     const BlockSlot& bs = slots[static_cast<size_t>(blocks[i])];
     for (int u = first_unit[i]; u < first_unit[i + 1]; ++u) {
       const Unit& unit = units[u];
-      const double* src = delta.data() + col_start[pos_of_base[u]];
+      const double* src = delta.data() + sys.ColStart(sys.Position(u));
       std::copy(src, src + unit.size, d + unit.offset);
     }
     double x_new[32];
@@ -454,12 +304,13 @@ GaussNewtonWindowSolver::GaussNewtonWindowSolver(const GaussNewtonOptions& optio
     : options_(options), impl_(std::make_unique<Impl>()) {
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
-  impl_->use_supernodal = options_.factorization == GaussNewtonOptions::Factorization::kSupernodal;
+  impl_->sys.SetSupernodal(options_.factorization ==
+                           GaussNewtonOptions::Factorization::kSupernodal);
 }
 
 GaussNewtonWindowSolver::~GaussNewtonWindowSolver() = default;
 
-int64_t GaussNewtonWindowSolver::analyses() const { return impl_->analyses; }
+int64_t GaussNewtonWindowSolver::analyses() const { return impl_->sys.analyses(); }
 
 bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<double*>& order,
                                     GaussNewtonSummary* summary) {
@@ -492,16 +343,16 @@ bool GaussNewtonWindowSolver::Solve(WindowProblem& window, const std::vector<dou
     summary->linearize_s += Seconds(t_lin, t_fact);
 
     // Solve H δ = −g.
-    if (!s.Factorize()) {
+    if (!s.sys.Factorize()) {
       summary->message = "window Hessian is not positive definite";
       summary->success = iter > 0;
       summary->final_cost = cost;
       return summary->success;
     }
     Eigen::VectorXd delta;
-    s.Solve(-s.g, &delta);
+    s.sys.Solve(-s.g, &delta);
     summary->factorize_s += Seconds(t_fact, Clock::now());
-    summary->factor_nonzeros = s.FactorNonzeros();
+    summary->factor_nonzeros = s.sys.FactorNonzeros();
     const double model_decrease = -0.5 * s.g.dot(delta);
     ++summary->iterations;
     if (!delta.allFinite()) {
