@@ -23,6 +23,24 @@ Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& A, double rel_threshold) {
   return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
 }
 
+// H* = H_kk − H_km H_mm⁻¹ H_mk and g* through a Cholesky factor of H_mm; false when H_mm is not
+// positive definite. A batch of leaving nodes makes H_mm large, where this is several times
+// cheaper than the eigenvalue pseudo-inverse.
+bool SchurByCholesky(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, int n_m, int n_k,
+                     Eigen::MatrixXd* H_star, Eigen::VectorXd* g_star) {
+  const Eigen::LLT<Eigen::MatrixXd> llt(H.topLeftCorner(n_m, n_m));
+  if (llt.info() != Eigen::Success) return false;
+  Eigen::MatrixXd X = H.topRightCorner(n_m, n_k);  // L⁻¹ H_mk
+  llt.matrixL().solveInPlace(X);
+  Eigen::VectorXd y = g.head(n_m);
+  llt.matrixL().solveInPlace(y);
+  *H_star = H.bottomRightCorner(n_k, n_k);
+  H_star->noalias() -= X.transpose() * X;
+  *g_star = g.tail(n_k);
+  g_star->noalias() -= X.transpose() * y;
+  return H_star->allFinite() && g_star->allFinite();
+}
+
 }  // namespace
 
 bool MarginalizationOptions::IsValid(std::string* why) const {
@@ -44,6 +62,13 @@ bool Marginalizer::CholeskySquareRoot(const Eigen::MatrixXd& H, const Eigen::Vec
   const Eigen::LLT<Eigen::MatrixXd> llt(H);
   if (llt.info() != Eigen::Success) return false;
   const int n = static_cast<int>(H.rows());
+  if (options_.cholesky_without_rank_check) {
+    const Eigen::MatrixXd Lt = llt.matrixU();
+    *J0 = Eigen::MatrixXd::Zero(n, n_k);
+    for (int a = 0; a < n; ++a) J0->col(active[a]) = Lt.col(a);
+    *r = llt.matrixL().solve(g);
+    return J0->allFinite() && r->allFinite();
+  }
   const Eigen::MatrixXd L_inv =
       llt.matrixL().solve(Eigen::MatrixXd::Identity(n, n));  // lower triangular
   // λ_min ≥ 1 / trace(H⁻¹) = 1 / ‖L⁻¹‖²_F, λ_max ≤ max_i Σ_j |H_ij| (Gershgorin).
@@ -67,7 +92,7 @@ Marginalizer::Marginalizer(const MarginalizationOptions& options) : options_(opt
 }
 
 bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& leaving,
-                           MarginalizationResult* result) const {
+                           MarginalizationResult* result, const LinearizationSource* source) const {
   CHECK(result != nullptr);
   *result = MarginalizationResult();
   const std::set<double*> leaving_set(leaving.begin(), leaving.end());
@@ -104,37 +129,60 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
   const int n = n_m + n_k;
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-  FactorLinearization lin;
-  for (FactorId id : factor_ids) {
-    const WindowFactor& f = window.factor(id);
-    if (!window.Linearize(f, &lin)) return false;
+  // Accumulates one factor: residual r and tangent Jacobians J(k) of its blocks. The columns
+  // that are not identically zero (a prior's J0 has many zero ones) are gathered into one dense
+  // matrix, so that JᵀJ is a single product instead of one per block pair.
+  Eigen::MatrixXd Jc;
+  std::vector<int> cols;
+  auto accumulate = [&](const WindowFactor& f, const auto& r, const auto& J) {
     const size_t nb = f.blocks.size();
-    const auto r = lin.r();
+    cols.clear();
     for (size_t a = 0; a < nb; ++a) {
+      const auto Ja = J(a);
       const int oa = offset.at(f.blocks[a]);
-      const auto Ja = lin.J(a);
-      g.segment(oa, Ja.cols()).noalias() += Ja.transpose() * r;
-      for (size_t b = a; b < nb; ++b) {
-        const int ob = offset.at(f.blocks[b]);
-        const auto Jb = lin.J(b);
-        // Upper triangle only (diagonal blocks in full); mirrored once below.
-        if (oa <= ob) {
-          H.block(oa, ob, Ja.cols(), Jb.cols()).noalias() += Ja.transpose() * Jb;
-        } else {
-          H.block(ob, oa, Jb.cols(), Ja.cols()).noalias() += Jb.transpose() * Ja;
+      for (int c = 0; c < Ja.cols(); ++c) {
+        if (!Ja.col(c).isZero(0.0)) cols.push_back(oa + c);
+      }
+    }
+    const int m = static_cast<int>(cols.size());
+    Jc.resize(r.size(), m);
+    int k = 0;
+    for (size_t a = 0; a < nb; ++a) {
+      const auto Ja = J(a);
+      for (int c = 0; c < Ja.cols(); ++c) {
+        if (k < m && cols[static_cast<size_t>(k)] == offset.at(f.blocks[a]) + c) {
+          Jc.col(k++) = Ja.col(c);
         }
       }
     }
-  }
-  {
-    const Eigen::MatrixXd Ht = H.transpose();
-    H.triangularView<Eigen::StrictlyLower>() = Ht;
+    const Eigen::MatrixXd JtJ = Jc.transpose() * Jc;
+    const Eigen::VectorXd Jtr = Jc.transpose() * r;
+    for (int j = 0; j < m; ++j) {
+      g[cols[static_cast<size_t>(j)]] += Jtr[j];
+      for (int i = 0; i < m; ++i)
+        H(cols[static_cast<size_t>(i)], cols[static_cast<size_t>(j)]) += JtJ(i, j);
+    }
+  };
+  FactorLinearization lin;
+  DenseLinearization dense;
+  for (FactorId id : factor_ids) {
+    const WindowFactor& f = window.factor(id);
+    if (source != nullptr) {
+      if (!(*source)(id, f, &dense)) return false;
+      accumulate(f, dense.r, [&](size_t k) -> const Eigen::MatrixXd& { return dense.J[k]; });
+    } else {
+      if (!window.Linearize(f, &lin)) return false;
+      accumulate(f, lin.r(), [&](size_t k) { return lin.J(k); });
+    }
   }
   if (!H.allFinite()) return false;
 
   Eigen::MatrixXd H_star;
   Eigen::VectorXd g_star;
-  if (n_m > 0) {
+  if (n_m > 0 && options_.cholesky_without_rank_check &&
+      SchurByCholesky(H, g, n_m, n_k, &H_star, &g_star)) {
+    // done: H_mm was positive definite
+  } else if (n_m > 0) {
     const Eigen::MatrixXd Hmm_inv =
         PseudoInverse(H.topLeftCorner(n_m, n_m), options_.relative_eigenvalue_threshold);
     const Eigen::MatrixXd Hkm = H.bottomLeftCorner(n_k, n_m);
@@ -214,13 +262,18 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
 }
 
 bool Marginalizer::MarginalizeAndReplace(WindowProblem& window, const std::vector<double*>& leaving,
-                                         int* prior_rank, bool* cholesky_square_root) const {
+                                         int* prior_rank, bool* cholesky_square_root,
+                                         const LinearizationSource* source,
+                                         std::vector<FactorId>* removed, FactorId* prior_id) const {
   MarginalizationResult result;
-  if (!Compute(window, leaving, &result)) return false;
+  if (!Compute(window, leaving, &result, source)) return false;
   for (double* b : leaving) window.RemoveBlock(b);
+  FactorId id = -1;
   if (result.prior != nullptr) {
-    window.AddFactor(std::move(result.prior), nullptr, result.kept_blocks, "prior");
+    id = window.AddFactor(std::move(result.prior), nullptr, result.kept_blocks, "prior");
   }
+  if (removed != nullptr) *removed = result.removed_factors;
+  if (prior_id != nullptr) *prior_id = id;
   if (prior_rank != nullptr) *prior_rank = result.rank;
   if (cholesky_square_root != nullptr) *cholesky_square_root = result.cholesky_square_root;
   return true;

@@ -11,6 +11,7 @@
 // at x0 (FEJ).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +33,11 @@ struct MarginalizationOptions {
   /// quarter of the cost. The windows here are full rank but ill-conditioned (λ_min/λ_max ≈ 1e-9),
   /// well inside the 1e-12 threshold.
   bool cholesky_fast_path = true;
+  /// With the fast path: use J0 = Lᵀ whenever H* has a Cholesky factor, without the
+  /// eigenvalue bounds (and without forming L⁻¹). The incremental solver sets it: its cached
+  /// elimination holds the exact Schur complement, and a prior that dropped directions would
+  /// no longer match it.
+  bool cholesky_without_rank_check = false;
   bool IsValid(std::string* why) const;
 };
 
@@ -44,18 +50,38 @@ struct MarginalizationResult {
   bool cholesky_square_root = false;      // the fast path built J0 (no eigendecomposition)
 };
 
+/// A factor's whitened linearization in tangent coordinates, as a plain copy: J[k] is
+/// num_residuals × tangent size of block k, and Jᵀr is the factor's gradient.
+struct DenseLinearization {
+  Eigen::VectorXd r;
+  std::vector<Eigen::MatrixXd> J;
+};
+/// Where the marginalizer takes a factor's linearization from, when not from
+/// WindowProblem::Linearize at the current estimate (the incremental solver passes the
+/// linearization its cached elimination holds, so that the prior is the Schur complement the
+/// cache implies). Returns false on failure.
+using LinearizationSource =
+    std::function<bool(FactorId id, const WindowFactor& f, DenseLinearization* lin)>;
+
 class Marginalizer {
  public:
   explicit Marginalizer(const MarginalizationOptions& options = {});
 
   /// Builds the prior for removing `leaving` blocks. Does not modify the problem except for
   /// freezing FEJ points of the kept blocks (their x0). Returns false on numerical failure.
+  /// `source` (optional) replaces WindowProblem::Linearize for the factors on the leaving
+  /// blocks.
   bool Compute(WindowProblem& window, const std::vector<double*>& leaving,
-               MarginalizationResult* result) const;
+               MarginalizationResult* result, const LinearizationSource* source = nullptr) const;
 
   /// Compute, then removes the leaving blocks (and their factors) and adds the prior.
+  /// `removed` and `prior_id` (optional) receive the removed factors and the new prior's id
+  /// (−1 when there is none).
   bool MarginalizeAndReplace(WindowProblem& window, const std::vector<double*>& leaving,
-                             int* prior_rank = nullptr, bool* cholesky_square_root = nullptr) const;
+                             int* prior_rank = nullptr, bool* cholesky_square_root = nullptr,
+                             const LinearizationSource* source = nullptr,
+                             std::vector<FactorId>* removed = nullptr,
+                             FactorId* prior_id = nullptr) const;
 
  private:
   bool CholeskySquareRoot(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
