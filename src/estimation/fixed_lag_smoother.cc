@@ -48,7 +48,24 @@ bool SolverOptions::IsValid(std::string* why) const {
                          " is not available in this Ceres build");
   }
   if (!(function_tolerance >= 0)) return Fail(why, "solver.function_tolerance must be >= 0");
-  return ToGaussNewton().IsValid(why);
+  if (!(incremental_tail_s > 0)) return Fail(why, "solver.incremental_tail_s must be > 0");
+  return ToIncremental().IsValid(why);
+}
+
+namespace {
+MarginalizationOptions IncrementalMarginalization(MarginalizationOptions o) {
+  o.cholesky_fast_path = true;
+  o.cholesky_without_rank_check = true;
+  return o;
+}
+}  // namespace
+
+IncrementalSolverOptions SolverOptions::ToIncremental() const {
+  IncrementalSolverOptions o;
+  o.gauss_newton = ToGaussNewton();
+  o.relinearize_threshold = relinearize_threshold;
+  o.relinearize_threshold_euclidean = relinearize_threshold_euclidean;
+  return o;
 }
 
 GaussNewtonOptions SolverOptions::ToGaussNewton() const {
@@ -80,6 +97,7 @@ bool InitOptions::IsValid(std::string* why) const {
 
 bool SmootherOptions::IsValid(std::string* why) const {
   if (!(lag_s > 0)) return Fail(why, "lag_s must be > 0");
+  if (!(marginalize_batch_s >= 0)) return Fail(why, "marginalize_batch_s must be >= 0");
   if (!(node_rate_hz > 0 && node_rate_hz <= 1000)) {
     return Fail(why, "node_rate_hz must be in (0, 1000]");
   }
@@ -104,7 +122,9 @@ FixedLagSmoother::FixedLagSmoother(const SmootherOptions& options, const ImuNois
       imu_params_(imu_params),
       problem_(std::make_unique<WindowProblem>(options.window)),
       marginalizer_(options.marginalization),
+      incremental_marginalizer_(IncrementalMarginalization(options.marginalization)),
       gauss_newton_(options.solver.ToGaussNewton()),
+      incremental_(options.solver.ToIncremental()),
       propagator_(imu_params) {
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
@@ -350,7 +370,10 @@ void FixedLagSmoother::Update() {
       LOG(WARNING) << msg;
     }
   }
-  if (!solved) solved = SolveWithCeres(&why);
+  if (!solved) {
+    incremental_.Invalidate("Ceres fallback");  // Ceres moves every block
+    solved = SolveWithCeres(&why);
+  }
   const auto t_solved = std::chrono::steady_clock::now();
   stats_.solve_ms.push_back(std::chrono::duration<double, std::milli>(t_solved - t0).count());
   ++stats_.updates;
@@ -395,7 +418,19 @@ void FixedLagSmoother::Update() {
 
 bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
   GaussNewtonSummary summary;
-  const bool ok = gauss_newton_.Solve(*problem_, NodeBlockOrder(), &summary);
+  bool ok = false;
+  // Blocks outside the nodes (landmarks) have factors that reach back to any node, so nothing
+  // could stay frozen: those windows take the full re-solve.
+  const bool incremental = options_.solver.incremental && !HasBlocksOutsideNodes();
+  if (incremental) {
+    IncrementalSummary inc;
+    ok = SolveIncremental(&inc);
+    summary = inc.gauss_newton;
+  } else {
+    incremental_.Invalidate("full re-solve");
+    ok = gauss_newton_.Solve(*problem_, NodeBlockOrder(), &summary);
+    stats_.gn_analyses = gauss_newton_.analyses();
+  }
   stats_.gn_layout_s += summary.layout_s;
   stats_.gn_linearize_s += summary.linearize_s;
   stats_.gn_analyze_s += summary.analyze_s;
@@ -403,8 +438,44 @@ bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
   stats_.gn_step_s += summary.step_s;
   stats_.gn_iterations += summary.iterations;
   stats_.gn_rejected_steps += summary.iterations - summary.accepted_steps;
-  stats_.gn_analyses = gauss_newton_.analyses();
   if (!ok) *why = summary.message;
+  return ok;
+}
+
+bool FixedLagSmoother::HasBlocksOutsideNodes() const {
+  size_t node_blocks = 0;
+  for (int i = 0; i < nodes_.size(); ++i) {
+    for (const NodeBlock& b : nodes_.at(i).Blocks()) node_blocks += problem_->HasBlock(b.data);
+  }
+  return problem_->Blocks().size() != node_blocks;
+}
+
+bool FixedLagSmoother::SolveIncremental(IncrementalSummary* summary) {
+  // Node policy: the nodes older than the tail may be frozen.
+  std::vector<std::vector<double*>> groups;
+  groups.reserve(static_cast<size_t>(nodes_.size()));
+  int freezable = 0;
+  const Timestamp tail_ns = FromSeconds(options_.solver.incremental_tail_s);
+  for (int i = 0; i < nodes_.size(); ++i) {
+    const Node& n = nodes_.at(i);
+    std::vector<double*> g;
+    for (const NodeBlock& b : n.Blocks()) {
+      if (problem_->HasBlock(b.data)) g.push_back(b.data);
+    }
+    groups.push_back(std::move(g));
+    if (n.t_ns < nodes_.back().t_ns - tail_ns) freezable = i + 1;
+  }
+  const bool ok = incremental_.Solve(*problem_, groups, freezable, summary);
+  stats_.incremental_rebuilds = incremental_.rebuilds();
+  stats_.gn_analyses = incremental_.analyses();
+  stats_.incremental_freeze_s += summary->freeze_s;
+  stats_.incremental_frozen_nodes += summary->frozen_nodes;
+  // Rebuilds are routine (a frozen node moved past the threshold), so they are counted in the
+  // timing statistics and logged at verbosity 1, not reported as events.
+  if (summary->rebuilt) {
+    VLOG(1) << "incremental solve: cache rebuilt at t = " << ToSeconds(nodes_.back().t_ns) << " s ("
+            << summary->rebuild_reason << ")";
+  }
   return ok;
 }
 
@@ -472,16 +543,55 @@ void FixedLagSmoother::RepropagateImu() {
   }
 }
 
+bool FixedLagSmoother::Marginalize(const std::vector<double*>& leaving, bool* cholesky) {
+  std::string why;
+  const int absorbed = options_.solver.incremental
+                           ? incremental_.CanAbsorbMarginalization(*problem_, leaving, &why)
+                           : 0;
+  if (absorbed > 0) {
+    // The prior from the linearizations the cached elimination holds, so that the cache stays
+    // the factorization of the window (incremental_window_solver.h).
+    const LinearizationSource source = [this](FactorId id, const WindowFactor& f,
+                                              DenseLinearization* lin) {
+      return incremental_.FrozenLinearization(id, f, lin);
+    };
+    std::vector<FactorId> removed;
+    FactorId prior = -1;
+    if (incremental_marginalizer_.MarginalizeAndReplace(*problem_, leaving, nullptr, cholesky,
+                                                        &source, &removed, &prior)) {
+      incremental_.AbsorbMarginalization(*problem_, absorbed, removed, prior);
+      ++stats_.incremental_absorbed_marginalizations;
+      return true;
+    }
+  }
+  incremental_.Invalidate("marginalization outside the cache: " + why);
+  return marginalizer_.MarginalizeAndReplace(*problem_, leaving, nullptr, cholesky);
+}
+
 void FixedLagSmoother::MarginalizeOld() {
   const Timestamp lag_ns = FromSeconds(options_.lag_s);
+  const Timestamp batch_ns = FromSeconds(options_.marginalize_batch_s);
+  if (nodes_.size() <= 2 || nodes_.front().t_ns >= nodes_.back().t_ns - lag_ns - batch_ns) return;
   while (nodes_.size() > 2 && nodes_.front().t_ns < nodes_.back().t_ns - lag_ns) {
-    Node& old = nodes_.front();
-    final_trajectory_.push_back(old.State());
+    // The nodes of this batch (one without batching), oldest first.
+    int count = 0;
     std::vector<double*> leaving;
-    for (const NodeBlock& b : old.Blocks()) leaving.push_back(b.data);
-    for (auto& p : plugins_) p->OnNodeLeaving(old, *this, &leaving);
+    while (count < nodes_.size() - 2 && nodes_.at(count).t_ns < nodes_.back().t_ns - lag_ns &&
+           (count == 0 || batch_ns > 0)) {
+      Node& old = nodes_.at(count);
+      final_trajectory_.push_back(old.State());
+      for (const NodeBlock& b : old.Blocks()) leaving.push_back(b.data);
+      for (auto& p : plugins_) p->OnNodeLeaving(old, *this, &leaving);
+      ++count;
+    }
+    // Plugins may name a shared block (a landmark) for several nodes of a batch.
+    std::vector<double*> unique;
+    for (double* b : leaving) {
+      if (std::find(unique.begin(), unique.end(), b) == unique.end()) unique.push_back(b);
+    }
+    leaving.swap(unique);
     bool cholesky = false;
-    if (!marginalizer_.MarginalizeAndReplace(*problem_, leaving, nullptr, &cholesky)) {
+    if (!Marginalize(leaving, &cholesky)) {
       // Numerical failure: drop the node without a prior rather than corrupt the window.
       const std::string msg = "marginalization failed; node dropped without a prior";
       stats_.events.push_back(msg);
@@ -490,11 +600,15 @@ void FixedLagSmoother::MarginalizeOld() {
         if (problem_->HasBlock(b)) problem_->RemoveBlock(b);
       }
     }
-    imu_links_.erase(std::remove_if(imu_links_.begin(), imu_links_.end(),
-                                    [&](const ImuLink& l) { return l.from == &old; }),
-                     imu_links_.end());
-    nodes_.PopFront();
-    ++stats_.marginalized_nodes;
+    for (int i = 0; i < count; ++i) {
+      const Node* old = &nodes_.front();
+      imu_links_.erase(std::remove_if(imu_links_.begin(), imu_links_.end(),
+                                      [&](const ImuLink& l) { return l.from == old; }),
+                       imu_links_.end());
+      nodes_.PopFront();
+      ++stats_.marginalized_nodes;
+    }
+    ++stats_.marginalizations;
     if (cholesky) ++stats_.marginalization_cholesky;
   }
 }
@@ -516,6 +630,7 @@ void FixedLagSmoother::Reset(const NavState& state, const std::string& why) {
   }
   imu_links_.clear();
   nodes_.Clear();
+  incremental_.Invalidate("reset");
   problem_ = std::make_unique<WindowProblem>(options_.window);
   for (auto& p : plugins_) p->OnReset();
   NavState restart = state;
@@ -615,12 +730,19 @@ EstimatorStatistics FixedLagSmoother::Statistics() const {
       {"gn_rejected_steps", static_cast<double>(st.gn_rejected_steps)},
       {"gn_analyses", static_cast<double>(st.gn_analyses)},
       {"gauss_newton_fallbacks", static_cast<double>(st.gauss_newton_fallbacks)},
-      {"marginalization_cholesky", static_cast<double>(st.marginalization_cholesky)}};
+      {"marginalization_cholesky", static_cast<double>(st.marginalization_cholesky)},
+      {"incremental_freeze_s", st.incremental_freeze_s},
+      {"incremental_rebuilds", static_cast<double>(st.incremental_rebuilds)},
+      {"incremental_absorbed_marginalizations",
+       static_cast<double>(st.incremental_absorbed_marginalizations)},
+      {"incremental_mean_frozen_nodes",
+       st.updates > 0 ? static_cast<double>(st.incremental_frozen_nodes) / st.updates : 0.0}};
   for (const auto& [name, value] : timing) out.Add(std::string("timing/") + name, value);
   const std::pair<const char*, int64_t> counts[] = {
       {"nodes", st.nodes},
       {"updates", st.updates},
       {"marginalized_nodes", st.marginalized_nodes},
+      {"marginalizations", st.marginalizations},
       {"reinitializations", st.reinitializations},
       {"failed_solves", st.failed_solves},
       {"imu_factors", st.imu_factors},

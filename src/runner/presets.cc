@@ -93,6 +93,7 @@ void ApplyScalarKeys(const YamlMap& m, const std::vector<ScalarKey>& keys) {
 // Rejects keys that are not configuration keys (a misspelt key would silently do nothing).
 void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
   static const std::vector<std::string> kKeys{"lag_s",
+                                              "marginalize_batch_s",
                                               "node_rate_hz",
                                               "leg_bias_random_walk",
                                               "leg_velocity_sigma_floor",
@@ -135,6 +136,10 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "init_accel_bias_sigma",
                                               "init_stationary_window_s",
                                               "solver_backend",
+                                              "solver_incremental",
+                                              "solver_incremental_tail_s",
+                                              "solver_relinearize_threshold",
+                                              "solver_relinearize_threshold_euclidean",
                                               "fill_reducing_ordering",
                                               "min_relative_decrease",
                                               "factorization",
@@ -259,6 +264,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   // on it.
   SmootherOptions& s = config->smoother;
   ApplyScalarKeys(m, {{"lag_s", &s.lag_s},
+                      {"marginalize_batch_s", &s.marginalize_batch_s},
                       {"node_rate_hz", &s.node_rate_hz},
                       {"leg_bias_random_walk", &s.leg_bias_random_walk},
                       {"leg_velocity_sigma_floor", &s.leg_velocity_sigma_floor},
@@ -313,11 +319,16 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
       {{"supernodal", GaussNewtonOptions::Factorization::kSupernodal},
        {"simplicial", GaussNewtonOptions::Factorization::kSimplicial}},
       &s.solver.factorization);
-  ApplyScalarKeys(m, {{"fill_reducing_ordering", &s.solver.fill_reducing_ordering},
-                      {"min_relative_decrease", &s.solver.min_relative_decrease},
-                      {"time_ordering", &s.solver.time_ordering},
-                      {"jacobi_scaling", &s.solver.jacobi_scaling},
-                      {"function_tolerance", &s.solver.function_tolerance}});
+  ApplyScalarKeys(
+      m, {{"fill_reducing_ordering", &s.solver.fill_reducing_ordering},
+          {"solver_incremental", &s.solver.incremental},
+          {"solver_incremental_tail_s", &s.solver.incremental_tail_s},
+          {"solver_relinearize_threshold", &s.solver.relinearize_threshold},
+          {"solver_relinearize_threshold_euclidean", &s.solver.relinearize_threshold_euclidean},
+          {"min_relative_decrease", &s.solver.min_relative_decrease},
+          {"time_ordering", &s.solver.time_ordering},
+          {"jacobi_scaling", &s.solver.jacobi_scaling},
+          {"function_tolerance", &s.solver.function_tolerance}});
   ApplyChoice<InitOptions::Mode>(m, path, "init",
                                  {{"stationary", InitOptions::Mode::kStationary},
                                   {"groundtruth", InitOptions::Mode::kGroundTruth}},

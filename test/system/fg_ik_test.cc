@@ -94,6 +94,9 @@ TEST(FgIk, GaussNewtonBackendMatchesCeres) {
   const Sequence seq = Simulate(sim::Scenario::kSlippery, 20.0, 13);
   EstimatorConfig gn = FgIk();
   ASSERT_EQ(gn.smoother.solver.backend, SolverBackend::kGaussNewton);
+  // The full re-solve: the incremental solve's frozen Jacobians are an approximation of their
+  // own (IncrementalSolve.* tests it against this path).
+  gn.smoother.solver.incremental = false;
   const RunResult a = RunEstimator(seq, gn);
   EXPECT_EQ(a.statistics.Get("timing/gauss_newton_fallbacks"), 0);
   EXPECT_EQ(a.statistics.Get("reinitializations"), 0);

@@ -64,7 +64,13 @@ struct SmootherStats {
   int64_t gn_analyses = 0;             // structure changes (ordering and symbolic analysis redone)
   int64_t gauss_newton_fallbacks = 0;  // updates solved by Ceres after a numerical failure
   int64_t marginalization_cholesky = 0;  // priors from the Cholesky fast path (Marginalizer)
-  int64_t unused_measurements = 0;       // AddMeasurement calls no plugin consumed
+  int64_t marginalizations = 0;          // priors built (one per batch of nodes)
+  // SolverOptions::incremental.
+  int64_t incremental_rebuilds = 0;  // cache dropped and rebuilt (IncrementalWindowSolver)
+  int64_t incremental_absorbed_marginalizations = 0;  // priors taken from the cache
+  int64_t incremental_frozen_nodes = 0;               // sum over updates of the frozen nodes
+  double incremental_freeze_s = 0.0;  // linearizing and eliminating newly frozen nodes
+  int64_t unused_measurements = 0;    // AddMeasurement calls no plugin consumed
   // Batch mode (SmootherOptions::batch): the final Ceres solve over the whole graph.
   bool batch_converged = false;  // Ceres reported CONVERGENCE (not the iteration limit)
   int64_t batch_iterations = 0;
@@ -141,19 +147,25 @@ class FixedLagSmoother : public Estimator, public SmootherContext {
   bool Diverged(std::string* why) const;
   void Reset(const NavState& state, const std::string& why);
   void MarginalizeOld();
+  // Replaces `leaving` by a prior, from the incremental solver's cache when it can absorb it.
+  bool Marginalize(const std::vector<double*>& leaving, bool* cholesky);
   void RepropagateImu();
   std::shared_ptr<ceres::ParameterBlockOrdering> TimeOrdering() const;
   /// Node blocks in time order (the Gauss-Newton solver's base order).
   std::vector<double*> NodeBlockOrder() const;
   bool SolveWithCeres(std::string* why);
   bool SolveWithGaussNewton(std::string* why);
+  bool SolveIncremental(IncrementalSummary* summary);
+  bool HasBlocksOutsideNodes() const;
   void TrimBuffers();
 
   SmootherOptions options_;
   ImuNoiseParams imu_params_;
   std::unique_ptr<WindowProblem> problem_;
   Marginalizer marginalizer_;
+  Marginalizer incremental_marginalizer_;  // priors taken from the incremental solver's cache
   GaussNewtonWindowSolver gauss_newton_;
+  IncrementalWindowSolver incremental_;
   NodeWindow nodes_;
   std::vector<std::unique_ptr<FactorPlugin>> plugins_;
   std::deque<ImuSample> imu_;

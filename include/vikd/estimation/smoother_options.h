@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "vikd/optimization/incremental_window_solver.h"
 #include "vikd/optimization/marginalizer.h"
 #include "vikd/optimization/window_problem.h"
 #include "vikd/optimization/window_solver.h"
@@ -31,6 +32,18 @@ struct SolverOptions {
   double min_relative_decrease = 1e-3;
   /// kGaussNewton: sparse factorization of the window Hessian.
   GaussNewtonOptions::Factorization factorization = GaussNewtonOptions::Factorization::kSupernodal;
+  /// kGaussNewton: keep the elimination of the nodes older than `incremental_tail_s` between
+  /// updates (IncrementalWindowSolver; docs/estimation.md "Incremental solve"). Windows with
+  /// blocks outside the nodes (landmarks, FG-VIK) take the full re-solve.
+  bool incremental = true;
+  /// Nodes younger than this are never frozen; it must exceed the longest span of a factor
+  /// added at the newest node (the learned displacement's 1 s window).
+  double incremental_tail_s = 1.25;
+  /// A frozen factor whose block moved by more than these since it was frozen drops the
+  /// cache: rotations [rad], and every other coordinate (IncrementalSolverOptions); 0:
+  /// nothing is frozen (the full re-solve).
+  double relinearize_threshold = 2e-3;
+  double relinearize_threshold_euclidean = 1e-2;
   // The Ceres fields below apply to kCeres (and to the fallback). max_iterations, max_time_s
   // and function_tolerance apply to both backends.
   /// SPARSE_NORMAL_CHOLESKY is the fastest Ceres solver on the banded window Hessian;
@@ -67,6 +80,7 @@ struct SolverOptions {
   bool IsValid(std::string* why) const;
   /// The kGaussNewton solver's options (iterations, tolerances, time budget shared).
   GaussNewtonOptions ToGaussNewton() const;
+  IncrementalSolverOptions ToIncremental() const;
 };
 
 struct InitOptions {
@@ -103,6 +117,11 @@ struct InitOptions {
 struct SmootherOptions {
   /// Fixed lag [s]: nodes older than t_latest − lag are marginalized.
   double lag_s = 5.0;
+  /// Marginalize in batches: wait until the oldest node is older than lag + this, then
+  /// marginalize every node older than the lag in one prior (the window then spans lag to
+  /// lag + batch). 0: one node per update, as soon as it is older than the lag. Batches cost
+  /// one dense prior per batch instead of per node (docs/estimation.md "Incremental solve").
+  double marginalize_batch_s = 0.0;
   /// Fixed node rate [Hz] when no external trigger (camera keyframe) creates nodes.
   double node_rate_hz = 20.0;
   /// Create nodes only on RequestNode() (e.g. camera keyframes) instead of at node_rate_hz.
