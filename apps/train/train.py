@@ -75,6 +75,13 @@ def parse_args(argv):
                          "val/test metrics always use --stride_hz")
     ap.add_argument("--windows_per_epoch", type=int, default=0,
                     help="random subset of training windows per epoch (0: all)")
+    ap.add_argument("--backward_oversample", type=float, default=1.0,
+                    help="draw training windows that walk backwards (true d_x < "
+                         "--backward_threshold_m) K times more often in each epoch's random "
+                         "sample (with replacement); 1 = off (uniform permutation)")
+    ap.add_argument("--backward_threshold_m", type=float, default=-0.05,
+                    help="d_x below which a window counts as backward for "
+                         "--backward_oversample")
     ap.add_argument("--val_fraction", type=float, default=0.2)
     ap.add_argument("--test_fraction", type=float, default=0.1)
     ap.add_argument("--huber_delta", type=float, default=losses.HUBER_DELTA)
@@ -283,6 +290,17 @@ def load_splits(args, log):
     return (train_seqs, val_seqs, test_seqs), (train_w, val_w, val_epoch_w, test_w)
 
 
+def backward_weights(targets, oversample, threshold_m=-0.05):
+    """Sampling probabilities of the training windows for --backward_oversample: windows with
+    d_x < threshold_m get `oversample` times the weight of the others. None when off (1)."""
+    if oversample == 1.0:
+        return None
+    if oversample <= 0.0:
+        raise SystemExit("--backward_oversample must be > 0")
+    w = np.where(np.asarray(targets)[:, 0] < threshold_m, oversample, 1.0)
+    return w / w.sum()
+
+
 class EpochRunner:
     """One epoch of training: the windows of this process in batches, the optimizer steps,
     the in-place progress line. With one process the window order is rng's permutation, as it
@@ -300,9 +318,16 @@ class EpochRunner:
                 range(len(train_w)), num_replicas=dist.world, rank=dist.rank, shuffle=True,
                 seed=args.seed)
         self.t_first = None  # start of the first epoch, for the ETA
+        self.weights = None if args.backward_oversample == 1.0 else backward_weights(
+            train_w.targets(), args.backward_oversample, args.backward_threshold_m)
+        if self.weights is not None and dist.enabled:
+            raise SystemExit("--backward_oversample needs a single process")
 
     def order(self, epoch):
         if self.sampler is None:
+            if self.weights is not None:
+                return self.rng.choice(len(self.train_w), self.per_epoch, replace=True,
+                                       p=self.weights)
             return self.rng.permutation(len(self.train_w))[:self.per_epoch]
         self.sampler.set_epoch(epoch)
         per_rank = -(-self.per_epoch // self.dist.world)
@@ -474,6 +499,9 @@ def main(argv=None):
     }
     if dist.enabled:
         record["training"]["processes"] = dist.world
+    if args.backward_oversample != 1.0:
+        record["training"]["backward_oversample"] = args.backward_oversample
+        record["training"]["backward_threshold_m"] = args.backward_threshold_m
     torch.save({"state_dict": model.state_dict(), "width": args.width, "blocks": model.blocks,
                 "samples": args.samples, "window_s": args.window_s, "record": record},
                os.path.join(args.out, "best.pt"))

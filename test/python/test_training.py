@@ -331,5 +331,38 @@ class TinyTrainingTest(TempDirTest):
         self.assertNotIn("SKIPPED", r.stdout)
 
 
+class BackwardOversampleTest(unittest.TestCase):
+    def test_weights(self):
+        d = np.array([[-0.3, 0, 0], [-0.05, 0, 0], [0.0, 0, 0], [0.4, 0, 0]])
+        self.assertIsNone(train.backward_weights(d, 1.0))  # off: the uniform permutation
+        w = train.backward_weights(d, 4.0)
+        np.testing.assert_allclose(w, np.array([4, 1, 1, 1]) / 7.0)  # -0.05 is not < -0.05
+        with self.assertRaises(SystemExit):
+            train.backward_weights(d, 0.0)
+
+    def test_epoch_sample_draws_backward_windows_k_times_as_often(self):
+        targets = np.zeros((1000, 3))
+        targets[:100, 0] = -0.3  # 10 % backward
+
+        class Windows:
+            def __len__(self):
+                return len(targets)
+
+            def targets(self):
+                return targets
+
+        class Dist:
+            enabled = False
+
+        args = train.parse_args(["--data", "x", "--out", "y", "--windows_per_epoch", "20000",
+                                 "--backward_oversample", "4"])
+        runner = train.EpochRunner(args, None, None, Windows(), None,
+                                   np.random.default_rng(0), Dist(), None)
+        order = runner.order(0)
+        self.assertEqual(len(order), 1000)  # windows_per_epoch is capped by the set size
+        frac = np.mean(order < 100)
+        self.assertAlmostEqual(frac, 0.4 / 1.3, delta=0.05)  # 4*100 / (4*100 + 900)
+
+
 if __name__ == "__main__":
     unittest.main()
