@@ -11,7 +11,6 @@
 #include <map>
 #include <sstream>
 #include <unordered_map>
-#include <unordered_set>
 
 #include "vikd/factors/tangent_sparsity.h"
 #include "vikd/optimization/unit_system.h"
@@ -101,7 +100,6 @@ struct IncrementalWindowSolver::Impl {
 
   IncrementalSolverOptions options;
   // The cache.
-  bool built = false;
   int64_t rebuilds = 0;
   std::string pending_reason;  // an Invalidate since the last solve
   std::deque<Record> records;
@@ -159,7 +157,6 @@ struct IncrementalWindowSolver::Impl {
     boundary.clear();
     boundary_size.clear();
     D.resize(0, 0);
-    built = false;
   }
 
   std::string Moved(const WindowProblem& window) const;
@@ -197,8 +194,8 @@ struct IncrementalWindowSolver::Impl {
   void AnalyzeTrailing(bool fill_reducing, GaussNewtonSummary* summary);
   bool ResolveIndices(const std::vector<BlockSlot>& slots);
   static bool RawResidual(const WindowFactor& f, Eigen::VectorXd* r);
-  bool FrozenResidual(FactorId id, const WindowFactor& f, Eigen::VectorXd* r, double* cost,
-                      double* scale) const;
+  static bool FrozenResidual(const Frozen& fr, const WindowFactor& f, Eigen::VectorXd* r,
+                             double* cost, double* scale);
   bool Assemble(const WindowProblem& window, double* cost, std::string* message);
   void SolveLinear();
   bool ApplyStep(const WindowProblem& window);
@@ -429,9 +426,9 @@ bool IncrementalWindowSolver::Impl::RawResidual(const WindowFactor& f, Eigen::Ve
 // A frozen factor at the current estimate: raw residual, cost ½ρ(‖r‖²), and the scale that
 // turns its cached corrected Jacobian into the current gradient: ρ'(‖r‖²) Jᵀr = scale · J̃ᵀr
 // with J̃ = √ρ'_freeze J (exact for losses without curvature correction, such as Huber).
-bool IncrementalWindowSolver::Impl::FrozenResidual(FactorId id, const WindowFactor& f,
+bool IncrementalWindowSolver::Impl::FrozenResidual(const Frozen& fr, const WindowFactor& f,
                                                    Eigen::VectorXd* r, double* cost,
-                                                   double* scale) const {
+                                                   double* scale) {
   if (!RawResidual(f, r)) return false;
   const double sq = r->squaredNorm();
   if (f.loss == nullptr) {
@@ -441,7 +438,7 @@ bool IncrementalWindowSolver::Impl::FrozenResidual(FactorId id, const WindowFact
     double rho[3];
     f.loss->Evaluate(sq, rho);
     *cost = 0.5 * rho[0];
-    const double w = frozen.at(id).weight;
+    const double w = fr.weight;
     *scale = w > 0.0 ? rho[1] / w : 0.0;
   }
   return std::isfinite(*cost);
@@ -691,13 +688,13 @@ bool IncrementalWindowSolver::Impl::Assemble(const WindowProblem& window, double
   Eigen::VectorXd r;
   for (size_t i = 0; i < frozen_ids.size(); ++i) {
     const WindowFactor& f = window.factor(frozen_ids[i]);
+    const Frozen& fr = frozen.at(frozen_ids[i]);
     double fc = 0.0, scale = 1.0;
-    if (!FrozenResidual(frozen_ids[i], f, &r, &fc, &scale)) {
+    if (!FrozenResidual(fr, f, &r, &fc, &scale)) {
       *message = "factor '" + f.type + "' failed to evaluate or is not finite";
       return false;
     }
     c += fc;
-    const Frozen& fr = frozen.at(frozen_ids[i]);
     for (size_t a = frozen_begin[i]; a < frozen_begin[i + 1]; ++a) {
       const Ref& u = frozen_refs[a];
       g.segment(u.index, u.size).noalias() +=
@@ -830,7 +827,7 @@ bool IncrementalWindowSolver::FrozenLinearization(FactorId id, const WindowFacto
   if (it == impl_->frozen.end()) return false;
   Eigen::VectorXd r;
   double cost = 0.0, scale = 1.0;
-  if (!impl_->FrozenResidual(id, f, &r, &cost, &scale)) return false;
+  if (!Impl::FrozenResidual(it->second, f, &r, &cost, &scale)) return false;
   lin->r = scale * r;
   lin->J.resize(f.blocks.size());
   for (size_t k = 0; k < f.blocks.size(); ++k) lin->J[k] = it->second.J[k];
@@ -873,23 +870,20 @@ bool IncrementalWindowSolver::Impl::Prepare(const WindowProblem& window,
     summary->rebuild_reason = pending_reason;
     pending_reason.clear();
   }
-  if (built) {
-    const std::string why = Validate(window, nodes, num_freezable);
-    if (!why.empty()) {
-      summary->rebuilt = true;
-      summary->rebuild_reason = why;
-      ++rebuilds;
-      Clear();
-    }
+  // An empty cache always validates.
+  const std::string why = Validate(window, nodes, num_freezable);
+  if (!why.empty()) {
+    summary->rebuilt = true;
+    summary->rebuild_reason = why;
+    ++rebuilds;
+    Clear();
   }
-  built = true;
   int newly = 0;
   while (static_cast<int>(records.size()) < num_freezable &&
          newly < options.max_newly_frozen_per_solve) {
     if (!FreezeNode(window, nodes[records.size()])) {
       // Not positive definite on its own or unexpected structure: solve with nothing frozen.
       Clear();
-      built = true;
       summary->rebuild_reason = "freezing failed";
       break;
     }
@@ -900,7 +894,6 @@ bool IncrementalWindowSolver::Impl::Prepare(const WindowProblem& window,
   summary->freeze_s += Seconds(t_start, t_frozen);
   if (!LayOut(window, nodes, fill_reducing, &gs)) {
     Clear();
-    built = true;
     if (!LayOut(window, nodes, fill_reducing, &gs)) {
       gs.message = "no variable blocks";
       gs.success = t_units.empty() && n_frozen_coords == 0;

@@ -133,27 +133,25 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
   // that are not identically zero (a prior's J0 has many zero ones) are gathered into one dense
   // matrix, so that JᵀJ is a single product instead of one per block pair.
   Eigen::MatrixXd Jc;
-  std::vector<int> cols;
+  std::vector<int> cols;                        // H coordinate of each gathered column
+  std::vector<std::pair<size_t, int>> sources;  // (block, column) it came from
   auto accumulate = [&](const WindowFactor& f, const auto& r, const auto& J) {
-    const size_t nb = f.blocks.size();
     cols.clear();
-    for (size_t a = 0; a < nb; ++a) {
+    sources.clear();
+    for (size_t a = 0; a < f.blocks.size(); ++a) {
       const auto Ja = J(a);
       const int oa = offset.at(f.blocks[a]);
       for (int c = 0; c < Ja.cols(); ++c) {
-        if (!Ja.col(c).isZero(0.0)) cols.push_back(oa + c);
+        if (Ja.col(c).isZero(0.0)) continue;
+        cols.push_back(oa + c);
+        sources.emplace_back(a, c);
       }
     }
     const int m = static_cast<int>(cols.size());
     Jc.resize(r.size(), m);
-    int k = 0;
-    for (size_t a = 0; a < nb; ++a) {
-      const auto Ja = J(a);
-      for (int c = 0; c < Ja.cols(); ++c) {
-        if (k < m && cols[static_cast<size_t>(k)] == offset.at(f.blocks[a]) + c) {
-          Jc.col(k++) = Ja.col(c);
-        }
-      }
+    for (int k = 0; k < m; ++k) {
+      Jc.col(k) =
+          J(sources[static_cast<size_t>(k)].first).col(sources[static_cast<size_t>(k)].second);
     }
     const Eigen::MatrixXd JtJ = Jc.transpose() * Jc;
     const Eigen::VectorXd Jtr = Jc.transpose() * r;
