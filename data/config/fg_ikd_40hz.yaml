@@ -10,5 +10,6 @@ solver_incremental: true
 # Marginalize every 0.1 s (4 nodes) in one prior instead of one node per update: the window
 # spans 5.0-5.1 s, and one dense prior is built per batch instead of per update. On the
 # validation sequences (seeds 6101, 6201, 6301, 6401 and the benchmark's seed 42) it also
-# lowered the APE by 2-8 % against one node per update (docs/RESULTS.md; why is not understood).
+# lowered the APE by 2-8 % against one node per update; on held-out seeds 7821-7824 by 11 %
+# (geometric mean) but not on every sequence (docs/RESULTS.md; why is not understood).
 marginalize_batch_s: 0.1
