@@ -3,13 +3,25 @@
 #pragma once
 
 #include <gflags/gflags.h>
+#include <malloc.h>
 
+#include <cstdlib>
 #include <iostream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 namespace vikd::app {
+
+// CHOLMOD (SuiteSparse) starts its own OpenMP threads whatever Ceres' num_threads says, and
+// glibc hands memory back to the OS after every solve; both cost more than the solve itself on
+// a window this small (docs/RESULTS.md). The estimator programs run single-threaded, without
+// trimming.
+inline void UseEstimatorProcessSettings() {
+  setenv("OMP_NUM_THREADS", "1", 0);
+  mallopt(M_TRIM_THRESHOLD, 256 * 1024 * 1024);
+  mallopt(M_MMAP_THRESHOLD, 64 * 1024 * 1024);
+}
 
 // gflags' --help lists every linked flag grouped by source file, and glog's ~30 flags come
 // before the program's own. Here --help prints the usage and the program's flags (those

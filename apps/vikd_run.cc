@@ -13,7 +13,6 @@
 // it), 2 for bad flags or configuration.
 #include <gflags/gflags.h>
 #include <glog/logging.h>
-#include <malloc.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -39,12 +38,7 @@ DEFINE_string(progress, "auto",
               "aggregate line with --jobs > 1): auto (only when stderr is a terminal) | on | off");
 
 int main(int argc, char** argv) {
-  // CHOLMOD (SuiteSparse) starts its own OpenMP threads whatever Ceres' num_threads says, and
-  // glibc hands memory back to the OS after every solve; both cost more than the solve itself
-  // on a window this small (docs/RESULTS.md). Single-threaded, no trimming.
-  setenv("OMP_NUM_THREADS", "1", 0);
-  mallopt(M_TRIM_THRESHOLD, 256 * 1024 * 1024);
-  mallopt(M_MMAP_THRESHOLD, 64 * 1024 * 1024);
+  vikd::app::UseEstimatorProcessSettings();
   gflags::SetUsageMessage(
       "runs estimator presets over sequences; writes OUT/report.md, summary.{md,json} and per "
       "run files\n"

@@ -414,6 +414,7 @@ void FixedLagSmoother::Update() {
   }
   stats_.update_ms.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  stats_.update_t_ns.push_back(nodes_.back().t_ns);
 }
 
 bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
@@ -711,6 +712,7 @@ EstimatorStatistics FixedLagSmoother::Statistics() const {
   EstimatorStatistics out;
   const SmootherStats& st = stats_;
   out.update_ms = st.update_ms;
+  out.update_t_ns = st.update_t_ns;
   out.events = st.events;
   const std::pair<const char*, double> timing[] = {
       {"solve_ms_median", ComputeQuantiles(st.solve_ms).median},

@@ -106,6 +106,7 @@ void ErrorStateEkf::AddImu(const ImuSample& sample) {
   if (high_rate_callback_) high_rate_callback_(x_);
   update_ms_.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  update_t_ns_.push_back(sample.t_ns);
 }
 
 void ErrorStateEkf::Propagate(const ImuSample& sample) {
@@ -302,6 +303,7 @@ void ErrorStateEkf::Finish() {
 EstimatorStatistics ErrorStateEkf::Statistics() const {
   EstimatorStatistics out;
   out.update_ms = update_ms_;
+  out.update_t_ns = update_t_ns_;
   out.events = events_;
   out.Add("nodes", static_cast<double>(trajectory_.size()));
   out.Add("propagations", static_cast<double>(propagations_));

@@ -10,7 +10,10 @@
 namespace vikd {
 
 bool LegOdometryRunOptions::IsValid(std::string* why) const {
-  if (!contact.IsValid(why) || !odometry.IsValid(why) || !tracker.IsValid(why)) return false;
+  if (!contact.IsValid(why) || !odometry.IsValid(why) || !tracker.IsValid(why) ||
+      !encoder_jumps.IsValid(why)) {
+    return false;
+  }
   if (!gyro_bias.allFinite()) {
     if (why) *why = "gyro_bias: expected finite values";
     return false;
@@ -67,7 +70,9 @@ LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& 
   ImuVelocityTracker tracker(options.tracker);
   size_t tracker_index = 0;
 
-  for (const JointState& sample : *logs.joints) {
+  EncoderJumpCorrector encoder(*logs.joints, FindEncoderJumps(*logs.joints, options.encoder_jumps));
+  for (size_t k = 0; k < logs.joints->size(); ++k) {
+    const JointState& sample = encoder.Corrected(k);
     const Timestamp t = sample.t_ns;
     if (t < imu.front().t_ns || t > imu.back().t_ns) continue;
     while (imu_index + 1 < imu.size() && imu[imu_index + 1].t_ns <= t) ++imu_index;
@@ -145,6 +150,7 @@ LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& 
   }
   run.stats = odometry.stats();
   run.imu_tracker_resets = tracker.resets();
+  run.encoder_jumps = encoder.jumps();
   return run;
 }
 

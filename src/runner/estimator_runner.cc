@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <sstream>
 #include <limits>
 
 #include "vikd/core/error.h"
@@ -185,11 +186,29 @@ void SetContactSource(const Sequence& seq, ContactOptions* contact) {
   }
 }
 
+// Encoder jumps as a count and one event each (logged for the first few).
+void ReportEncoderJumps(const Sequence& seq, const std::vector<EncoderJump>& jumps,
+                        EstimatorStatistics* stats) {
+  stats->Add("leg_encoder_jumps", static_cast<double>(jumps.size()));
+  for (size_t i = 0; i < jumps.size(); ++i) {
+    const EncoderJump& j = jumps[i];
+    std::ostringstream os;
+    os << std::showpos << std::setprecision(4) << "encoder jump of " << j.jump << std::noshowpos
+       << " on joint " << seq.joints.names.at(j.joint)
+       << " at t = " << DeltaSeconds(seq.imu.front().t_ns, j.t_ns)
+       << " s: the position step exceeds what its velocity explains; removed from that joint "
+          "for the rest of the log";
+    stats->events.push_back(os.str());
+    if (i < 5) LOG(WARNING) << os.str();
+  }
+}
+
 // Leg odometry over the whole sequence (causal, per joint sample): the base-velocity
 // measurements the estimator consumes.
 std::vector<LegVelocityMeasurement> LegMeasurementsOf(const Sequence& seq,
                                                       const EstimatorConfig& config,
-                                                      LegOdometryStats* stats) {
+                                                      LegOdometryStats* stats,
+                                                      std::vector<EncoderJump>* jumps) {
   const Calibration& calib = seq.calibration;
   if (!calib.has_robot || !seq.HasJoints()) {
     throw InputError(seq.dir, 0, "joints.csv",
@@ -221,6 +240,7 @@ std::vector<LegVelocityMeasurement> LegMeasurementsOf(const Sequence& seq,
   }
   LegOdometryRun run = RunLegOdometry(robot, calib.imu.T_B_I, LegLogsOf(seq), lo);
   *stats = run.stats;
+  *jumps = std::move(run.encoder_jumps);
   return std::move(run.measurements);
 }
 
@@ -400,7 +420,8 @@ void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasureme
   size_t leg_i = 0, frame_i = 0, node_i = 0;
   const Timestamp t_first = seq.imu.front().t_ns;
   const double total = DeltaSeconds(t_first, seq.imu.back().t_ns);
-  int last_percent = -1;
+  int64_t last_tick = -1;
+  const double tick_s = total > 0.0 ? std::min(1.0, total / 100.0) : 1.0;
   for (const ImuSample& s : seq.imu) {
     if (s.t_ns <= fed_until) continue;
     while (leg_i < legs.size() && legs[leg_i].t_ns <= s.t_ns) {
@@ -414,10 +435,13 @@ void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasureme
     }
     estimator->AddImu(s);
     if (progress) {
-      const int percent = static_cast<int>(100.0 * DeltaSeconds(t_first, s.t_ns) / total);
-      if (percent != last_percent) {
-        last_percent = percent;
-        progress(percent / 100.0);
+      // Once per percent or per second of data, whichever is finer, so that a caller can
+      // sample at a fixed sequence-time interval (vikd_soak samples its memory every minute).
+      const double done_s = DeltaSeconds(t_first, s.t_ns);
+      const auto tick = static_cast<int64_t>(std::floor(done_s / tick_s));
+      if (tick != last_tick) {
+        last_tick = tick;
+        progress(total > 0.0 ? done_s / total : 1.0);
       }
     }
   }
@@ -469,7 +493,9 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
 
   RunResult result;
   std::vector<LegVelocityMeasurement> legs;
-  if (config.smoother.use_leg_odometry) legs = LegMeasurementsOf(seq, config, &result.leg_stats);
+  if (config.smoother.use_leg_odometry) {
+    legs = LegMeasurementsOf(seq, config, &result.leg_stats, &result.encoder_jumps);
+  }
   const DisplacementPlugin* displacement = nullptr;
   const std::vector<DisplacementRecord>* filter_records = nullptr;
   const ErrorStateEkf* ekf = nullptr;
@@ -501,6 +527,7 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
   }
   result.statistics = estimator->Statistics();
   result.statistics.Add("input_imu_samples_rejected", static_cast<double>(imu_rejected));
+  ReportEncoderJumps(seq, result.encoder_jumps, &result.statistics);
   if (displacement != nullptr) result.displacement_records = displacement->records();
   if (filter_records != nullptr) result.displacement_records = *filter_records;
   if (ekf != nullptr && seq.HasGroundTruth()) {

@@ -145,9 +145,10 @@ TEST(SensorFaults, FrozenJointEncoderIsRejectedAsSlipAndTheEstimateDegradesGrace
   ExpectGracefulLegFault(faulty, LegOf(faulty, "LF_FOOT"), 1.5, 2000);
 }
 
-TEST(SensorFaults, JumpingJointEncoderIsRejectedAsSlipAndTheEstimateDegradesGracefully) {
-  // LF_KFE's encoder jumps by 0.3 rad at 15 s and keeps the offset (a lost count, a slipped
-  // magnet); the velocity channel shows the jump as one spike of 0.3 rad over one sample.
+// LF_KFE's encoder jumps by 0.3 rad at 15 s and keeps the offset (a lost count, a slipped
+// magnet); with `spike` the velocity channel shows the jump as one spike of 0.3 rad over one
+// sample (a drive that differences its encoder), else it stays smooth.
+Sequence WithEncoderJump(bool spike) {
   Sequence faulty = Clean();
   const int j = JointColumn(faulty, "LF_KFE");
   const Timestamp t_from = faulty.imu.front().t_ns + FromSeconds(15.0);
@@ -156,15 +157,50 @@ TEST(SensorFaults, JumpingJointEncoderIsRejectedAsSlipAndTheEstimateDegradesGrac
     JointState& s = faulty.joints.samples[k];
     if (s.t_ns < t_from) continue;
     s.q[j] += 0.3;
-    if (first && s.dq.size() > 0) {
+    if (first && spike && s.dq.size() > 0) {
       s.dq[j] += 0.3 / DeltaSeconds(faulty.joints.samples[k - 1].t_ns, s.t_ns);
-      first = false;
+    }
+    first = false;
+  }
+  return faulty;
+}
+
+TEST(SensorFaults, JumpingJointEncoderIsDetectedRemovedAndReported) {
+  for (const bool spike : {true, false}) {
+    SCOPED_TRACE(spike ? "with a velocity spike" : "smooth velocity");
+    const Sequence faulty = WithEncoderJump(spike);
+    const int j = JointColumn(faulty, "LF_KFE");
+    for (const char* preset : {"FG-IK", "EKF-IK"}) {
+      SCOPED_TRACE(preset);
+      const RunResult bad = RunEstimator(faulty, Preset(preset));
+      ASSERT_TRUE(AllFinite(bad));
+      ASSERT_EQ(bad.encoder_jumps.size(), 1u);
+      EXPECT_EQ(bad.encoder_jumps[0].joint, j);
+      EXPECT_NEAR(bad.encoder_jumps[0].jump, 0.3, 0.01);
+      EXPECT_NEAR(DeltaSeconds(faulty.imu.front().t_ns, bad.encoder_jumps[0].t_ns), 15.0, 0.01);
+      EXPECT_EQ(bad.statistics.Get("leg_encoder_jumps"), 1.0);
+      const bool reported = std::any_of(bad.statistics.events.begin(), bad.statistics.events.end(),
+                                        [](const std::string& e) {
+                                          return e.find("encoder jump") != std::string::npos &&
+                                                 e.find("LF_KFE") != std::string::npos;
+                                        });
+      EXPECT_TRUE(reported);
+      // Removed, the jump costs (almost) nothing: within 10 % + 2 mm of the clean run (before
+      // the check it cost 2x (FG-IK) and 6x (EKF-IK)).
+      const double ape_bad = ApeOf(faulty, bad.final_G);
+      std::cout << preset << (spike ? " (spike)" : " (smooth)") << ": APE clean "
+                << CleanApe(preset) << " m, with the jump " << ape_bad << " m\n";
+      EXPECT_LE(ape_bad, 1.1 * CleanApe(preset) + 0.002);
     }
   }
-  // Not fully detected: the offset bends the leg's kinematics by a few millimetres, below the
-  // slip gate for part of each stance, so the error grows (FG-IK 2x, EKF-IK 6x the clean run on
-  // this sequence, under 0.5 % of the 7.9 m walked) but stays bounded.
-  ExpectGracefulLegFault(faulty, LegOf(faulty, "LF_FOOT"), 8.0, 1000);
+}
+
+TEST(SensorFaults, NoEncoderJumpIsFoundInTheCleanSequence) {
+  for (const char* preset : {"FG-IK", "EKF-IK"}) {
+    const RunResult ok = RunEstimator(Clean(), Preset(preset));
+    EXPECT_TRUE(ok.encoder_jumps.empty()) << preset;
+    EXPECT_EQ(ok.statistics.Get("leg_encoder_jumps"), 0.0) << preset;
+  }
 }
 
 // ---- model files ----

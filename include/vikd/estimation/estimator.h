@@ -23,6 +23,9 @@ struct EstimatorStatistics {
   std::vector<std::pair<std::string, double>> values;
   /// Wall time of each update [ms] (the runner reports quantiles and the real-time factor).
   std::vector<double> update_ms;
+  /// Sequence time of each update (the node time, or the IMU sample for a filter); empty, or
+  /// as long as update_ms.
+  std::vector<Timestamp> update_t_ns;
   /// Human-readable warnings (divergence, resets, dropped measurements).
   std::vector<std::string> events;
 

@@ -44,6 +44,7 @@ struct SmootherStats {
   int64_t failed_solves = 0;
   int64_t imu_repropagations = 0;
   std::vector<double> update_ms;       // wall time of each update (solve + marginalization)
+  std::vector<Timestamp> update_t_ns;  // the newest node's time at each update
   std::vector<double> solve_ms;        // solver part of each update
   std::vector<double> marginalize_ms;  // marginalization part of each update
   // Sums over all updates of Ceres' own timing breakdown [s].

@@ -161,6 +161,7 @@ class ErrorStateEkf : public Estimator {
   std::function<void(const NavState&)> high_rate_callback_;
   std::vector<std::string> events_;
   std::vector<double> update_ms_;
+  std::vector<Timestamp> update_t_ns_;
   std::map<int, double> gate_thresholds_;  // χ² quantile per measurement dimension
   int64_t propagations_ = 0, leg_accepted_ = 0, leg_rejected_ = 0, leg_late_ = 0;
   int64_t unused_measurements_ = 0, rejected_numerical_ = 0;

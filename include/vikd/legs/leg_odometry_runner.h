@@ -20,6 +20,7 @@
 
 #include "vikd/core/types.h"
 #include "vikd/legs/contact.h"
+#include "vikd/legs/encoder_jumps.h"
 #include "vikd/legs/imu_velocity_tracker.h"
 #include "vikd/legs/leg_odometry.h"
 #include "vikd/robot/robot_model.h"
@@ -46,6 +47,9 @@ struct LegOdometryRunOptions {
   /// say which leg slipped, the IMU reference can.
   bool imu_slip_gate = true;
   ImuVelocityTrackerOptions tracker;
+  /// Joint position steps the joint velocity does not explain are removed before the
+  /// kinematics (encoder_jumps.h).
+  EncoderJumpOptions encoder_jumps;
   /// Optional base orientation for kTorque (e.g. from ground truth or an estimator).
   std::function<Eigen::Matrix3d(Timestamp)> R_W_B_at;
   bool IsValid(std::string* why) const;
@@ -58,6 +62,7 @@ struct LegOdometryRun {
   std::vector<std::vector<LegContact>> contacts;  // [sample][leg]
   LegOdometryStats stats;
   int imu_tracker_resets = 0;  // times the IMU reference restarted from the legs (1 = start only)
+  std::vector<EncoderJump> encoder_jumps;  // found and removed (options.encoder_jumps)
 };
 
 /// Throws InputError for missing logs or columns (naming the joint or foot); CHECK-fails on

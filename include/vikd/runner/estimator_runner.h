@@ -82,6 +82,8 @@ struct RunResult {
   /// The estimator's named statistics (Estimator::Statistics), plugin counters included.
   EstimatorStatistics statistics;
   LegOdometryStats leg_stats;
+  /// Joint position jumps the leg odometry removed (metrics.json leg_encoder_jumps, events).
+  std::vector<EncoderJump> encoder_jumps;
   /// Every learned-displacement measurement (FG-IKD), with the truth when the sequence has it.
   std::vector<DisplacementRecord> displacement_records;
 };
