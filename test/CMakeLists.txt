@@ -14,6 +14,11 @@ foreach(dir core robot io legs imu vision learning evaluation factors optimizati
   vikd_add_test_dir(${dir})
 endforeach()
 
+# The shipped-model test reads model.yaml's recorded metrics.
+if(TARGET vikd_system_tests)
+  target_link_libraries(vikd_system_tests PRIVATE yaml-cpp)
+endif()
+
 # ROS bag import (optional module): bags are written with rosbag's own API, so the tests link the
 # ROS libraries too, and the simulator and runner for the sequences and the FG-IK estimate.
 if(TARGET vikd_rosbag)

@@ -255,6 +255,17 @@ TEST(IcubPreintegration, PositionPredictionStandingVsWalking) {
       "%.1f, 3 expected), walking %zu windows median %.3f m (NEES median %.1f)\n",
       err_stand.size(), Quantile(err_stand, 0.5), Quantile(nees_stand, 0.5), err_walk.size(),
       Quantile(err_walk, 0.5), Quantile(nees_walk, 0.5));
+  // What docs/RESULTS.md concludes from it: the calibration's white-noise densities are ~3.5x
+  // too small in σ for 1 s of this IMU, standing and walking alike (measured NEES medians 34.5
+  // and 42.9 against 3; position errors 0.070 / 0.079 m). The ranges guard the claim: a
+  // covariance propagation that changed by ~1.5x in σ, or a frame or gravity error (metres),
+  // crosses them.
+  EXPECT_GT(Quantile(nees_stand, 0.5), 15.0);
+  EXPECT_LT(Quantile(nees_stand, 0.5), 80.0);
+  EXPECT_GT(Quantile(nees_walk, 0.5), 15.0);
+  EXPECT_LT(Quantile(nees_walk, 0.5), 80.0);
+  EXPECT_LT(Quantile(err_stand, 0.5), 0.11);
+  EXPECT_LT(Quantile(err_walk, 0.5), 0.12);
 }
 
 }  // namespace

@@ -313,7 +313,15 @@ TEST(DisplacementNetwork, ShippedModelLoads) {
   EXPECT_EQ(net.info().samples, 400);
   std::vector<float> zeros(2400, 0.0f), d, u;
   for (int k = 0; k < 400; ++k) zeros[5 * 400 + k] = 9.81f;  // standing still
-  EXPECT_TRUE(net.Forward(zeros.data(), 1, &d, &u));
+  ASSERT_TRUE(net.Forward(zeros.data(), 1, &d, &u));
+  // Standing still: no displacement, and a small σ (the values on real windows are checked
+  // against the recorded test error by ShippedModel.* in the system tests).
+  std::printf("[ model ] standing still: d = (%.4f, %.4f, %.4f) m, sigma = (%.4f, %.4f, %.4f) m\n",
+              d[0], d[1], d[2], std::exp(u[0]), std::exp(u[1]), std::exp(u[2]));
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LT(std::abs(d[a]), 0.02) << a;
+    EXPECT_LT(std::exp(u[a]), 0.02) << a;
+  }
 }
 
 }  // namespace
