@@ -1,9 +1,15 @@
 # FG-IK / FG-IKD settings for the real iCub walking recordings (../shared/data/icub_walking*).
-# Why each value (measurements in docs/RESULTS.md, "Real iCub walking"):
-# - iCub's recorded dq is the robot's own filtered velocity estimate and under-reports the
-#   displacement of a walking bout (0.83-0.92 of it); foothold displacement from q is closer.
+# How each value was chosen (measurements in docs/RESULTS.md "Real iCub walking"): on one
+# recording, then reported on the other, both ways.
+# - Leg velocity from foothold displacement (forward kinematics of q at consecutive samples)
+#   instead of the recorded dq. FG-IK APE with dq / with this: short walk 0.055 / 0.032 m, long
+#   walk 0.039 / 0.034 m, so choosing on either recording picks it for the other. Why dq does
+#   worse here is not established: dq integrates to the recorded q (gain 1.005-1.014, lag under
+#   2.5 ms) and a larger leg_velocity_sigma_floor does not close the gap. On the simulated
+#   sequences this source is 3-5x worse than dq (its 400 Hz differences amplify the encoder
+#   noise), so it is not the default.
 leg_velocity_source: kinematic_difference
-# - The calibration's accelerometer density is measured standing; while walking the pelvis IMU
-#   disagrees with the kinematics by more than that white-noise model allows (impacts, the
-#   balance controller). 10x the density was the best of 1, 3, 10, 100 on both recordings.
-imu_accel_noise_scale: 10
+# - The IMU noise scales are the presets' defaults (accelerometer x10, gyro x2). Chosen per
+#   recording from 1, 3, 10, 30, 100 they do not transfer: the short walk picks 1, which gives
+#   0.044 m on the long one; the long walk picks 30, which gives 0.061 m on the short one; the
+#   default 10 gives 0.032 / 0.034 m. So the file does not change them.

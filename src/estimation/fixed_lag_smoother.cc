@@ -284,6 +284,25 @@ void FixedLagSmoother::CreateNode(Timestamp t_ns) {
   for (auto& p : plugins_) p->OnNodeAdded(node, *this);
 }
 
+// Point measurements (kJointVelocity) sample a continuous velocity: over [start, end] inside
+// [t_k, t_{k+1}] the mean of the straight line between measurement k and the next, i.e. the
+// trapezoid rule when the segment spans the whole sample interval. Zero-order hold of v_k leaves
+// an error of Δt/2 times each velocity change, which adds up at every touchdown and liftoff
+// (docs/estimation.md "Leg velocity integration"). Interval measurements (kKinematicDifference)
+// are already means, and without a next measurement within max_leg_hold_s v_k is held.
+Eigen::Vector3d FixedLagSmoother::SegmentVelocity(size_t k, Timestamp start, Timestamp end) const {
+  const LegVelocityMeasurement& m = legs_[k];
+  if (options_.leg_velocity_integration != LegVelocityIntegration::kLinear || m.dt_s != 0.0 ||
+      k + 1 >= legs_.size()) {
+    return m.v_I;
+  }
+  const LegVelocityMeasurement& next = legs_[k + 1];
+  const double span = DeltaSeconds(m.t_ns, next.t_ns);
+  if (!(span > 0.0) || span > options_.max_leg_hold_s || next.dt_s != 0.0) return m.v_I;
+  const double mid = 0.5 * (DeltaSeconds(m.t_ns, start) + DeltaSeconds(m.t_ns, end));
+  return m.v_I + (next.v_I - m.v_I) * (mid / span);
+}
+
 void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
   const double dt_total = DeltaSeconds(from.t_ns, to.t_ns);
   problem_->AddFactor(
@@ -296,6 +315,7 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
   struct Segment {
     const LegVelocityMeasurement* m;
     Timestamp start, end;
+    size_t k;
   };
   std::vector<Segment> segments;
   for (size_t k = 0; k < legs_.size(); ++k) {
@@ -304,7 +324,7 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
     const Timestamp next = k + 1 < legs_.size() ? legs_[k + 1].t_ns : m.t_ns + max_hold;
     const Timestamp seg_start = std::max(m.t_ns, from.t_ns);
     const Timestamp seg_end = std::min({next, m.t_ns + max_hold, to.t_ns});
-    if (seg_end > seg_start) segments.push_back({&m, seg_start, seg_end});
+    if (seg_end > seg_start) segments.push_back({&m, seg_start, seg_end, k});
   }
   // The floor models errors that are correlated over an interval (foot compliance, timing), so
   // it must not average out over the samples: per sample it is scaled by √n, which makes its
@@ -318,7 +338,8 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
     while (std::next(imu_it) != imu_.end() && std::next(imu_it)->t_ns <= seg.start) ++imu_it;
     const Eigen::Vector3d omega = imu_it->gyro - s_from.b_g;
     const double dt = DeltaSeconds(seg.start, seg.end);
-    pre.Add(seg.m->v_I, seg.m->cov + floor_cov, omega, dt);
+    const Eigen::Vector3d v = SegmentVelocity(seg.k, seg.start, seg.end);
+    pre.Add(v, seg.m->cov + floor_cov, omega, dt);
     covered += dt;
   }
   if (pre.num_samples() == 0 || covered < options_.min_leg_coverage * dt_total) {

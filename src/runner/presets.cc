@@ -128,6 +128,7 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "imu_gyro_noise_scale",
                                               "imu_accel_noise_scale",
                                               "leg_velocity_source",
+                                              "leg_velocity_integration",
                                               "leg_model_noise_mps",
                                               "leg_impact_noise_mps",
                                               "init_leg_bias_sigma",
@@ -309,6 +310,10 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
       {{"joint_velocity", LegOdometryOptions::VelocitySource::kJointVelocity},
        {"kinematic_difference", LegOdometryOptions::VelocitySource::kKinematicDifference}},
       &lo.source);
+  ApplyChoice<LegVelocityIntegration>(
+      m, path, "leg_velocity_integration",
+      {{"linear", LegVelocityIntegration::kLinear}, {"hold", LegVelocityIntegration::kHold}},
+      &s.leg_velocity_integration);
   ApplySparseLibrary(m, path, &s.solver);
   ApplyChoice<SolverBackend>(
       m, path, "solver_backend",

@@ -144,6 +144,8 @@ class FixedLagSmoother : public Estimator, public SmootherContext {
   void StartAt(const NavState& state, const Eigen::Vector3d& gyro_bias_sigma);
   void CreateNode(Timestamp t_ns);
   void AddLegFactors(Node& from, Node& to);
+  // The velocity to integrate over [start, end] from leg measurement k (legs_[k]).
+  Eigen::Vector3d SegmentVelocity(size_t k, Timestamp start, Timestamp end) const;
   void Update();
   bool Diverged(std::string* why) const;
   void Reset(const NavState& state, const std::string& why);

@@ -114,6 +114,12 @@ struct InitOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// How the leg-odometry factor integrates point velocity measurements between samples.
+enum class LegVelocityIntegration {
+  kLinear,  // the straight line between consecutive measurements (trapezoid rule)
+  kHold,    // each measurement held until the next (zero-order hold)
+};
+
 struct SmootherOptions {
   /// Fixed lag [s]: nodes older than t_latest − lag are marginalized.
   double lag_s = 5.0;
@@ -134,6 +140,10 @@ struct SmootherOptions {
   double leg_velocity_sigma_floor = 0.02;
   /// Robust loss (Huber, in whitened units) on the leg-odometry factors; 0 disables.
   double leg_huber_threshold = 2.0;
+  /// kLinear against kHold (docs/estimation.md "Leg velocity integration"): FG-IK APE −4 / −11
+  /// / 0 / −3 % on flat / slippery / soft / obstacle (validation seeds, geometric means), −11 /
+  /// −23 % on the two iCub recordings.
+  LegVelocityIntegration leg_velocity_integration = LegVelocityIntegration::kLinear;
   /// A leg velocity older than this is not held over an interval [s].
   double max_leg_hold_s = 0.1;
   /// Leg factor only when leg velocities cover at least this fraction of an interval.
