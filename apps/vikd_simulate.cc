@@ -43,11 +43,21 @@ DEFINE_double(step_frequency_base_spread_hz, 0.3,
 DEFINE_double(step_frequency_wander_hz, 0.15,
               "random wander of the cadence, uniform in +-this [Hz] (GaitOptions); applied only "
               "when given");
+DEFINE_double(slip_speed_scale, 1.0,
+              "multiplies the slip peak-speed range of slippery patches and mine dust "
+              "(TerrainOptions min/max_slip_speed_mps; a slip moves the foot by v_p T/2); "
+              "applied only when given");
+DEFINE_double(sink_scale, 1.0,
+              "multiplies the sink-depth range of soft patches (and with it the soil shear, "
+              "soft_shear_ratio x depth); applied only when given");
 DEFINE_string(progress, "auto",
               "progress on stderr (percent of sequence time, real-time factor, ETA): auto (only "
               "when stderr is a terminal) | on | off");
 
 namespace {
+
+// IK misses above this are a foot out of reach, not round-off (the defaults: 1e-9 m).
+constexpr double kMaxIkErrorM = 1e-3;
 
 namespace fs = std::filesystem;
 
@@ -148,6 +158,16 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   if (given("step_frequency_wander_hz")) {
     options->scenario.gait.step_frequency_wander_hz = FLAGS_step_frequency_wander_hz;
   }
+  // Terrain severity (docs/simulator.md "Severity"): how badly leg odometry fails there.
+  vikd::sim::TerrainOptions& terrain = options->scenario.terrain;
+  if (given("slip_speed_scale")) {
+    terrain.min_slip_speed_mps *= FLAGS_slip_speed_scale;
+    terrain.max_slip_speed_mps *= FLAGS_slip_speed_scale;
+  }
+  if (given("sink_scale")) {
+    terrain.min_sink_m *= FLAGS_sink_scale;
+    terrain.max_sink_m *= FLAGS_sink_scale;
+  }
 }
 
 // Readies --out for the sequence files; returns 0, or the exit code after printing the message.
@@ -225,6 +245,19 @@ int main(int argc, char** argv) {
   try {
     const vikd::sim::SimulationResult result = vikd::sim::Simulate(options);
     line.Clear();
+    // A foot out of its leg's reach (a slip or sink too large for the leg) leaves the leg
+    // stretched and singular: its joint angles and velocities would not be physical.
+    const vikd::sim::SimulationStats& st = result.truth.stats;
+    if (st.max_ik_error_m > kMaxIkErrorM) {
+      char msg[320];
+      std::snprintf(msg, sizeof(msg),
+                    "foot %s left its leg's workspace at t = %.3f s (IK missed by up to %.3f m "
+                    "at %d samples): the joint data would not be physical, so nothing was "
+                    "written; lower --slip_speed_scale / --sink_scale",
+                    st.first_ik_failure_foot.c_str(), st.first_ik_failure_s, st.max_ik_error_m,
+                    st.ik_failures);
+      return Fail(msg, 1);
+    }
     vikd::WriteSequence(result.sequence, FLAGS_out);
     PrintSummary(result);
   } catch (const vikd::InputError& e) {
