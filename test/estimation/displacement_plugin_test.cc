@@ -178,6 +178,23 @@ TEST(DisplacementPlugin, FixedHeadingReachesTheFactor) {
   EXPECT_EQ(checked, 41);
 }
 
+// The live heading (the paper's form) makes the factor use pose_i's rotation too.
+TEST(DisplacementPlugin, LiveHeadingUsesTheStartRotation) {
+  PluginRun run;
+  DisplacementPluginOptions o = OracleOptions(Eigen::Vector3d::Zero());
+  o.fixed_heading = false;
+  Walk(o, &run);
+  int checked = 0;
+  for (const auto& [id, f] : run.context.problem_.factors()) {
+    if (f.type != "displacement") continue;
+    ASSERT_EQ(f.used_tangent_masks.size(), 2u);
+    EXPECT_NE(f.used_tangent_masks[0], kPosePositionMask);
+    EXPECT_EQ(f.used_tangent_masks[1], kPosePositionMask);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 41);
+}
+
 // Inflation precedence: per-axis option, scalar option, the model's measured error correlation
 // time × rate, the window overlap count.
 TEST(DisplacementPlugin, OverlapInflationPrecedence) {

@@ -97,7 +97,7 @@ vision_min_parallax_deg: 2.5
 
 // The learned-displacement and initialization keys of docs/learning.md §13.
 TEST(Presets, DisplacementAndInitKeysAreApplied) {
-  const std::string path = WriteYaml("disp.yaml", R"(displacement_heading: fixed
+  const std::string path = WriteYaml("disp.yaml", R"(displacement_heading: live
 displacement_axes: xz
 displacement_gate_probability: 0.95
 displacement_gate_prediction_sigma_m: 0.1
@@ -120,9 +120,10 @@ init_stationary_gyro_bias_sigma_factor: 3
   ASSERT_TRUE(MakePreset("FG-IKD", &c, &why)) << why;
   EXPECT_EQ(c.imu_accel_noise_scale, 10.0);  // the FG presets' vibration allowance
   EXPECT_EQ(c.imu_gyro_noise_scale, 2.0);
+  EXPECT_TRUE(c.displacement.fixed_heading);  // the default (docs/learning.md §13)
   ApplyConfigYaml(path, &c);
   const DisplacementPluginOptions& d = c.displacement;
-  EXPECT_TRUE(d.fixed_heading);
+  EXPECT_FALSE(d.fixed_heading);
   EXPECT_EQ(d.axis_weight, Eigen::Vector3d(1, 0, 1));
   EXPECT_EQ(d.gate_probability, 0.95);
   EXPECT_EQ(d.gate_prediction_sigma_m, 0.1);

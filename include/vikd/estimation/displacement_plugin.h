@@ -64,9 +64,12 @@ struct DisplacementPluginOptions {
   /// (errors correlated over the whole sequence) is not in it. 64 is the smallest of 1, 4, 16, 64
   /// at which FG-IKD lost APE on no terrain of the validation seeds (docs/learning.md §13).
   double correlation_inflation_factor = 64.0;
-  /// Which residual the factor uses (docs/learning.md §10): the heading frame live (ψ(q_i), the
-  /// paper) or fixed at the heading the input was aligned with; and which axes.
-  bool fixed_heading = false;
+  /// Which residual the factor uses (docs/learning.md §10): the heading frame fixed at the
+  /// heading the input was aligned with (default), or live (ψ(q_i), the paper's form); and which
+  /// axes. Live, the whole window rotated by 5–43° in single updates on 600 s mine runs, even
+  /// fed the true displacement; fixed, it never did, and the lab terrains were unchanged
+  /// (validation seeds, docs/learning.md §13 "The heading of the factor").
+  bool fixed_heading = true;
   Eigen::Vector3d axis_weight = Eigen::Vector3d::Ones();
   /// Chi-square gate: a measurement whose squared error against the window's prediction,
   /// Σ_axes e²/(σ² + σ_pred²) with the calibrated (not inflated) σ, exceeds the chi-square
