@@ -329,5 +329,38 @@ TEST(Marginalization, RankRevealingDropsUnobservableDirections) {
   EXPECT_EQ(result.prior, nullptr);
 }
 
+// A weak but resolvable direction is kept. The prior of a long run carries the window's
+// absolute position and yaw with an information 1e-12 of its largest eigenvalue or less (600 s
+// mine runs: 6e-4 against 6e8); dropping it left the window Hessian singular along that gauge
+// and let one Gauss-Newton step move the whole window (docs/estimation.md "Marginalization").
+// Here x_b gets an absolute measurement of information 1e9 on one axis and 6e-5 on the other
+// (ratio 6e-14): the prior must keep both (rank 2) and reproduce the weak information.
+TEST(Marginalization, KeepsWeakButResolvableDirections) {
+  WindowProblem window;
+  Eigen::Vector2d xa(0, 0), xb(1, 1);
+  window.AddBlock(xa.data(), BlockSpec::Euclidean(kDim));
+  window.AddBlock(xb.data(), BlockSpec::Euclidean(kDim));
+  const double strong = std::sqrt(1e9), weak = std::sqrt(6e-5);
+  // Unary on x_a and a relative factor x_b − x_a, both tight on axis 0, weak on axis 1.
+  window.AddFactor(std::make_unique<LinearFactor>(
+                       Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Zero(),
+                       Eigen::Vector2d::Zero(), Eigen::Vector2d(strong, weak).asDiagonal(), false),
+                   nullptr, {xa.data()}, "linear");
+  window.AddFactor(std::make_unique<LinearFactor>(
+                       -Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Identity(),
+                       Eigen::Vector2d(1, 1), Eigen::Vector2d(strong, strong).asDiagonal(), true),
+                   nullptr, {xa.data(), xb.data()}, "linear");
+  Marginalizer marginalizer;
+  MarginalizationResult result;
+  ASSERT_TRUE(marginalizer.Compute(window, {xa.data()}, &result));
+  EXPECT_EQ(result.rank, 2);
+  // Information of x_b per axis: the series combination 1/(1/u + 1/w) of the two factors.
+  ASSERT_NE(result.prior, nullptr);
+  const Eigen::MatrixXd H = result.prior->J0().transpose() * result.prior->J0();
+  // To round-off of a condition number 1e13: measured 0.14 %.
+  EXPECT_NEAR(H(1, 1), 1.0 / (1.0 / 6e-5 + 1.0 / 1e9), 1e-2 * 6e-5);
+  EXPECT_NEAR(H(0, 0), 5e8, 1e-3 * 5e8);
+}
+
 }  // namespace
 }  // namespace vikd

@@ -23,8 +23,13 @@ namespace vikd {
 
 struct MarginalizationOptions {
   /// Eigenvalues of H* below this fraction of the largest are treated as unobservable and
-  /// dropped (rank reveal). 1e-12 keeps everything a 16-digit solve can resolve.
-  double relative_eigenvalue_threshold = 1e-12;
+  /// dropped (rank reveal). The eigensolver's round-off is about 1e-16 · n · λ_max, so 1e-14
+  /// drops only what it cannot resolve. 1e-12 (the value until 23 December 2026) dropped the
+  /// window's absolute position and yaw on 600 s mine runs once their uncertainty had grown to
+  /// ~40 m (λ ≈ 6e-4 against λ_max ≈ 6e8); the window Hessian was then singular along that
+  /// gauge and a Gauss-Newton step moved the whole window by up to 56 m and 31° (docs/estimation.md
+  /// "Marginalization").
+  double relative_eigenvalue_threshold = 1e-14;
   /// Absolute floor on kept eigenvalues (information units of the tangent coordinates).
   double absolute_eigenvalue_threshold = 1e-14;
   /// Skip the eigendecomposition when a Cholesky factor of H* proves that it would keep every
