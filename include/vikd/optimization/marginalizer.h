@@ -36,7 +36,7 @@ struct MarginalizationOptions {
   /// direction (λ_min ≥ 1/‖L⁻¹‖²_F and λ_max ≤ the largest absolute row sum clear both
   /// thresholds); the prior is then J0 = Lᵀ, the same Gaussian (J0ᵀJ0 = H*, J0ᵀr = b*) at about a
   /// quarter of the cost. The windows here are full rank but ill-conditioned (λ_min/λ_max ≈ 1e-9),
-  /// well inside the 1e-12 threshold.
+  /// well inside the threshold.
   bool cholesky_fast_path = true;
   /// With the fast path: use J0 = Lᵀ whenever H* has a Cholesky factor, without the
   /// eigenvalue bounds (and without forming L⁻¹). The incremental solver sets it: its cached
