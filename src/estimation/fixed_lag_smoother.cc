@@ -313,9 +313,8 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
   const Timestamp max_hold = FromSeconds(options_.max_leg_hold_s);
   // Segments of [from, to] over which one leg velocity is held.
   struct Segment {
-    const LegVelocityMeasurement* m;
+    size_t k;  // legs_[k]
     Timestamp start, end;
-    size_t k;
   };
   std::vector<Segment> segments;
   for (size_t k = 0; k < legs_.size(); ++k) {
@@ -324,7 +323,7 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
     const Timestamp next = k + 1 < legs_.size() ? legs_[k + 1].t_ns : m.t_ns + max_hold;
     const Timestamp seg_start = std::max(m.t_ns, from.t_ns);
     const Timestamp seg_end = std::min({next, m.t_ns + max_hold, to.t_ns});
-    if (seg_end > seg_start) segments.push_back({&m, seg_start, seg_end, k});
+    if (seg_end > seg_start) segments.push_back({k, seg_start, seg_end});
   }
   // The floor models errors that are correlated over an interval (foot compliance, timing), so
   // it must not average out over the samples: per sample it is scaled by √n, which makes its
@@ -339,7 +338,7 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
     const Eigen::Vector3d omega = imu_it->gyro - s_from.b_g;
     const double dt = DeltaSeconds(seg.start, seg.end);
     const Eigen::Vector3d v = SegmentVelocity(seg.k, seg.start, seg.end);
-    pre.Add(v, seg.m->cov + floor_cov, omega, dt);
+    pre.Add(v, legs_[seg.k].cov + floor_cov, omega, dt);
     covered += dt;
   }
   if (pre.num_samples() == 0 || covered < options_.min_leg_coverage * dt_total) {

@@ -7,8 +7,8 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
-#include <sstream>
 #include <limits>
+#include <sstream>
 
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"

@@ -14,6 +14,7 @@
 #include "vikd/core/error.h"
 #include "vikd/core/quantiles.h"
 #include "vikd/evaluation/evaluate.h"
+#include "vikd/io/csv.h"
 
 namespace vikd {
 namespace {
@@ -22,18 +23,10 @@ namespace fs = std::filesystem;
 using Json = evaluation::Json;
 using evaluation::JsonNumber;
 
-void WriteText(const fs::path& path, const std::string& text) {
-  std::ofstream f(path);
-  if (!f) throw InputError(path.string(), 0, "", "cannot write file");
-  f << text;
-  if (!f) throw InputError(path.string(), 0, "", "write failed");
-}
-
 double Mib(double bytes) { return bytes / (1024.0 * 1024.0); }
 
 // Bytes of what the run keeps by design (see SoakResult::outputs_bytes).
-double OutputBytes(const RunResult& run) {
-  const RunResult& r = run;
+double OutputBytes(const RunResult& r) {
   return static_cast<double>((r.final_I.size() + r.online_I.size()) * sizeof(NavState) +
                              r.high_rate_G.size() * sizeof(PoseSample) +
                              r.displacement_records.size() * sizeof(DisplacementRecord) +
@@ -198,7 +191,7 @@ void WriteSoakReport(const SoakResult& r, const SoakOptions& options, const std:
                        {"max_ms", JsonNumber(b.max_ms)}});
   }
   j["update_buckets"] = std::move(buckets);
-  WriteText(fs::path(dir) / "soak.json", j.dump(2) + "\n");
+  WriteTextFile((fs::path(dir) / "soak.json").string(), j.dump(2) + "\n");
 
   std::ostringstream md;
   md << std::fixed << std::setprecision(3);
@@ -227,7 +220,7 @@ void WriteSoakReport(const SoakResult& r, const SoakOptions& options, const std:
      << "\nlast p99 / first p99: " << std::setprecision(3) << r.p99_ratio << " (bound "
      << options.max_p99_ratio << "): " << (r.p99_flat ? "flat" : "GROWS")
      << "; worst later p99 / first: " << r.p99_worst_ratio << "\n";
-  WriteText(fs::path(dir) / "soak.md", md.str());
+  WriteTextFile((fs::path(dir) / "soak.md").string(), md.str());
 }
 
 }  // namespace vikd
