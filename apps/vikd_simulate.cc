@@ -50,6 +50,13 @@ DEFINE_double(slip_speed_scale, 1.0,
 DEFINE_double(sink_scale, 1.0,
               "multiplies the sink-depth range of soft patches (and with it the soil shear, "
               "soft_shear_ratio x depth); applied only when given");
+DEFINE_double(board_slip_rate_hz, 0.0,
+              "board slips: the whole robot slides with all stance feet on slippery patches, "
+              "at this rate while walking there (TerrainOptions board_slip_*; "
+              "docs/simulator.md \"Board slips\"); 0 disables");
+DEFINE_double(board_slip_speed_scale, 1.0,
+              "multiplies the board-slip peak-speed range (min/max_board_slip_speed_mps); applied "
+              "only when given");
 DEFINE_string(progress, "auto",
               "progress on stderr (percent of sequence time, real-time factor, ETA): auto (only "
               "when stderr is a terminal) | on | off");
@@ -167,6 +174,11 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   if (given("sink_scale")) {
     terrain.min_sink_m *= FLAGS_sink_scale;
     terrain.max_sink_m *= FLAGS_sink_scale;
+  }
+  if (given("board_slip_rate_hz")) terrain.board_slip_rate_hz = FLAGS_board_slip_rate_hz;
+  if (given("board_slip_speed_scale")) {
+    terrain.min_board_slip_speed_mps *= FLAGS_board_slip_speed_scale;
+    terrain.max_board_slip_speed_mps *= FLAGS_board_slip_speed_scale;
   }
 }
 

@@ -510,13 +510,17 @@ std::vector<FootEvent> ReadEventsCsv(const std::string& path) {
     }
     e.foot = csv.Text(c[2]);
     e.type = csv.Text(c[3]);
-    if (e.type != "slip" && e.type != "sink") {
-      csv.Fail(c[3], "expected 'slip' or 'sink', got '" + e.type + "'");
+    if (e.type != "slip" && e.type != "sink" && e.type != "board_slip") {
+      csv.Fail(c[3], "expected 'slip', 'sink' or 'board_slip', got '" + e.type + "'");
+    }
+    if ((e.type == "board_slip") != (e.foot == kAllFeet)) {
+      csv.Fail(c[2], "expected foot '" + std::string(kAllFeet) +
+                         "' exactly for type board_slip, got '" + e.foot + "' for " + e.type);
     }
     e.magnitude = csv.Double(c[4]);
     if (e.magnitude < 0.0) {
-      csv.Fail(c[4],
-               "expected a magnitude >= 0 (slip: m/s, sink: m), got " + FormatDouble(e.magnitude));
+      csv.Fail(c[4], "expected a magnitude >= 0 (slip, board_slip: m/s, sink: m), got " +
+                         FormatDouble(e.magnitude));
     }
   }
   return events;
@@ -840,7 +844,7 @@ void CheckEventFeet(const std::vector<FootEvent>& events, const Calibration& cal
                     const std::string& path) {
   const std::set<std::string> feet(calib.robot.feet.begin(), calib.robot.feet.end());
   for (size_t i = 0; i < events.size(); ++i) {
-    if (!feet.count(events[i].foot)) {
+    if (events[i].foot != kAllFeet && !feet.count(events[i].foot)) {
       throw InputError(
           path, LineOfRow(i), "foot",
           "expected a configured foot (robot.feet), got '" + events[i].foot + "' (unknown foot)");

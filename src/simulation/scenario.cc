@@ -197,6 +197,19 @@ bool TerrainOptions::IsValid(std::string* why) const {
       .Range("min_sink_duration_s", min_sink_duration_s, "max_sink_duration_s", max_sink_duration_s)
       .NonNegative("soft_shear_ratio", soft_shear_ratio)
       .Expect(soft_shear_ratio <= 5.0, "soft_shear_ratio", "expected at most 5", soft_shear_ratio)
+      .NonNegative("board_slip_rate_hz", board_slip_rate_hz)
+      .Expect(board_slip_rate_hz <= 5.0, "board_slip_rate_hz", "expected at most 5 Hz",
+              board_slip_rate_hz)
+      .Positive("min_board_slip_duration_s", min_board_slip_duration_s)
+      .Range("min_board_slip_duration_s", min_board_slip_duration_s, "max_board_slip_duration_s",
+             max_board_slip_duration_s)
+      .NonNegative("min_board_slip_speed_mps", min_board_slip_speed_mps)
+      .Range("min_board_slip_speed_mps", min_board_slip_speed_mps, "max_board_slip_speed_mps",
+             max_board_slip_speed_mps)
+      .Expect(max_board_slip_speed_mps <= 2.0, "max_board_slip_speed_mps", "expected at most 2 m/s",
+              max_board_slip_speed_mps)
+      .Expect(board_slip_max_angle_rad >= 0.0 && board_slip_max_angle_rad <= M_PI,
+              "board_slip_max_angle_rad", "expected a value in [0, pi]", board_slip_max_angle_rad)
       .NonNegative("max_elevation_m", max_elevation_m)
       .Expect(max_elevation_m <= 0.5, "max_elevation_m", "expected at most 0.5 m", max_elevation_m)
       .Positive("max_step_rise_m", max_step_rise_m)

@@ -34,6 +34,7 @@ enum Stream : uint32_t {
   kStreamJoints,
   kStreamContacts,
   kStreamCamera,
+  kStreamBoardSlip,
 };
 
 double Round(double v, int decimals) {
@@ -274,6 +275,9 @@ void GenerateMotion(const ScenarioOptions& so, const CameraSimOptions& camera,
   Random rng_gait(seed, kStreamGait);
   truth->gait =
       BuildGait(so, truth->plan, truth->scene, setup.legs, setup.base_height_m, &rng_gait);
+  Random rng_board(seed, kStreamBoardSlip);
+  truth->drift = BoardDrift(
+      SampleBoardSlides(so.terrain, truth->scene, truth->gait.base, so.duration_s, &rng_board));
 }
 
 // Column of each leg joint in the sequence's joint vector, per leg.
@@ -359,7 +363,10 @@ class SensorSampler {
 
  private:
   // True feet, joint angles and rates (IK) and torques at t; the terrain label under the robot.
-  JointState SampleLegs(Timestamp t_ns, double t, const BaseState& st, TerrainType* label);
+  // The legs move as planned (`st`, relative to the feet); `drift` is the board-slip offset
+  // that carries the whole robot (board_slip.h), for the true feet.
+  JointState SampleLegs(Timestamp t_ns, double t, const BaseState& st, const Eigen::Vector3d& drift,
+                        const Eigen::Vector3d& drift_v, TerrainType* label);
   // Writes the encoder measurement of the true joint state: noise and quantisation.
   void MeasureJoints(const JointState& js);
   // Writes the contact probabilities of the detected stances, with noise.
@@ -384,6 +391,7 @@ class SensorSampler {
   SimulationStats& stats_;
   const Scene& scene_;
   const BaseTrajectory& base_;
+  const BoardDrift& drift_;
   const int n_legs_;
   const std::vector<std::vector<int>> leg_columns_;
   const Eigen::Vector3d g_W_{0.0, 0.0, -kGravity};
@@ -420,6 +428,7 @@ SensorSampler::SensorSampler(const SimulatorOptions& options, const RobotModel& 
       stats_(result->truth.stats),
       scene_(result->truth.scene),
       base_(result->truth.gait.base),
+      drift_(result->truth.drift),
       n_legs_(robot.NumLegs()),
       leg_columns_(LegColumns(robot, result->sequence.joints.names)),
       rng_imu_(options.scenario.seed, kStreamImu),
@@ -459,9 +468,16 @@ std::vector<TerrainType> SensorSampler::Run(const std::function<void(double)>& p
     if (progress && k % progress_step == 0) progress(static_cast<double>(k) / clock_.n);
     const Timestamp t_ns = clock_.TimeNs(k);
     const double t = ToSeconds(t_ns);
-    const BaseState st = base_.Evaluate(t);
+    // Planned motion for the legs; the board drift carries the base, the IMU and the truth.
+    const BaseState planned = base_.Evaluate(t);
+    Eigen::Vector3d ds, dv, da;
+    drift_.Evaluate(t, &ds, &dv, &da);
+    BaseState st = planned;
+    st.p_W_B += ds;
+    st.v_W_B += dv;
+    st.a_W_B += da;
     TerrainType label = TerrainType::kRigid;
-    JointState js = SampleLegs(t_ns, t, st, &label);
+    JointState js = SampleLegs(t_ns, t, planned, ds, dv, &label);
     labels.push_back(label);
     MeasureJoints(js);
     if (options_.keep_sample_truth) truth_.joints.push_back(std::move(js));
@@ -474,6 +490,7 @@ std::vector<TerrainType> SensorSampler::Run(const std::function<void(double)>& p
 }
 
 JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& st,
+                                     const Eigen::Vector3d& drift, const Eigen::Vector3d& drift_v,
                                      TerrainType* label_out) {
   const Eigen::Matrix3d& R = st.R_W_B;
   const std::vector<std::string>& joint_names = seq_.joints.names;
@@ -519,8 +536,8 @@ JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& 
     const TerrainType foot_label = scene_.terrain.TypeAt(p_W.head<2>());
     if (LabelRank(foot_label) > LabelRank(label)) label = foot_label;
     if (options_.keep_sample_truth) {
-      truth_.feet_W[l].push_back(p_W);
-      truth_.feet_v_W[l].push_back(v_W);
+      truth_.feet_W[l].push_back(p_W + drift);
+      truth_.feet_v_W[l].push_back(v_W + drift_v);
       truth_.in_stance[l].push_back(stance ? 1 : 0);
     }
   }
@@ -723,7 +740,8 @@ void FeatureTracker::Run(const std::function<void(double)>& progress) {
       active_.clear();
       continue;
     }
-    const std::map<int, Eigen::Vector2d> visible = VisibleLandmarks(base_.Evaluate(t));
+    const std::map<int, Eigen::Vector2d> visible =
+        VisibleLandmarks(truth_.drift.Apply(base_.Evaluate(t)));
     UpdateTracks(visible, fade);
     Observe(t_ns, visible);
   }
@@ -854,9 +872,20 @@ void WriteTerrainIntervals(const SampleClock& clock, const std::vector<TerrainTy
                    });
 }
 
-// Slip and sink events of every foot in start order; counts the stances, slips and sinks.
-void WriteFootEvents(const RobotModel& robot, const GaitPlan& gait, double duration_s,
-                     Sequence* seq, SimulationStats* stats) {
+// Slip and sink events of every foot and the board slips (foot "all") in start order; counts
+// the stances, slips, sinks and board slips.
+void WriteFootEvents(const RobotModel& robot, const GaitPlan& gait, const BoardDrift& drift,
+                     double duration_s, Sequence* seq, SimulationStats* stats) {
+  for (const BoardSlide& b : drift.slides()) {
+    FootEvent e;
+    e.t_start_ns = FromSeconds(b.t_start);
+    e.t_end_ns = FromSeconds(b.t_start + b.duration);
+    e.foot = kAllFeet;
+    e.type = "board_slip";
+    e.magnitude = b.peak_speed;
+    seq->events.push_back(e);
+    ++stats->num_board_slips;
+  }
   for (int l = 0; l < robot.NumLegs(); ++l) {
     for (const Stance& s : gait.schedules[l].stances) {
       if (s.t_td >= 0.0 && s.t_td <= duration_s) ++stats->num_stances;
@@ -965,6 +994,7 @@ void WriteSequenceInfo(const SimulatorOptions& options, const RobotModel& robot,
        << FormatNumber(info->duration_s, 1) << " s, " << FormatNumber(stats.distance_m, 1)
        << " m walked, " << stats.num_slips << " slips, " << stats.num_sinks << " sinks, "
        << stats.num_stands << " standstills";
+  if (stats.num_board_slips > 0) desc << ", " << stats.num_board_slips << " board slips";
   if (sen.camera.enabled) {
     desc << ", " << stats.num_features << " features";
     if (stats.blackout_s > 0.0)
@@ -1056,7 +1086,7 @@ SimulationResult Simulate(const SimulatorOptions& options) {
   Sequence& seq = result.sequence;
   SimulationStats& stats = truth.stats;
   WriteTerrainIntervals(clock, labels, truth.scene.blackouts, &seq, &stats);
-  WriteFootEvents(robot, truth.gait, so.duration_s, &seq, &stats);
+  WriteFootEvents(robot, truth.gait, truth.drift, so.duration_s, &seq, &stats);
   CountMotionStats(truth.gait, truth.plan, so.duration_s, &stats);
   WriteCalibration(options, robot, truth, clock.rate, &seq.calibration);
   WriteSequenceInfo(options, robot, clock, stats, &seq.info);

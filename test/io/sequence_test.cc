@@ -416,17 +416,26 @@ TEST_F(SequenceTest, TerrainAndEvents) {
                                      ",rigid\n" + T(10) + "," + T(40) + ",slippery\n");
   WriteFile(File("events.csv"), "#t_start_ns,t_end_ns,foot,type,magnitude\n" + T(2) + "," + T(6) +
                                     ",L_FOOT,slip,0.3\n" + T(5) + "," + T(9) +
-                                    ",R_FOOT,sink,0.02\n");
+                                    ",R_FOOT,sink,0.02\n" + T(8) + "," + T(12) +
+                                    ",all,board_slip,0.2\n");
   const Sequence s = ReadSequence(dir_);
   ASSERT_EQ(s.terrain.size(), 2u);
   EXPECT_EQ(s.terrain[1].terrain, "slippery");
   EXPECT_EQ(s.terrain[1].t_end_ns, kT0 + 40 * kDt);
-  ASSERT_EQ(s.events.size(), 2u);
+  ASSERT_EQ(s.events.size(), 3u);
   EXPECT_EQ(s.events[1].foot, "R_FOOT");
   EXPECT_EQ(s.events[1].type, "sink");
   EXPECT_EQ(s.events[1].magnitude, 0.02);
+  EXPECT_EQ(s.events[2].foot, "all");
+  EXPECT_EQ(s.events[2].type, "board_slip");
+  // A board slip moves every foot ("all"), and only a board slip does.
+  Replace("events.csv", "all,board_slip", "L_FOOT,board_slip");
+  ExpectError("events.csv", 4, "foot", {"'all' exactly for type board_slip"});
+  Replace("events.csv", "L_FOOT,board_slip", "all,slip");
+  ExpectError("events.csv", 4, "foot", {"'all' exactly for type board_slip"});
+  Replace("events.csv", "all,slip", "all,board_slip");
   Replace("events.csv", "R_FOOT,sink", "R_FOOT,jump");
-  ExpectError("events.csv", 3, "type", {"'slip' or 'sink'"});
+  ExpectError("events.csv", 3, "type", {"'slip', 'sink' or 'board_slip'"});
   Replace("events.csv", "R_FOOT,jump", "X_FOOT,sink");
   ExpectError("events.csv", 3, "foot", {"unknown foot"});
   Replace("events.csv", "X_FOOT,sink,0.02", "R_FOOT,sink,-0.02");

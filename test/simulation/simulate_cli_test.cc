@@ -1,5 +1,6 @@
 // vikd_simulate's severity flags (docs/simulator.md "Severity"): --slip_speed_scale and
-// --sink_scale multiply the slip peak-speed and sink-depth ranges; the program is run from the
+// --sink_scale multiply the slip peak-speed and sink-depth ranges, --board_slip_rate_hz and
+// --board_slip_speed_scale set the board slips ("Board slips"); the program is run from the
 // build tree and its events.csv read back.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -69,6 +70,24 @@ TEST(SimulateCli, SeverityFlagsScaleSlipsAndSinks) {
   EXPECT_GE(sink2.lo, 2 * defaults.min_sink_m - 1e-9);
   EXPECT_LE(sink2.hi, 2 * defaults.max_sink_m + 1e-9);
   EXPECT_GT(sink2.hi, defaults.max_sink_m);
+}
+
+TEST(SimulateCli, BoardSlipFlagsSetTheRateAndSpeeds) {
+  if (!fs::exists(std::string(VIKD_BINARY_DIR) + "/apps/vikd_simulate")) {
+    GTEST_SKIP() << "vikd_simulate not built";
+  }
+  const sim::TerrainOptions defaults;
+  EXPECT_EQ(Events("slippery", "", "board_slip").n, 0) << "off by default";
+  const Range b1 = Events("slippery", "--board_slip_rate_hz=1", "board_slip");
+  const Range b2 =
+      Events("slippery", "--board_slip_rate_hz=1 --board_slip_speed_scale=2", "board_slip");
+  ASSERT_GE(b1.n, 3);
+  EXPECT_EQ(b2.n, b1.n) << "the speed scale changes speeds, not when slides happen";
+  EXPECT_GE(b1.lo, defaults.min_board_slip_speed_mps);
+  EXPECT_LE(b1.hi, defaults.max_board_slip_speed_mps);
+  EXPECT_GE(b2.lo, 2 * defaults.min_board_slip_speed_mps - 1e-9);
+  EXPECT_GT(b2.hi, defaults.max_board_slip_speed_mps);
+  EXPECT_EQ(Events("soft", "--board_slip_rate_hz=1", "board_slip").n, 0) << "only on slippery";
 }
 
 // Slips 3x the default push a foot out of its leg's reach (here LF_FOOT at 38 s): the program

@@ -127,10 +127,15 @@ NavError IntegrateImu(const SimulationResult& r, size_t k0, size_t n, bool rk4) 
 }
 
 TEST(SimulatorTest, NoiseFreeImuIntegratesToTheGroundTruth) {
-  for (Scenario scenario : {Scenario::kFlat, Scenario::kObstacle}) {
+  // Slippery with board slips (board_slip.h): the IMU must feel the slides exactly.
+  for (Scenario scenario : {Scenario::kFlat, Scenario::kObstacle, Scenario::kSlippery}) {
     SimulatorOptions o = Options(scenario, 32.0, 7, /*noise=*/false);
     o.sensors.camera.enabled = false;
+    if (scenario == Scenario::kSlippery) o.scenario.terrain.board_slip_rate_hz = 2.0;
     const SimulationResult r = Simulate(o);
+    if (scenario == Scenario::kSlippery) {
+      ASSERT_GE(r.truth.stats.num_board_slips, 3);
+    }
     ASSERT_EQ(r.truth.stats.ik_failures, 0);
     EXPECT_GT(r.truth.stats.distance_m, 5.0);
     // The IMU is off the base origin: the lever-arm terms matter.
@@ -140,8 +145,10 @@ TEST(SimulatorTest, NoiseFreeImuIntegratesToTheGroundTruth) {
       const NavError mid = IntegrateImu(r, k0, 4000, false);
       EXPECT_LT(rk4.position_m, 1e-3) << ScenarioName(scenario) << " from sample " << k0;
       EXPECT_LT(rk4.rotation_rad, 1e-5);
-      // The 400 Hz trapezoid/midpoint scheme is also enough for the 1 mm bound.
-      EXPECT_LT(mid.position_m, 1e-3) << ScenarioName(scenario) << " from sample " << k0;
+      // The 400 Hz trapezoid/midpoint scheme is also enough for the 1 mm bound (1.5 mm with
+      // board slips, whose acceleration changes faster than the gait's).
+      const double mid_bound = scenario == Scenario::kSlippery ? 1.5e-3 : 1e-3;
+      EXPECT_LT(mid.position_m, mid_bound) << ScenarioName(scenario) << " from sample " << k0;
       RecordProperty(std::string(ScenarioName(scenario)) + "_rk4_mm_" + std::to_string(k0),
                      std::to_string(rk4.position_m * 1e3));
       RecordProperty(std::string(ScenarioName(scenario)) + "_mid_mm_" + std::to_string(k0),

@@ -42,13 +42,17 @@ struct TerrainInterval {
   std::string terrain;  // rigid, slippery, soft, ramp, step, blackout, ...
 };
 
-/// One per-foot perturbation (simulator output events.csv:
-/// `#t_start_ns,t_end_ns,foot,type,magnitude`): slip [m/s peak speed] or sink [m].
+/// The `foot` of an event that moves every foot together (board_slip).
+constexpr const char kAllFeet[] = "all";
+
+/// One perturbation (simulator output events.csv: `#t_start_ns,t_end_ns,foot,type,magnitude`):
+/// slip of one foot [m/s peak speed], sink [m], or board_slip of the whole robot [m/s peak
+/// speed; foot `all`].
 struct FootEvent {
   Timestamp t_start_ns = 0;
   Timestamp t_end_ns = 0;
   std::string foot;
-  std::string type;  // "slip" or "sink"
+  std::string type;  // "slip", "sink" or "board_slip"
   double magnitude = 0.0;
 };
 

@@ -126,6 +126,14 @@ struct TerrainOptions {
   // stance. The body does not feel it, the leg kinematics do: this is how compliant ground
   // biases leg odometry (the paper's soft-ground failure mode). 0 disables.
   double soft_shear_ratio = 1.0;
+  // Slippery: board slips, the whole robot sliding with all stance feet (board_slip.h): slides
+  // start at this rate while the robot walks on a slippery patch. 0 (the default) disables them.
+  double board_slip_rate_hz = 0.0;
+  double min_board_slip_duration_s = 0.3;
+  double max_board_slip_duration_s = 0.8;
+  double min_board_slip_speed_mps = 0.1;  // peak speed of a slide
+  double max_board_slip_speed_mps = 0.3;
+  double board_slip_max_angle_rad = 0.8;  // spread of the direction around −(planned velocity)
   // Obstacle course.
   double max_elevation_m = 0.3;      // highest (or lowest) plateau
   double max_step_rise_m = 0.1;      // one stair

@@ -20,6 +20,7 @@
 
 #include "vikd/core/types.h"
 #include "vikd/io/sequence.h"
+#include "vikd/simulation/board_slip.h"
 #include "vikd/simulation/gait.h"
 #include "vikd/simulation/motion.h"
 #include "vikd/simulation/scenario.h"
@@ -65,6 +66,7 @@ struct SimulationStats {
   double min_height_m = 0.0, max_height_m = 0.0;  // ground elevation under the base
   int num_stances = 0;
   int num_slips = 0;
+  int num_board_slips = 0;  // slides of the whole robot (board_slip.h)
   int num_sinks = 0;
   int num_stands = 0;
   int ik_failures = 0;               // samples where IK missed its 1e-9 m tolerance
@@ -82,6 +84,8 @@ struct SimulationTruth {
   MotionPlan plan;
   Scene scene;
   GaitPlan gait;  // includes the analytic base trajectory
+  // Board slips: the true base is gait.base carried by this offset (board_slip.h).
+  BoardDrift drift;
   Eigen::Isometry3d T_B_I = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_B_C = Eigen::Isometry3d::Identity();
   std::vector<Eigen::VectorXd> ik_seeds;  // per leg
