@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 
 #include "vikd/core/chi_square.h"
 #include "vikd/core/so3.h"
@@ -30,6 +31,7 @@ bool EkfOptions::IsValid(std::string* why) const {
     return Fail(why, "gate_probability must be in (0, 1)");
   }
   if (!(output_rate_hz > 0)) return Fail(why, "output_rate_hz must be > 0");
+  if (!(gate_recovery_s >= 0)) return Fail(why, "gate_recovery_s must be >= 0");
   return true;
 }
 
@@ -52,6 +54,7 @@ void ErrorStateEkf::Start(const NavState& state, const Eigen::Vector3d& gyro_bia
   CHECK(!initialized_) << "InitializeFromState on a running filter";
   const InitOptions& io = options_.init;
   x_ = state;
+  last_leg_pass_ns_ = state.t_ns;
   P_.setZero(core_dim_, core_dim_);
   clones_.clear();
   // The rotation error is in the body frame; the sigmas are for world tilt and yaw.
@@ -169,8 +172,20 @@ void ErrorStateEkf::ApplyLegUpdates(Timestamp t_ns) {
       H.block<3, 3>(0, kEkfBv).setIdentity();
     }
     const Eigen::Matrix3d R_n = m.cov + floor2 * Eigen::Matrix3d::Identity();
-    if (Update(r, H, R_n)) {
+    double chi2 = std::numeric_limits<double>::quiet_NaN();
+    bool applied = Update(r, H, R_n, &chi2);
+    if (!applied && std::isfinite(chi2) && options_.gate_recovery_s > 0 &&
+        DeltaSeconds(last_leg_pass_ns_, t_ns) > options_.gate_recovery_s) {
+      // Locked out: the velocity covariance was too small for the legs. Inflate it isotropically
+      // by q = 2|r|²/gate, so that rᵀ(S + q I)⁻¹r ≤ gate/2 and the legs get through.
+      const double q = 2.0 * r.squaredNorm() / gate_thresholds_.at(3);
+      P_.block<3, 3>(kEkfV, kEkfV) += q * Eigen::Matrix3d::Identity();
+      applied = Update(r, H, R_n, &chi2);
+      if (applied) ++leg_gate_recoveries_;
+    }
+    if (applied) {
       ++leg_accepted_;
+      last_leg_pass_ns_ = t_ns;
     } else {
       ++leg_rejected_;
     }
@@ -311,6 +326,7 @@ EstimatorStatistics ErrorStateEkf::Statistics() const {
   out.Add("leg_updates", static_cast<double>(leg_accepted_));
   out.Add("leg_updates_rejected", static_cast<double>(leg_rejected_));  // gate or numerics
   out.Add("leg_updates_late", static_cast<double>(leg_late_));
+  out.Add("leg_gate_recoveries", static_cast<double>(leg_gate_recoveries_));
   out.Add("updates_numerically_rejected", static_cast<double>(rejected_numerical_));
   out.Add("unused_measurements", static_cast<double>(unused_measurements_));
   out.Add("max_clones", static_cast<double>(max_clones_));

@@ -456,6 +456,7 @@ EkfOptions FilterOptionsOf(const EstimatorConfig& config) {
   o.leg_velocity_sigma_floor = config.smoother.leg_velocity_sigma_floor;
   o.output_rate_hz = config.smoother.node_rate_hz;
   o.gate_probability = config.filter_gate_probability;
+  o.gate_recovery_s = config.filter_gate_recovery_s;
   o.estimate_leg_bias = config.filter_leg_bias;
   o.leg_bias_random_walk = config.filter_leg_bias_random_walk;
   return o;

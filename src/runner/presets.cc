@@ -145,6 +145,7 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "min_relative_decrease",
                                               "factorization",
                                               "filter_gate_probability",
+                                              "filter_gate_recovery_s",
                                               "filter_displacement_inflation",
                                               "filter_leg_bias",
                                               "filter_leg_bias_random_walk",
@@ -205,6 +206,10 @@ void ValidateConfig(const YamlMap& m, const std::string& path, const EstimatorCo
                      "expected a value in (0, 1)");
   }
   check_scale("imu_accel_noise_scale", config.imu_accel_noise_scale);
+  if (!(config.filter_gate_recovery_s >= 0 && std::isfinite(config.filter_gate_recovery_s))) {
+    throw InputError(path, m.Line("filter_gate_recovery_s"), "filter_gate_recovery_s",
+                     "expected a finite value >= 0 (0: no recovery)");
+  }
 
   if (!(config.displacement.rate_hz > 0)) {
     throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
@@ -302,6 +307,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
           {"leg_model_noise_mps", &lo.model_noise_mps},
           {"leg_impact_noise_mps", &lo.impact_noise_mps},
           {"filter_gate_probability", &config->filter_gate_probability},
+          {"filter_gate_recovery_s", &config->filter_gate_recovery_s},
           {"filter_displacement_inflation", &config->filter_displacement_inflation},
           {"filter_leg_bias_random_walk", &config->filter_leg_bias_random_walk}});
   config->filter_leg_bias = m.Optional<bool>("filter_leg_bias", config->filter_leg_bias);

@@ -132,6 +132,44 @@ TEST(ErrorStateEkf, StandingStillStaysPut) {
   EXPECT_NEAR(static_cast<double>(ekf.final_trajectory().size()), 19.5 * 20 + 1, 2);
 }
 
+// An IMU glitch (60 m/s² for 25 ms) throws the velocity 1.5 m/s off while the legs say the
+// robot stands still. The gate then rejects every leg update, and without the recovery the
+// filter dead-reckons on the IMU alone; with it (the default) it is back within 2 s.
+TEST(ErrorStateEkf, GateLockoutRecoveryBringsBackTheLegs) {
+  auto run = [](double recovery_s, EstimatorStatistics* stats) {
+    EkfOptions o;
+    o.gate_recovery_s = recovery_s;
+    ImuNoiseParams imu;
+    ErrorStateEkf ekf(o, imu);
+    const Timestamp dt = FromSeconds(1.0 / 400.0);
+    double v_after_2s = 0.0;
+    for (int k = 0; k <= 400 * 12; ++k) {
+      ImuSample s;
+      s.t_ns = 1000000000 + k * dt;
+      s.accel = Eigen::Vector3d(0, 0, imu.gravity_magnitude);
+      if (k >= 400 * 5 && k < 400 * 5 + 10) s.accel.x() += 60.0;
+      if (ekf.initialized()) {
+        LegVelocityMeasurement m;
+        m.t_ns = s.t_ns;
+        m.cov = 1e-4 * Eigen::Matrix3d::Identity();
+        ekf.AddLegVelocity(m);
+      }
+      ekf.AddImu(s);
+      if (k == 400 * 7) v_after_2s = ekf.state().v_W_I.norm();
+    }
+    ekf.Finish();
+    *stats = ekf.Statistics();
+    return v_after_2s;
+  };
+  EstimatorStatistics without, with;
+  EXPECT_GT(run(0.0, &without), 1.0) << "locked out: the IMU's velocity stays";
+  EXPECT_EQ(without.Get("leg_gate_recoveries"), 0);
+  EXPECT_GT(without.Get("leg_updates_rejected"), 400 * 6);
+  EXPECT_LT(run(EkfOptions().gate_recovery_s, &with), 0.02);
+  EXPECT_GT(with.Get("leg_gate_recoveries"), 0);
+  EXPECT_LT(with.Get("leg_updates_rejected"), 400 * 1);
+}
+
 // The leg velocity bias b_v (an option): three more core coordinates after the IMU's, with the
 // prior σ of InitOptions and a variance that grows by the random walk while nothing observes it.
 TEST(ErrorStateEkf, LegBiasStateHasItsPriorAndRandomWalk) {

@@ -55,6 +55,7 @@ fill_reducing_ordering: false
 min_relative_decrease: 0.01
 factorization: simplicial
 filter_gate_probability: 0.95
+filter_gate_recovery_s: 0.75
 filter_displacement_inflation: 16
 filter_leg_bias: false
 filter_leg_bias_random_walk: 0.003
@@ -84,6 +85,7 @@ vision_min_parallax_deg: 2.5
   EXPECT_EQ(c.smoother.solver.min_relative_decrease, 0.01);
   EXPECT_EQ(c.smoother.solver.factorization, GaussNewtonOptions::Factorization::kSimplicial);
   EXPECT_EQ(c.filter_gate_probability, 0.95);
+  EXPECT_EQ(c.filter_gate_recovery_s, 0.75);
   EXPECT_EQ(c.filter_displacement_inflation, 16);
   EXPECT_FALSE(c.filter_leg_bias);
   EXPECT_EQ(c.filter_leg_bias_random_walk, 0.003);
@@ -91,6 +93,7 @@ vision_min_parallax_deg: 2.5
   EXPECT_FALSE(c.smoother.use_leg_odometry);
   EXPECT_EQ(c.vision.min_parallax_deg, 2.5);
   EXPECT_EQ(FilterOptionsOf(c).gate_probability, 0.95);
+  EXPECT_EQ(FilterOptionsOf(c).gate_recovery_s, 0.75);
   EXPECT_EQ(FilterDisplacementOptionsOf(c).inflation, Eigen::Vector3d::Constant(16));
   EXPECT_EQ(FilterDisplacementOptionsOf(c).rate_hz, 10);
 }
@@ -168,6 +171,7 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "displacement_correlation_inflation_factor: 0\n",
                            "init_stationary_gyro_bias_sigma_factor: -1\n",
                            "filter_gate_probability: 1\n",
+                           "filter_gate_recovery_s: -0.5\n",
                            "filter_displacement_inflation: 0\n",
                            "filter_leg_bias_random_walk: 0\n",
                            "filter_leg_bias: maybe\n",

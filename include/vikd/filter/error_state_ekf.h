@@ -53,6 +53,12 @@ struct EkfOptions {
   double leg_bias_random_walk = 1e-4;  // m/s/√s, the smoother's leg_bias_random_walk
   /// Updates whose innovation χ² exceeds this quantile are rejected (and counted).
   double gate_probability = 0.99;
+  /// Gate lockout recovery [s]: once every leg update for this long has been rejected by the
+  /// gate, the velocity covariance is inflated until the next one passes (counted as
+  /// `leg_gate_recoveries`). Without it, a velocity pushed outside the gate (an IMU glitch, a
+  /// slide of the whole robot that the legs miss) with a covariance that the legs had made
+  /// small rejects the legs for good, and the filter dead-reckons on the IMU alone. 0 disables.
+  double gate_recovery_s = 0.5;
   double output_rate_hz = 20.0;
   bool IsValid(std::string* why) const;
 };
@@ -164,6 +170,8 @@ class ErrorStateEkf : public Estimator {
   std::vector<Timestamp> update_t_ns_;
   std::map<int, double> gate_thresholds_;  // χ² quantile per measurement dimension
   int64_t propagations_ = 0, leg_accepted_ = 0, leg_rejected_ = 0, leg_late_ = 0;
+  int64_t leg_gate_recoveries_ = 0;
+  Timestamp last_leg_pass_ns_ = 0;  // the last leg update inside the gate (or the start)
   int64_t unused_measurements_ = 0, rejected_numerical_ = 0;
   int64_t max_clones_ = 0, imu_rejected_ = 0;
   double propagate_s_ = 0.0, leg_update_s_ = 0.0;  // wall time in each step, for the report
