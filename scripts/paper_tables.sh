@@ -4,7 +4,7 @@
 #
 #   bash scripts/paper_tables.sh [--out DIR] [--scenarios flat,slippery,soft,obstacle]
 #        [--seeds FIRST-LAST] [--duration_s 120] [--config FILE] [--jobs N] [--model FILE.onnx]
-#        [--icub]
+#        [--icub] [--sim_args "VIKD_SIMULATE FLAGS"]
 #
 # Seeds: scenario k (0-based, in the order given) uses seed + 100·k for every seed in
 # FIRST..LAST. Each sequence is simulated once (cached under DIR/seq, keyed on the simulator
@@ -12,7 +12,9 @@
 # FG-IKD by one vikd_run with --jobs N. --icub adds EKF-IK and FG-IK on the real iCub
 # recordings in ../shared/data (with data/config/icub_walking.yaml). Prints the per-sequence
 # rows, the per-terrain table next to the paper's numbers, the targets, and the filters' NEES
-# (scripts/paper_tables.py).
+# (scripts/paper_tables.py). --sim_args (default: $VIKD_SIM_ARGS, else none) adds vikd_simulate
+# flags to every sequence, e.g. --sim_args "--board_slip_rate_hz=1" (docs/simulator.md "Board
+# slips"); they are part of the cache key.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${VIKD_BUILD_DIR:-build}
@@ -24,6 +26,7 @@ DURATION=120
 CONFIG=""
 MODEL=""
 ICUB=0
+SIM_ARGS=${VIKD_SIM_ARGS:-}
 JOBS=$(nproc)
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -35,7 +38,8 @@ while [ $# -gt 0 ]; do
     --model) MODEL=$(realpath "$2"); shift 2 ;;
     --jobs) JOBS=$2; shift 2 ;;
     --icub) ICUB=1; shift ;;
-    -h|--help) sed -n 2,15p "$0"; exit 0 ;;
+    --sim_args) SIM_ARGS=$2; shift 2 ;;
+    -h|--help) sed -n 2,18p "$0"; exit 0 ;;
     *) echo "paper_tables.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -55,12 +59,13 @@ for scenario in "${SCEN_ARR[@]}"; do
   for seed in $(seq "$FIRST" "$LAST"); do LIST+=("$scenario:$((seed + 100 * k))"); done
   k=$((k + 1))
 done
-export BIN OUT DURATION
+export BIN OUT DURATION SIM_ARGS
 printf '%s\n' "${LIST[@]}" | xargs -P "$JOBS" -I{} bash -c '
   source scripts/sim_cache.sh
   IFS=: read -r scenario seed <<<"{}"
+  read -r -a sim_args <<<"$SIM_ARGS"
   simulate_cached "$OUT/seq/${scenario}_${seed}" "$BIN"/vikd_simulate --scenario=$scenario \
-      --duration_s=$DURATION --seed=$seed --camera=false'
+      --duration_s=$DURATION --seed=$seed --camera=false ${sim_args[@]+"${sim_args[@]}"}'
 SEQS=$(printf "$OUT/seq/%s," $(printf '%s\n' "${LIST[@]}" | tr : _))
 SEQS=${SEQS%,}
 

@@ -22,6 +22,10 @@ JOBS=${VIKD_JOBS:-$(nproc)}
 # malloc are 16-byte aligned on x86-64, all Eigen needs there.
 SAN_FLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
 SAN_FLAGS+=" -DEIGEN_MALLOC_ALREADY_ALIGNED=1"
+# GCC 12 reports -Wmaybe-uninitialized inside libstdc++'s std::regex once ASan instruments it (a
+# known false positive of the sanitizer build; the Release build is warning-free), which -Werror
+# turned into a build failure of vikd_system_tests. Keep it a warning here.
+SAN_FLAGS+=" -Wno-error=maybe-uninitialized"
 
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_COMPILER="${CXX:-g++}" \
@@ -60,7 +64,10 @@ else
   cmake --build "$BUILD_DIR" -j"$JOBS" --target "${targets[@]}" -- -k || build_rc=$?
 fi
 
-ctest_args=(--test-dir "$BUILD_DIR" --output-on-failure -j"$JOBS" --timeout 3600)
+# The packaging test builds a separate consumer project with its own (uninstrumented) flags
+# against the installed static libraries, which cannot link instrumented objects; it checks the
+# install, not vikd's code, and runs in the ordinary build.
+ctest_args=(--test-dir "$BUILD_DIR" --output-on-failure -j"$JOBS" --timeout 3600 -LE packaging)
 [[ -n "$LABELS" ]] && ctest_args+=(-L "$LABELS")
 ctest_rc=0
 ctest "${ctest_args[@]}" || ctest_rc=$?
