@@ -204,6 +204,7 @@ bool TerrainOptions::IsValid(std::string* why) const {
       .Range("min_board_slip_duration_s", min_board_slip_duration_s, "max_board_slip_duration_s",
              max_board_slip_duration_s)
       .NonNegative("min_board_slip_speed_mps", min_board_slip_speed_mps)
+      .Positive("max_board_slip_speed_mps", max_board_slip_speed_mps)
       .Range("min_board_slip_speed_mps", min_board_slip_speed_mps, "max_board_slip_speed_mps",
              max_board_slip_speed_mps)
       .Expect(max_board_slip_speed_mps <= 2.0, "max_board_slip_speed_mps", "expected at most 2 m/s",

@@ -129,6 +129,10 @@ TEST(BoardSlipTest, RejectsBadOptions) {
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("board_slip_duration_s"), std::string::npos) << why;
   o = TerrainOptions();
+  o.min_board_slip_speed_mps = o.max_board_slip_speed_mps = 0.0;  // a scale of 0
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("max_board_slip_speed_mps"), std::string::npos) << why;
+  o = TerrainOptions();
   o.board_slip_max_angle_rad = 4.0;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("board_slip_max_angle_rad"), std::string::npos) << why;
