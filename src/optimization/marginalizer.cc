@@ -215,12 +215,14 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H_sym);
     const Eigen::VectorXd& lambda = es.eigenvalues();
     const double lmax = std::max(lambda.maxCoeff(), 0.0);
+    const double floor = std::max(options_.relative_eigenvalue_threshold * lmax,
+                                  options_.absolute_eigenvalue_threshold);
     std::vector<int> keep;
+    int floored = 0;
     for (int i = 0; i < lambda.size(); ++i) {
-      if (lambda[i] > options_.relative_eigenvalue_threshold * lmax &&
-          lambda[i] > options_.absolute_eigenvalue_threshold) {
-        keep.push_back(i);
-      }
+      const bool resolved = lambda[i] > floor;
+      if (resolved || options_.floor_unresolved_directions) keep.push_back(i);
+      floored += resolved ? 0 : 1;
     }
     if (keep.empty()) {
       result->rank = 0;
@@ -232,11 +234,16 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     for (Eigen::Index i = 0; i < n_keep; ++i) {
       const double l = lambda[keep[static_cast<size_t>(i)]];
       const Eigen::VectorXd v = es.eigenvectors().col(keep[static_cast<size_t>(i)]);
-      for (int a = 0; a < n_a; ++a) J0(i, active[a]) = std::sqrt(l) * v[a];
-      r_cur[i] = v.dot(g_a) / std::sqrt(l);
+      // An unresolved direction keeps only the floor's curvature, anchored where it is: its
+      // eigenvalue and gradient are round-off, which 1/√λ would amplify.
+      const bool resolved = l > floor;
+      const double w = std::sqrt(resolved ? l : floor);
+      for (int a = 0; a < n_a; ++a) J0(i, active[a]) = w * v[a];
+      r_cur[i] = resolved ? v.dot(g_a) / w : 0.0;
     }
+    result->floored_directions = options_.floor_unresolved_directions ? floored : 0;
   }
-  result->rank = static_cast<int>(J0.rows());
+  result->rank = static_cast<int>(J0.rows()) - result->floored_directions;
 
   // Anchor at the first estimates x0 (FEJ); freeze them now for blocks that have none yet.
   std::vector<PriorBlock> blocks;

@@ -94,6 +94,8 @@ void ApplyScalarKeys(const YamlMap& m, const std::vector<ScalarKey>& keys) {
 void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
   static const std::vector<std::string> kKeys{"lag_s",
                                               "marginalize_batch_s",
+                                              "marginalization_relative_eigenvalue_threshold",
+                                              "marginalization_floor_unresolved",
                                               "node_rate_hz",
                                               "leg_bias_random_walk",
                                               "leg_velocity_sigma_floor",
@@ -271,6 +273,8 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   SmootherOptions& s = config->smoother;
   ApplyScalarKeys(m, {{"lag_s", &s.lag_s},
                       {"marginalize_batch_s", &s.marginalize_batch_s},
+                      {"marginalization_relative_eigenvalue_threshold",
+                       &s.marginalization.relative_eigenvalue_threshold},
                       {"node_rate_hz", &s.node_rate_hz},
                       {"leg_bias_random_walk", &s.leg_bias_random_walk},
                       {"leg_velocity_sigma_floor", &s.leg_velocity_sigma_floor},
@@ -311,6 +315,8 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
           {"filter_displacement_inflation", &config->filter_displacement_inflation},
           {"filter_leg_bias_random_walk", &config->filter_leg_bias_random_walk}});
   config->filter_leg_bias = m.Optional<bool>("filter_leg_bias", config->filter_leg_bias);
+  s.marginalization.floor_unresolved_directions = m.Optional<bool>(
+      "marginalization_floor_unresolved", s.marginalization.floor_unresolved_directions);
   ApplyChoice<LegOdometryOptions::VelocitySource>(
       m, path, "leg_velocity_source",
       {{"joint_velocity", LegOdometryOptions::VelocitySource::kJointVelocity},

@@ -362,5 +362,45 @@ TEST(Marginalization, KeepsWeakButResolvableDirections) {
   EXPECT_NEAR(H(0, 0), 5e8, 1e-3 * 5e8);
 }
 
+// Below the threshold (here 1e-16 of λ_max) a direction is not resolved. Dropped, it would
+// leave the kept block without information there; floored, it keeps the threshold's eigenvalue
+// and no gradient, so the prior pulls it gently towards where it is, and its round-off gradient
+// is not amplified into a residual.
+TEST(Marginalization, FloorsUnresolvedDirectionsInsteadOfDroppingThem) {
+  for (bool floor : {false, true}) {
+    WindowProblem window;
+    Eigen::Vector2d xa(0, 0), xb(1, 1);
+    window.AddBlock(xa.data(), BlockSpec::Euclidean(kDim));
+    window.AddBlock(xb.data(), BlockSpec::Euclidean(kDim));
+    const double strong = std::sqrt(1e9), unresolved = std::sqrt(1e-7);
+    // An offset of 1 on axis 1 of the unary factor: a gradient there that the floor must drop.
+    window.AddFactor(
+        std::make_unique<LinearFactor>(Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Zero(),
+                                       Eigen::Vector2d(0, 1),
+                                       Eigen::Vector2d(strong, unresolved).asDiagonal(), false),
+        nullptr, {xa.data()}, "linear");
+    window.AddFactor(std::make_unique<LinearFactor>(
+                         -Eigen::Matrix2d::Identity(), Eigen::Matrix2d::Identity(),
+                         Eigen::Vector2d(1, 1), Eigen::Vector2d(strong, strong).asDiagonal(), true),
+                     nullptr, {xa.data(), xb.data()}, "linear");
+    MarginalizationOptions o;
+    o.cholesky_fast_path = false;
+    o.floor_unresolved_directions = floor;
+    MarginalizationResult result;
+    ASSERT_TRUE(Marginalizer(o).Compute(window, {xa.data()}, &result));
+    EXPECT_EQ(result.rank, 1);
+    EXPECT_EQ(result.floored_directions, floor ? 1 : 0);
+    ASSERT_NE(result.prior, nullptr);
+    const Eigen::MatrixXd H = result.prior->J0().transpose() * result.prior->J0();
+    const double lambda_floor = o.relative_eigenvalue_threshold * 5e8;
+    EXPECT_NEAR(H(0, 0), 5e8, 1e-3 * 5e8);
+    EXPECT_NEAR(H(1, 1), floor ? lambda_floor : 0.0, 1e-3 * lambda_floor);
+    // At the current estimate the floored direction has no gradient: the prior's residual
+    // along axis 1 is zero.
+    const Eigen::VectorXd g = result.prior->J0().transpose() * result.prior->r0();
+    EXPECT_EQ(std::abs(g[1]) < 1e-12, true) << g.transpose();
+  }
+}
+
 }  // namespace
 }  // namespace vikd

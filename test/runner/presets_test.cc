@@ -56,6 +56,8 @@ min_relative_decrease: 0.01
 factorization: simplicial
 filter_gate_probability: 0.95
 filter_gate_recovery_s: 0.75
+marginalization_relative_eigenvalue_threshold: 1.0e-12
+marginalization_floor_unresolved: false
 filter_displacement_inflation: 16
 filter_leg_bias: false
 filter_leg_bias_random_walk: 0.003
@@ -86,6 +88,8 @@ vision_min_parallax_deg: 2.5
   EXPECT_EQ(c.smoother.solver.factorization, GaussNewtonOptions::Factorization::kSimplicial);
   EXPECT_EQ(c.filter_gate_probability, 0.95);
   EXPECT_EQ(c.filter_gate_recovery_s, 0.75);
+  EXPECT_EQ(c.smoother.marginalization.relative_eigenvalue_threshold, 1e-12);
+  EXPECT_FALSE(c.smoother.marginalization.floor_unresolved_directions);
   EXPECT_EQ(c.filter_displacement_inflation, 16);
   EXPECT_FALSE(c.filter_leg_bias);
   EXPECT_EQ(c.filter_leg_bias_random_walk, 0.003);
@@ -172,6 +176,8 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "init_stationary_gyro_bias_sigma_factor: -1\n",
                            "filter_gate_probability: 1\n",
                            "filter_gate_recovery_s: -0.5\n",
+                           "marginalization_relative_eigenvalue_threshold: 2\n",
+                           "marginalization_floor_unresolved: maybe\n",
                            "filter_displacement_inflation: 0\n",
                            "filter_leg_bias_random_walk: 0\n",
                            "filter_leg_bias: maybe\n",

@@ -5,7 +5,8 @@
 // H = JᵀJ and b = Jᵀr over [leaving m | kept k]. Then
 //   H* = H_kk − H_km H_mm⁺ H_mk,   b* = b_k − H_km H_mm⁺ b_m,
 // with H_mm⁺ a rank-revealing pseudo-inverse. H* = V Λ Vᵀ keeps the eigenvalues above
-// `relative_eigenvalue_threshold` · λ_max (and above `absolute_eigenvalue_threshold`); the prior
+// `relative_eigenvalue_threshold` · λ_max (and above `absolute_eigenvalue_threshold`) and floors
+// the others at that threshold with no gradient (`floor_unresolved_directions`); the prior
 // is r = r0 + J0 Minus(x, x0) with J0 = Λ^½ Vᵀ, r_cur = Λ^-½ Vᵀ b*, and r0 = r_cur − J0
 // Minus(x_cur, x0) so that it reproduces the gradient at the current estimate while being anchored
 // at x0 (FEJ).
@@ -32,6 +33,13 @@ struct MarginalizationOptions {
   double relative_eigenvalue_threshold = 1e-14;
   /// Absolute floor on kept eigenvalues (information units of the tangent coordinates).
   double absolute_eigenvalue_threshold = 1e-14;
+  /// Keep the directions below the thresholds with the threshold's eigenvalue and no gradient
+  /// (a weak pull towards where they are) instead of dropping them. Dropped, a direction the
+  /// rest of the window does not fix either (the absolute position and yaw, once marginalized
+  /// information has spread them over hundreds of metres) leaves the window Hessian singular
+  /// there, and a Gauss-Newton step along it is round-off: 56 m and 31° in one update with the
+  /// old 1e-12 threshold (docs/estimation.md "Marginalization").
+  bool floor_unresolved_directions = true;
   /// Skip the eigendecomposition when a Cholesky factor of H* proves that it would keep every
   /// direction (λ_min ≥ 1/‖L⁻¹‖²_F and λ_max ≤ the largest absolute row sum clear both
   /// thresholds); the prior is then J0 = Lᵀ, the same Gaussian (J0ᵀJ0 = H*, J0ᵀr = b*) at about a
@@ -49,7 +57,8 @@ struct MarginalizationOptions {
 struct MarginalizationResult {
   std::vector<double*> kept_blocks;                   // parameter blocks of the new prior, in order
   std::unique_ptr<MarginalizationPriorFactor> prior;  // null when nothing is kept
-  int rank = 0;
+  int rank = 0;                                       // resolved directions (above the thresholds)
+  int floored_directions = 0;                         // unresolved directions kept at the floor
   int dimension = 0;
   std::vector<FactorId> removed_factors;  // factors that were linearized into the prior
   bool cholesky_square_root = false;      // the fast path built J0 (no eigendecomposition)
