@@ -218,11 +218,8 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     const double floor = std::max(options_.relative_eigenvalue_threshold * lmax,
                                   options_.absolute_eigenvalue_threshold);
     std::vector<int> keep;
-    int floored = 0;
     for (int i = 0; i < lambda.size(); ++i) {
-      const bool resolved = lambda[i] > floor;
-      if (resolved || options_.floor_unresolved_directions) keep.push_back(i);
-      floored += resolved ? 0 : 1;
+      if (lambda[i] > floor || options_.floor_unresolved_directions) keep.push_back(i);
     }
     if (keep.empty()) {
       result->rank = 0;
@@ -240,8 +237,8 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
       const double w = std::sqrt(resolved ? l : floor);
       for (int a = 0; a < n_a; ++a) J0(i, active[a]) = w * v[a];
       r_cur[i] = resolved ? v.dot(g_a) / w : 0.0;
+      result->floored_directions += resolved ? 0 : 1;
     }
-    result->floored_directions = options_.floor_unresolved_directions ? floored : 0;
   }
   result->rank = static_cast<int>(J0.rows()) - result->floored_directions;
 

@@ -363,10 +363,9 @@ class SensorSampler {
 
  private:
   // True feet, joint angles and rates (IK) and torques at t; the terrain label under the robot.
-  // The legs move as planned (`st`, relative to the feet); `drift` is the board-slip offset
-  // that carries the whole robot (board_slip.h), for the true feet.
-  JointState SampleLegs(Timestamp t_ns, double t, const BaseState& st, const Eigen::Vector3d& drift,
-                        const Eigen::Vector3d& drift_v, TerrainType* label);
+  // The legs move as planned (`st`, relative to the feet); the true feet are carried by the
+  // board drift like the base (board_slip.h).
+  JointState SampleLegs(Timestamp t_ns, double t, const BaseState& st, TerrainType* label);
   // Writes the encoder measurement of the true joint state: noise and quantisation.
   void MeasureJoints(const JointState& js);
   // Writes the contact probabilities of the detected stances, with noise.
@@ -470,14 +469,9 @@ std::vector<TerrainType> SensorSampler::Run(const std::function<void(double)>& p
     const double t = ToSeconds(t_ns);
     // Planned motion for the legs; the board drift carries the base, the IMU and the truth.
     const BaseState planned = base_.Evaluate(t);
-    Eigen::Vector3d ds, dv, da;
-    drift_.Evaluate(t, &ds, &dv, &da);
-    BaseState st = planned;
-    st.p_W_B += ds;
-    st.v_W_B += dv;
-    st.a_W_B += da;
+    const BaseState st = drift_.Apply(planned);
     TerrainType label = TerrainType::kRigid;
-    JointState js = SampleLegs(t_ns, t, planned, ds, dv, &label);
+    JointState js = SampleLegs(t_ns, t, planned, &label);
     labels.push_back(label);
     MeasureJoints(js);
     if (options_.keep_sample_truth) truth_.joints.push_back(std::move(js));
@@ -490,7 +484,6 @@ std::vector<TerrainType> SensorSampler::Run(const std::function<void(double)>& p
 }
 
 JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& st,
-                                     const Eigen::Vector3d& drift, const Eigen::Vector3d& drift_v,
                                      TerrainType* label_out) {
   const Eigen::Matrix3d& R = st.R_W_B;
   const std::vector<std::string>& joint_names = seq_.joints.names;
@@ -506,6 +499,9 @@ JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& 
   const double ground = scene_.terrain.Height(st.p_W_B.head<2>());
   stats_.min_height_m = std::min(stats_.min_height_m, ground);
   stats_.max_height_m = std::max(stats_.max_height_m, ground);
+  // The board drift of the true feet (only the truth records need it).
+  Eigen::Vector3d drift = Eigen::Vector3d::Zero(), drift_v = Eigen::Vector3d::Zero(), drift_a;
+  if (options_.keep_sample_truth) drift_.Evaluate(t, &drift, &drift_v, &drift_a);
   for (int l = 0; l < n_legs_; ++l) {
     Eigen::Vector3d v_W;
     bool stance = false;
