@@ -11,7 +11,7 @@ namespace vikd {
 
 bool LegOdometryRunOptions::IsValid(std::string* why) const {
   if (!contact.IsValid(why) || !odometry.IsValid(why) || !tracker.IsValid(why) ||
-      !encoder_jumps.IsValid(why)) {
+      !encoder_jumps.IsValid(why) || !joint_velocity_check.IsValid(why)) {
     return false;
   }
   if (!gyro_bias.allFinite()) {
@@ -24,6 +24,21 @@ bool LegOdometryRunOptions::IsValid(std::string* why) const {
   }
   return true;
 }
+
+namespace {
+
+// Every leg chain joint once, in leg order.
+std::vector<int> LegJointColumns(const JointIndexMap& map) {
+  std::vector<int> out;
+  for (const std::vector<int>& leg : map.leg_columns) {
+    for (int c : leg) {
+      if (std::find(out.begin(), out.end(), c) == out.end()) out.push_back(c);
+    }
+  }
+  return out;
+}
+
+}  // namespace
 
 LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& T_B_I,
                               const LegLogs& logs, const LegOdometryRunOptions& options) {
@@ -71,8 +86,10 @@ LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& 
   size_t tracker_index = 0;
 
   EncoderJumpCorrector encoder(*logs.joints, FindEncoderJumps(*logs.joints, options.encoder_jumps));
+  JointVelocityCheck dq_check(LegJointColumns(map), options.joint_velocity_check);
   for (size_t k = 0; k < logs.joints->size(); ++k) {
     const JointState& sample = encoder.Corrected(k);
+    dq_check.Add(sample);
     const Timestamp t = sample.t_ns;
     if (t < imu.front().t_ns || t > imu.back().t_ns) continue;
     while (imu_index + 1 < imu.size() && imu[imu_index + 1].t_ns <= t) ++imu_index;
@@ -151,6 +168,7 @@ LegOdometryRun RunLegOdometry(const RobotModel& robot, const Eigen::Isometry3d& 
   run.stats = odometry.stats();
   run.imu_tracker_resets = tracker.resets();
   run.encoder_jumps = encoder.jumps();
+  run.joint_velocity_check = dq_check.Result();
   return run;
 }
 

@@ -203,12 +203,34 @@ void ReportEncoderJumps(const Sequence& seq, const std::vector<EncoderJump>& jum
   }
 }
 
+// The dq check as metrics; when leg odometry integrates dq and dq disagrees with the derivative
+// of q, a warning that names the key which avoids dq.
+void ReportJointVelocityCheck(const Sequence& seq, const JointVelocityCheckResult& check,
+                              LegOdometryOptions::VelocitySource source,
+                              EstimatorStatistics* stats) {
+  stats->Add("leg_dq_joints_judged", check.judged);
+  stats->Add("leg_dq_joints_disagreeing", check.disagreeing);
+  if (check.worst < 0) return;
+  const JointVelocityAgreement& w = check.joints[check.worst];
+  stats->Add("leg_dq_worst_gain", w.gain);
+  stats->Add("leg_dq_worst_relative_residual", w.relative_residual);
+  if (check.agrees() || source != LegOdometryOptions::VelocitySource::kJointVelocity) return;
+  std::ostringstream os;
+  os << std::setprecision(3) << "joint velocities disagree with the derivative of the joint "
+     << "positions on " << check.disagreeing << " of " << check.judged << " leg joints (worst "
+     << seq.joints.names.at(w.column) << ": integral of dq = " << w.gain
+     << " x the change of q), so leg odometry from dq is biased. The --config "
+     << "key leg_velocity_source: kinematic_difference uses q alone; it is noisier at high joint "
+     << "rates, so compare both (docs/legs.md \"Joint velocity check\")";
+  stats->events.push_back(os.str());
+  LOG(WARNING) << os.str();
+}
+
 // Leg odometry over the whole sequence (causal, per joint sample): the base-velocity
 // measurements the estimator consumes.
 std::vector<LegVelocityMeasurement> LegMeasurementsOf(const Sequence& seq,
                                                       const EstimatorConfig& config,
-                                                      LegOdometryStats* stats,
-                                                      std::vector<EncoderJump>* jumps) {
+                                                      RunResult* result) {
   const Calibration& calib = seq.calibration;
   if (!calib.has_robot || !seq.HasJoints()) {
     throw InputError(seq.dir, 0, "joints.csv",
@@ -239,8 +261,9 @@ std::vector<LegVelocityMeasurement> LegMeasurementsOf(const Sequence& seq,
     lo.gyro_bias = w_mean / n;
   }
   LegOdometryRun run = RunLegOdometry(robot, calib.imu.T_B_I, LegLogsOf(seq), lo);
-  *stats = run.stats;
-  *jumps = std::move(run.encoder_jumps);
+  result->leg_stats = run.stats;
+  result->encoder_jumps = std::move(run.encoder_jumps);
+  result->joint_velocity_check = std::move(run.joint_velocity_check);
   return std::move(run.measurements);
 }
 
@@ -495,7 +518,7 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
   RunResult result;
   std::vector<LegVelocityMeasurement> legs;
   if (config.smoother.use_leg_odometry) {
-    legs = LegMeasurementsOf(seq, config, &result.leg_stats, &result.encoder_jumps);
+    legs = LegMeasurementsOf(seq, config, &result);
   }
   const DisplacementPlugin* displacement = nullptr;
   const std::vector<DisplacementRecord>* filter_records = nullptr;
@@ -529,6 +552,10 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
   result.statistics = estimator->Statistics();
   result.statistics.Add("input_imu_samples_rejected", static_cast<double>(imu_rejected));
   ReportEncoderJumps(seq, result.encoder_jumps, &result.statistics);
+  if (config.smoother.use_leg_odometry) {
+    ReportJointVelocityCheck(seq, result.joint_velocity_check, config.leg_odometry.source,
+                             &result.statistics);
+  }
   if (displacement != nullptr) result.displacement_records = displacement->records();
   if (filter_records != nullptr) result.displacement_records = *filter_records;
   if (ekf != nullptr && seq.HasGroundTruth()) {

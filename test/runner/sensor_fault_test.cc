@@ -203,6 +203,46 @@ TEST(SensorFaults, NoEncoderJumpIsFoundInTheCleanSequence) {
   }
 }
 
+bool HasEvent(const RunResult& r, const std::string& a, const std::string& b) {
+  return std::any_of(r.statistics.events.begin(), r.statistics.events.end(),
+                     [&](const std::string& e) {
+                       return e.find(a) != std::string::npos && e.find(b) != std::string::npos;
+                     });
+}
+
+TEST(SensorFaults, UnderReportingJointVelocitiesAreReportedWithTheKeyThatAvoidsThem) {
+  // LF_HFE's drive reports 93 % of its true velocity (what the iCub's hip pitch drives do,
+  // docs/legs.md "Joint velocity check").
+  Sequence faulty = Clean();
+  const int j = JointColumn(faulty, "LF_HFE");
+  for (JointState& s : faulty.joints.samples) s.dq[j] *= 0.93;
+  for (const char* preset : {"FG-IK", "EKF-IK"}) {
+    SCOPED_TRACE(preset);
+    const RunResult bad = RunEstimator(faulty, Preset(preset));
+    ASSERT_TRUE(AllFinite(bad));
+    EXPECT_EQ(bad.statistics.Get("leg_dq_joints_disagreeing"), 1.0);
+    EXPECT_NEAR(bad.statistics.Get("leg_dq_worst_gain"), 0.93, 0.01);
+    EXPECT_TRUE(HasEvent(bad, "LF_HFE", "leg_velocity_source: kinematic_difference"));
+    // With the key set, dq is not used: the check is still reported, but no warning.
+    EstimatorConfig fixed = Preset(preset);
+    fixed.leg_odometry.source = LegOdometryOptions::VelocitySource::kKinematicDifference;
+    const RunResult ok = RunEstimator(faulty, fixed);
+    EXPECT_EQ(ok.statistics.Get("leg_dq_joints_disagreeing"), 1.0);
+    EXPECT_FALSE(HasEvent(ok, "LF_HFE", "leg_velocity_source"));
+    std::cout << preset << ": APE clean " << CleanApe(preset) << " m, dq of LF_HFE x0.93 "
+              << ApeOf(faulty, bad.final_G) << " m, the same with kinematic differences "
+              << ApeOf(faulty, ok.final_G) << " m\n";
+  }
+}
+
+TEST(SensorFaults, TheCleanSequencesJointVelocitiesAgree) {
+  const RunResult ok = RunEstimator(Clean(), Preset("FG-IK"));
+  EXPECT_EQ(ok.statistics.Get("leg_dq_joints_judged"), 12.0);
+  EXPECT_EQ(ok.statistics.Get("leg_dq_joints_disagreeing"), 0.0);
+  EXPECT_NEAR(ok.statistics.Get("leg_dq_worst_gain"), 1.0, 0.01);
+  EXPECT_FALSE(HasEvent(ok, "joint velocities disagree", ""));
+}
+
 // ---- model files ----
 
 std::string ReadBytes(const std::string& path) {

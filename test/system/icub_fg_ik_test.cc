@@ -3,7 +3,9 @@
 // from the first ground-truth pose, no fusion. Fusing the IMU must do clearly better.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <string>
 
 #include "test_paths.h"
 #include "vikd/core/so3.h"
@@ -81,8 +83,8 @@ void CheckSequence(const std::string& name, double bound_m) {
   ASSERT_TRUE(MakePreset("FG-IK", &plain, &why)) << why;
   EstimatorConfig tuned = plain;
   ApplyConfigYaml(testing::SourcePath("data/config/icub_walking.yaml"), &tuned);
-  const double fg_plain =
-      Ape(seq, ev::TrajectoryFromPoses(RunEstimator(seq, plain).final_G, "FG-IK"));
+  const RunResult r_plain = RunEstimator(seq, plain);
+  const double fg_plain = Ape(seq, ev::TrajectoryFromPoses(r_plain.final_G, "FG-IK"));
   const RunResult r = RunEstimator(seq, tuned);
   const double fg = Ape(seq, ev::TrajectoryFromPoses(r.final_G, "FG-IK icub"));
   std::printf(
@@ -90,6 +92,17 @@ void CheckSequence(const std::string& name, double bound_m) {
       "data/config/icub_walking.yaml %.4f m\n",
       name.c_str(), dr, fg_plain, fg);
   EXPECT_EQ(r.statistics.Get("reinitializations"), 0);
+  // The defaults integrate dq, which the iCub drives under-report on the hip pitch joints
+  // (gain 0.93-0.94): a user without the file is told which key to set.
+  EXPECT_GE(r_plain.statistics.Get("leg_dq_joints_disagreeing"), 1.0);
+  EXPECT_LT(r_plain.statistics.Get("leg_dq_worst_gain"), 0.96);
+  const auto& events = r_plain.statistics.events;
+  EXPECT_TRUE(std::any_of(events.begin(), events.end(), [](const std::string& e) {
+    return e.find("leg_velocity_source: kinematic_difference") != std::string::npos;
+  }));
+  for (const std::string& e : r.statistics.events) {
+    EXPECT_EQ(e.find("leg_velocity_source"), std::string::npos) << "the file sets the key: " << e;
+  }
   EXPECT_LT(fg, bound_m);
   EXPECT_LT(fg, 0.9 * dr) << "fusion must beat plain leg odometry";
 }

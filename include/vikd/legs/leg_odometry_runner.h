@@ -22,6 +22,7 @@
 #include "vikd/legs/contact.h"
 #include "vikd/legs/encoder_jumps.h"
 #include "vikd/legs/imu_velocity_tracker.h"
+#include "vikd/legs/joint_velocity_check.h"
 #include "vikd/legs/leg_odometry.h"
 #include "vikd/robot/robot_model.h"
 
@@ -50,6 +51,10 @@ struct LegOdometryRunOptions {
   /// Joint position steps the joint velocity does not explain are removed before the
   /// kinematics (encoder_jumps.h).
   EncoderJumpOptions encoder_jumps;
+  /// Agreement of the recorded dq with the derivative of q on every leg joint, after the
+  /// encoder jumps are removed (joint_velocity_check.h). Diagnostic only: it changes no
+  /// measurement.
+  JointVelocityCheckOptions joint_velocity_check;
   /// Optional base orientation for kTorque (e.g. from ground truth or an estimator).
   std::function<Eigen::Matrix3d(Timestamp)> R_W_B_at;
   bool IsValid(std::string* why) const;
@@ -62,7 +67,8 @@ struct LegOdometryRun {
   std::vector<std::vector<LegContact>> contacts;  // [sample][leg]
   LegOdometryStats stats;
   int imu_tracker_resets = 0;  // times the IMU reference restarted from the legs (1 = start only)
-  std::vector<EncoderJump> encoder_jumps;  // found and removed (options.encoder_jumps)
+  std::vector<EncoderJump> encoder_jumps;         // found and removed (options.encoder_jumps)
+  JointVelocityCheckResult joint_velocity_check;  // columns: every leg chain joint, leg order
 };
 
 /// Throws InputError for missing logs or columns (naming the joint or foot); CHECK-fails on

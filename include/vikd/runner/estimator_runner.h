@@ -86,6 +86,9 @@ struct RunResult {
   LegOdometryStats leg_stats;
   /// Joint position jumps the leg odometry removed (metrics.json leg_encoder_jumps, events).
   std::vector<EncoderJump> encoder_jumps;
+  /// Recorded dq against the derivative of q on the leg joints (metrics.json leg_dq_*; a
+  /// warning when leg odometry uses dq and they disagree, docs/legs.md "Joint velocity check").
+  JointVelocityCheckResult joint_velocity_check;
   /// Every learned-displacement measurement (FG-IKD), with the truth when the sequence has it.
   std::vector<DisplacementRecord> displacement_records;
 };
