@@ -20,11 +20,11 @@ bool Fail(std::string* why, const std::string& what) {
   return false;
 }
 
-Eigen::Isometry3d PoseOf(const Node& node) {
-  const NavState s = node.State();
+// T_W_I of a pose block [p_W_I, q_W_I (x, y, z, w)].
+Eigen::Isometry3d PoseOf(const double* pose) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = s.q_W_I.toRotationMatrix();
-  T.translation() = s.p_W_I;
+  T.linear() = Eigen::Quaterniond(pose[6], pose[3], pose[4], pose[5]).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(pose[0], pose[1], pose[2]);
   return T;
 }
 
@@ -45,6 +45,9 @@ bool VisionPluginOptions::IsValid(std::string* why) const {
   }
   if (max_landmarks < 1) return Fail(why, "max_landmarks must be >= 1");
   if (!(node_tolerance_s >= 0)) return Fail(why, "node_tolerance_s must be >= 0");
+  if (!(marginalize_span_s >= 0) || !std::isfinite(marginalize_span_s)) {
+    return Fail(why, "marginalize_span_s must be finite and >= 0");
+  }
   return true;
 }
 
@@ -76,6 +79,7 @@ const FeatureFrame* VisionPlugin::FrameFor(const Node& node) {
 }
 
 void VisionPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
+  EraseMarginalizedTracks();
   CheckLandmarks(context);
   const FeatureFrame* frame = FrameFor(node);
   if (frame == nullptr) {
@@ -96,10 +100,10 @@ void VisionPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
 // Step 4 of the header: the previous solve's estimate against every observation.
 void VisionPlugin::CheckLandmarks(SmootherContext& context) {
   for (auto& [id, track] : tracks_) {
-    if (!track.triangulated) continue;
+    if (!track.triangulated || track.marginalized) continue;
     for (Observation& o : track.obs) {
       double e = 0.0;
-      if (ReprojectionError(*o.node, track.p_W, o.uv, &e) && e <= options_.solve_gate_px) continue;
+      if (ReprojectionError(o.pose, track.p_W, o.uv, &e) && e <= options_.solve_gate_px) continue;
       context.problem().RemoveFactor(o.factor);
       o.factor = -2;  // marked for erasing below
       ++rejected_after_solve_;
@@ -107,7 +111,7 @@ void VisionPlugin::CheckLandmarks(SmootherContext& context) {
     track.obs.erase(std::remove_if(track.obs.begin(), track.obs.end(),
                                    [](const Observation& o) { return o.factor == -2; }),
                     track.obs.end());
-    if (track.obs.size() < 2) {
+    if (track.obs.size() < 2 || InWindow(track) == 0) {
       RemoveLandmark(track, context);
       track.culled = true;
       ++landmarks_culled_;
@@ -119,10 +123,11 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
                                   SmootherContext& context) {
   Observation o;
   o.node = &node;
+  o.pose = node.pose;
   o.uv = uv;
   if (track.triangulated) {
     double e = 0.0;
-    if (!ReprojectionError(node, track.p_W, uv, &e) || e > options_.insertion_gate_px) {
+    if (!ReprojectionError(node.pose, track.p_W, uv, &e) || e > options_.insertion_gate_px) {
       ++rejected_insertion_;
       return;
     }
@@ -166,7 +171,7 @@ VisionPlugin::Triangulation VisionPlugin::Triangulate(const Track& track, Eigen:
   for (const Observation& o : track.obs) {
     Eigen::Vector3d ray_C;
     if (!model_->camera().Unproject(o.uv, &ray_C)) continue;
-    T_W_C.push_back(PoseOf(*o.node) * T_I_C);
+    T_W_C.push_back(PoseOf(o.pose) * T_I_C);
     d_W.push_back((T_W_C.back().linear() * ray_C).normalized());
     const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d_W.back() * d_W.back().transpose();
     A += P;
@@ -191,7 +196,7 @@ VisionPlugin::Triangulation VisionPlugin::Triangulate(const Track& track, Eigen:
   }
   for (const Observation& o : track.obs) {
     double e = 0.0;
-    if (!ReprojectionError(*o.node, p_W->data(), o.uv, &e) || e > options_.insertion_gate_px) {
+    if (!ReprojectionError(o.pose, p_W->data(), o.uv, &e) || e > options_.insertion_gate_px) {
       ++triangulation_error_;
       return Triangulation::kBadReprojection;
     }
@@ -204,7 +209,7 @@ void VisionPlugin::DropWorstObservation(Track& track, const Eigen::Vector3d& p_W
   size_t worst_k = 0;
   for (size_t k = 0; k < track.obs.size(); ++k) {
     double e = 0.0;
-    if (!ReprojectionError(*track.obs[k].node, p_W.data(), track.obs[k].uv, &e)) {
+    if (!ReprojectionError(track.obs[k].pose, p_W.data(), track.obs[k].uv, &e)) {
       e = std::numeric_limits<double>::infinity();
     }
     if (e > worst) {
@@ -215,10 +220,10 @@ void VisionPlugin::DropWorstObservation(Track& track, const Eigen::Vector3d& p_W
   track.obs.erase(track.obs.begin() + static_cast<std::ptrdiff_t>(worst_k));
 }
 
-bool VisionPlugin::ReprojectionError(const Node& node, const double* p_W, const Eigen::Vector2d& uv,
-                                     double* error_px) const {
+bool VisionPlugin::ReprojectionError(const double* pose, const double* p_W,
+                                     const Eigen::Vector2d& uv, double* error_px) const {
   Eigen::Vector2d predicted;
-  if (model_->ProjectWorldPoint(node.pose, p_W, &predicted) != ReprojectionStatus::kOk) {
+  if (model_->ProjectWorldPoint(pose, p_W, &predicted) != ReprojectionStatus::kOk) {
     return false;
   }
   *error_px = (predicted - uv).norm();
@@ -230,7 +235,7 @@ void VisionPlugin::AddFactor(Track& track, Observation& o, SmootherContext& cont
       options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
   o.factor =
       context.problem().AddFactor(std::make_unique<ReprojectionFactor>(model_, o.uv, pixel_sigma_),
-                                  loss, {o.node->pose, track.p_W}, "reprojection");
+                                  loss, {const_cast<double*>(o.pose), track.p_W}, "reprojection");
   ++observations_added_;
 }
 
@@ -256,19 +261,88 @@ void VisionPlugin::ForgetEndedPendingTracks(int64_t node_index) {
 }
 
 void VisionPlugin::OnNodeLeaving(const Node& node, SmootherContext& context,
-                                 std::vector<double*>* /*marginalize*/) {
+                                 std::vector<double*>* marginalize) {
+  ReleaseNode(node, context, marginalize);
+  RemoveUnusedFixedPoses(context);
+}
+
+// Tracks whose landmark left with an earlier node, once the marginalizer has removed the block
+// (not before: the block's memory is the track's).
+void VisionPlugin::EraseMarginalizedTracks() {
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    if (it->second.marginalized) {
+      it = tracks_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+bool VisionPlugin::CanMarginalize(const Track& track, const Node& node,
+                                  SmootherContext& context) const {
+  if (track.last_node_index >= context.nodes().back().index) return false;  // may be seen again
+  const Timestamp span = FromSeconds(options_.marginalize_span_s);
+  for (const Observation& o : track.obs) {
+    if (o.node == nullptr || o.factor < 0 || o.node->t_ns - node.t_ns > span) return false;
+  }
+  return true;
+}
+
+int VisionPlugin::InWindow(const Track& track) {
+  return static_cast<int>(std::count_if(track.obs.begin(), track.obs.end(),
+                                        [](const Observation& o) { return o.node != nullptr; }));
+}
+
+void VisionPlugin::ReleaseNode(const Node& node, SmootherContext& context,
+                               std::vector<double*>* marginalize) {
+  WindowProblem& problem = context.problem();
+  double* fixed = nullptr;  // the constant copy of the node's pose, made on first use
   for (auto it = tracks_.begin(); it != tracks_.end();) {
     Track& track = it->second;
+    if (track.marginalized) {  // leaving with an earlier node of this batch
+      ++it;
+      continue;
+    }
     auto seen = std::find_if(track.obs.begin(), track.obs.end(),
                              [&](const Observation& o) { return o.node == &node; });
-    if (seen != track.obs.end()) {
-      if (seen->factor >= 0) {
-        context.problem().RemoveFactor(seen->factor);
-        ++observations_dropped_leaving_;
-      }
-      track.obs.erase(seen);
+    if (seen != track.obs.end() && track.triangulated && seen->factor >= 0 &&
+        (options_.leaving_rule == VisionPluginOptions::LeavingRule::kMarginalize ||
+         options_.leaving_rule == VisionPluginOptions::LeavingRule::kMarginalizeOrFixPose) &&
+        InWindow(track) >= 2 && CanMarginalize(track, node, context)) {
+      // The marginalizer removes the block and every factor on it.
+      marginalize->push_back(track.p_W);
+      track.marginalized = true;
+      track.culled = true;
+      --landmarks_;
+      ++landmarks_marginalized_;
+      ++it;
+      continue;
     }
-    if (track.triangulated && track.obs.size() < 2) {
+    if (seen != track.obs.end()) {
+      const bool keep =
+          (options_.leaving_rule == VisionPluginOptions::LeavingRule::kFixPose ||
+           options_.leaving_rule == VisionPluginOptions::LeavingRule::kMarginalizeOrFixPose) &&
+          seen->factor >= 0 && InWindow(track) >= 2;  // someone in the window still sees it
+      if (seen->factor >= 0) problem.RemoveFactor(seen->factor);
+      if (keep) {
+        if (fixed == nullptr) {
+          fixed_poses_.push_back(std::make_unique<std::array<double, 7>>());
+          fixed = fixed_poses_.back()->data();
+          std::copy(node.pose, node.pose + 7, fixed);
+          problem.AddBlock(fixed, BlockSpec::Pose());
+          problem.SetBlockConstant(fixed, true);
+        }
+        seen->node = nullptr;
+        seen->pose = fixed;
+        AddFactor(track, *seen, context);
+        --observations_added_;  // moved, not added
+        ++observations_kept_leaving_;
+      } else {
+        if (seen->factor >= 0) ++observations_dropped_leaving_;
+        track.obs.erase(seen);
+      }
+    }
+    if (track.triangulated && (track.obs.size() < 2 || InWindow(track) == 0)) {
       RemoveLandmark(track, context);
       ++landmarks_dropped_leaving_;
       it = tracks_.erase(it);
@@ -280,10 +354,25 @@ void VisionPlugin::OnNodeLeaving(const Node& node, SmootherContext& context,
   }
 }
 
+// Fixed poses whose landmarks are all gone.
+void VisionPlugin::RemoveUnusedFixedPoses(SmootherContext& context) {
+  WindowProblem& problem = context.problem();
+  for (auto it = fixed_poses_.begin(); it != fixed_poses_.end();) {
+    double* block = (*it)->data();
+    if (problem.FactorsOf(block).empty()) {
+      problem.RemoveBlock(block);
+      it = fixed_poses_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
 void VisionPlugin::OnReset() {
   // The problem was replaced: its blocks and factors are gone with it.
   tracks_.clear();
   frames_.clear();
+  fixed_poses_.clear();
   landmarks_ = 0;
 }
 
@@ -292,7 +381,7 @@ int VisionPlugin::num_landmarks() const { return landmarks_; }
 std::vector<Eigen::Vector3d> VisionPlugin::LandmarkPoints() const {
   std::vector<Eigen::Vector3d> out;
   for (const auto& [id, t] : tracks_) {
-    if (t.triangulated) out.emplace_back(t.p_W[0], t.p_W[1], t.p_W[2]);
+    if (t.triangulated && !t.marginalized) out.emplace_back(t.p_W[0], t.p_W[1], t.p_W[2]);
   }
   return out;
 }
@@ -308,6 +397,8 @@ std::vector<std::pair<std::string, double>> VisionPlugin::Counters() const {
           {"observations_rejected_at_insertion", static_cast<double>(rejected_insertion_)},
           {"observations_rejected_after_solve", static_cast<double>(rejected_after_solve_)},
           {"observations_dropped_leaving", static_cast<double>(observations_dropped_leaving_)},
+          {"observations_kept_leaving", static_cast<double>(observations_kept_leaving_)},
+          {"landmarks_marginalized", static_cast<double>(landmarks_marginalized_)},
           {"triangulation_low_parallax", static_cast<double>(triangulation_parallax_)},
           {"triangulation_bad_depth", static_cast<double>(triangulation_depth_)},
           {"triangulation_bad_reprojection", static_cast<double>(triangulation_error_)},

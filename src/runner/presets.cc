@@ -160,7 +160,9 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "vision_max_depth_m",
                                               "vision_insertion_gate_px",
                                               "vision_solve_gate_px",
-                                              "vision_max_landmarks"};
+                                              "vision_max_landmarks",
+                                              "vision_leaving_rule",
+                                              "vision_marginalize_span_s"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -295,7 +297,15 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                       {"vision_max_depth_m", &v.max_depth_m},
                       {"vision_insertion_gate_px", &v.insertion_gate_px},
                       {"vision_solve_gate_px", &v.solve_gate_px},
-                      {"vision_max_landmarks", &v.max_landmarks}});
+                      {"vision_max_landmarks", &v.max_landmarks},
+                      {"vision_marginalize_span_s", &v.marginalize_span_s}});
+  ApplyChoice<VisionPluginOptions::LeavingRule>(
+      m, path, "vision_leaving_rule",
+      {{"marginalize", VisionPluginOptions::LeavingRule::kMarginalize},
+       {"marginalize_or_fix_pose", VisionPluginOptions::LeavingRule::kMarginalizeOrFixPose},
+       {"fix_pose", VisionPluginOptions::LeavingRule::kFixPose},
+       {"drop", VisionPluginOptions::LeavingRule::kDrop}},
+      &v.leaving_rule);
   std::string vision_why;
   if (!v.IsValid(&vision_why)) throw InputError(path, 0, "vision_*", vision_why);
   ApplyLinearSolver(m, path, &s.solver);

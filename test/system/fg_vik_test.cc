@@ -1,5 +1,5 @@
 // FG-VIK: the simulator's camera tracks, the reprojection model and the smoother together.
-// Seeds 7611–7613 are used by no other test, training run or table.
+// Seeds 7611–7614 are used by no other test, training run or table.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -94,7 +94,9 @@ TEST(FgVik, NoisyTracksBuildLandmarksAndRejectOutliers) {
   EXPECT_GT(st.Get("plugins/vision.landmarks_triangulated"), 300);
   EXPECT_GT(st.Get("plugins/vision.observations_added"), 8000);
   EXPECT_LE(st.Get("plugins/vision.landmarks_max"), VisionPluginOptions().max_landmarks);
-  EXPECT_GT(st.Get("plugins/vision.landmarks_left_with_window"), 200);
+  EXPECT_GT(st.Get("plugins/vision.landmarks_left_with_window") +
+                st.Get("plugins/vision.landmarks_marginalized"),
+            200);
   // Wrong associations are mostly caught before they reach the window or right after.
   const double rejected = st.Get("plugins/vision.observations_rejected_at_insertion") +
                           st.Get("plugins/vision.observations_rejected_after_solve") +
@@ -111,13 +113,51 @@ TEST(FgVik, NoisyTracksBuildLandmarksAndRejectOutliers) {
   EXPECT_LT(Ape(r.sequence, vik), 0.03);
 }
 
-// With tracks as accurate as their stated σ (noise-free simulation: 0.01 px), vision must not
-// pull the window off: FG-VIK stays within 1.5x of FG-IK.
+// With every sensor noise-free and the tracks stated at 0.01 px, vision must not pull the window
+// off the truth. FG-IK is at 0.04 mm here; FG-VIK at 0.2 mm with the `drop` rule and 0.64 mm
+// with the default `marginalize`, whose landmark priors are linearizations of the projection
+// (docs/estimation.md "Landmarks in the window"). A wrong extrinsic or time stamp would cost
+// centimetres: 1 mm of camera offset is 0.1 px at 5 m, ten times the stated σ.
 TEST(FgVik, ExactTracksKeepTheWindowOnTheTruth) {
   const sim::SimulationResult r = Simulate(sim::Scenario::kFlat, 20.0, 7613, false);
   const double ik = Ape(r.sequence, RunPreset(r.sequence, "FG-IK"));
   const double vik = Ape(r.sequence, RunPreset(r.sequence, "FG-VIK"));
-  EXPECT_LT(vik, 1.5 * ik + 2e-4) << "FG-IK " << ik << " FG-VIK " << vik;
+  EXPECT_LT(ik, 2e-4);
+  EXPECT_LT(vik, 1e-3) << "FG-IK " << ik << " FG-VIK " << vik;
+}
+
+RunResult RunVik(const Sequence& seq, VisionPluginOptions::LeavingRule rule, double span_s) {
+  EstimatorConfig c;
+  std::string why;
+  EXPECT_TRUE(MakePreset("FG-VIK", &c, &why)) << why;
+  c.vision.leaving_rule = rule;
+  c.vision.marginalize_span_s = span_s;
+  return RunEstimator(seq, c);
+}
+
+// Landmarks leave the window through the prior (the default rule) instead of losing the
+// observations of every node that leaves: on slippery ground, where the legs drift, that is what
+// makes vision help (before the rule FG-VIK was no better than FG-IK there, docs/estimation.md
+// "Landmarks in the window").
+TEST(FgVik, LandmarksLeavingThroughThePriorBeatDroppingTheirObservations) {
+  const sim::SimulationResult r = Simulate(sim::Scenario::kSlippery, 30.0, 7614, true);
+  using Rule = VisionPluginOptions::LeavingRule;
+  const VisionPluginOptions defaults;
+  const RunResult kept = RunVik(r.sequence, defaults.leaving_rule, defaults.marginalize_span_s);
+  const RunResult dropped = RunVik(r.sequence, Rule::kDrop, defaults.marginalize_span_s);
+  const double ik = Ape(r.sequence, RunPreset(r.sequence, "FG-IK"));
+  const double vik = Ape(r.sequence, kept);
+  const double vik_drop = Ape(r.sequence, dropped);
+  std::printf("APE FG-IK %.4f, FG-VIK %.4f, FG-VIK dropping observations %.4f m\n", ik, vik,
+              vik_drop);
+  EXPECT_GT(kept.statistics.Get("plugins/vision.landmarks_marginalized"), 100);
+  EXPECT_EQ(dropped.statistics.Get("plugins/vision.landmarks_marginalized"), 0);
+  EXPECT_LT(vik, 0.8 * vik_drop);
+  EXPECT_LT(vik, ik);
+  // With a zero span no landmark qualifies: the rule falls back to dropping.
+  const RunResult none = RunVik(r.sequence, Rule::kMarginalize, 0.0);
+  EXPECT_EQ(none.statistics.Get("plugins/vision.landmarks_marginalized"), 0);
+  EXPECT_EQ(Ape(r.sequence, none), vik_drop);
 }
 
 }  // namespace

@@ -19,15 +19,24 @@
 // association) and is tried again while it keeps `min_track_observations`. A culled landmark's
 // track is ignored from then on.
 //
-// Leaving the window (the rule of docs/estimation.md "Visual factors"): when a node is
-// marginalized, its reprojection factors are removed first (their information is dropped, not
-// put into the prior), and a landmark left with fewer than two observations goes with them. The
-// prior therefore never links the nodes that saw a landmark, and stays as sparse as FG-IK's;
-// vision constrains the motion inside the window, the prior carries the IMU and leg
-// information of the nodes that left.
+// Leaving the window (docs/estimation.md "Landmarks in the window"), per landmark the leaving
+// node saw, by `leaving_rule`:
+//  - kMarginalize (default): when the track has ended and its other observations lie within
+//    `marginalize_span_s` of the leaving node, the landmark is marginalized with the node, so
+//    the prior keeps what it said about the nodes that saw it (the prior then links those nodes:
+//    the span bounds how dense it gets). Otherwise the node's observation is dropped.
+//  - kFixPose: the node's observations move to a constant copy of its final pose, as the fixed
+//    keyframes of a local bundle adjustment (no information lost, but the old pose is treated
+//    as known).
+//  - kDrop: the node's observations are removed and their information is lost; every
+//    marginalization then shifts the landmarks and the window with them.
+//  - kMarginalizeOrFixPose: kMarginalize where it applies, else kFixPose.
+// A landmark goes when no node in the window sees it any more, or when it has fewer than two
+// observations.
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <deque>
 #include <memory>
 #include <string>
@@ -57,6 +66,14 @@ struct VisionPluginOptions {
   int max_landmarks = 300;
   /// A frame attaches to a node within this time [s]; later frames wait, older ones are dropped.
   double node_tolerance_s = 0.002;
+  /// What happens to a leaving node's observations of a landmark the window still sees (header
+  /// comment): kMarginalize moves the landmark into the prior when its track has ended and its
+  /// other observations lie within `marginalize_span_s` of the leaving node (else kDrop);
+  /// kFixPose keeps them on a constant copy of the node's final pose; kDrop removes them.
+  /// kMarginalizeOrFixPose: kMarginalize where it can, else kFixPose.
+  enum class LeavingRule { kDrop, kFixPose, kMarginalize, kMarginalizeOrFixPose };
+  LeavingRule leaving_rule = LeavingRule::kMarginalize;
+  double marginalize_span_s = 2.0;
   bool IsValid(std::string* why) const;
 };
 
@@ -80,7 +97,8 @@ class VisionPlugin : public FactorPlugin {
 
  private:
   struct Observation {
-    Node* node = nullptr;
+    Node* node = nullptr;          // null once the node left (the pose is a fixed copy)
+    const double* pose = nullptr;  // the pose block of the factor: node->pose or the copy
     Eigen::Vector2d uv = Eigen::Vector2d::Zero();
     FactorId factor = -1;  // -1 while pending
   };
@@ -89,6 +107,7 @@ class VisionPlugin : public FactorPlugin {
     double p_W[3] = {0, 0, 0};  // the landmark block (stable: tracks_ never moves its values)
     bool triangulated = false;
     bool culled = false;
+    bool marginalized = false;  // its block is in this marginalization; erased afterwards
     int64_t last_node_index = -1;
   };
 
@@ -101,8 +120,17 @@ class VisionPlugin : public FactorPlugin {
   /// kBadReprojection).
   Triangulation Triangulate(const Track& track, Eigen::Vector3d* p_W);
   void DropWorstObservation(Track& track, const Eigen::Vector3d& p_W);
-  bool ReprojectionError(const Node& node, const double* p_W, const Eigen::Vector2d& uv,
+  bool ReprojectionError(const double* pose, const double* p_W, const Eigen::Vector2d& uv,
                          double* error_px) const;
+  /// Observations whose node is still in the window.
+  static int InWindow(const Track& track);
+  /// Moves the observations of `node` to a constant copy of its pose (keep_leaving_observations)
+  /// or removes them; then retires landmarks the window no longer sees.
+  void ReleaseNode(const Node& node, SmootherContext& context, std::vector<double*>* marginalize);
+  void RemoveUnusedFixedPoses(SmootherContext& context);
+  /// kMarginalize: whether `track` can leave with `node` (ended, observers within the span).
+  bool CanMarginalize(const Track& track, const Node& node, SmootherContext& context) const;
+  void EraseMarginalizedTracks();
   void AddFactor(Track& track, Observation& o, SmootherContext& context);
   void RemoveLandmark(Track& track, SmootherContext& context);
   void ForgetEndedPendingTracks(int64_t node_index);
@@ -112,13 +140,15 @@ class VisionPlugin : public FactorPlugin {
   VisionPluginOptions options_;
   std::deque<FeatureFrame> frames_;
   std::unordered_map<int64_t, Track> tracks_;
+  std::deque<std::unique_ptr<std::array<double, 7>>> fixed_poses_;  // constant pose blocks
   int landmarks_ = 0;
   // Counters.
   int64_t frames_used_ = 0, frames_dropped_ = 0, observations_added_ = 0;
   int64_t landmarks_triangulated_ = 0, landmarks_culled_ = 0, landmarks_dropped_leaving_ = 0;
   int64_t rejected_insertion_ = 0, rejected_after_solve_ = 0, observations_dropped_leaving_ = 0;
   int64_t triangulation_parallax_ = 0, triangulation_depth_ = 0, triangulation_error_ = 0;
-  int64_t cap_reached_ = 0, max_landmarks_seen_ = 0;
+  int64_t cap_reached_ = 0, max_landmarks_seen_ = 0, observations_kept_leaving_ = 0;
+  int64_t landmarks_marginalized_ = 0;
 };
 
 }  // namespace vikd
