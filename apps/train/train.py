@@ -31,6 +31,7 @@ WORLD_SIZE x --batch); rank 0 validates, logs and writes every file.
 import argparse
 import copy
 import datetime
+import gc
 import json
 import os
 import sys
@@ -454,6 +455,11 @@ def main(argv=None):
         if dist.broadcast_flag(stop):
             break
     line.clear()
+    # Free the DDP wrapper (and its reducer) before the process group is destroyed: freed
+    # afterwards, when main() returns, its destructor could wait forever on a gloo worker thread
+    # (rank 1 hung after training in about 1 of 8 runs on a loaded machine).
+    del epochs, opt, trained
+    gc.collect()
     if not dist.is_main:
         dist.close()
         return None
