@@ -235,7 +235,7 @@ void VisionPlugin::AddFactor(Track& track, Observation& o, SmootherContext& cont
       options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
   o.factor =
       context.problem().AddFactor(std::make_unique<ReprojectionFactor>(model_, o.uv, pixel_sigma_),
-                                  loss, {const_cast<double*>(o.pose), track.p_W}, "reprojection");
+                                  loss, {o.pose, track.p_W}, "reprojection");
   ++observations_added_;
 }
 
@@ -295,6 +295,10 @@ int VisionPlugin::InWindow(const Track& track) {
 
 void VisionPlugin::ReleaseNode(const Node& node, SmootherContext& context,
                                std::vector<double*>* marginalize) {
+  using Rule = VisionPluginOptions::LeavingRule;
+  const Rule rule = options_.leaving_rule;
+  const bool may_marginalize = rule == Rule::kMarginalize || rule == Rule::kMarginalizeOrFixPose;
+  const bool may_fix = rule == Rule::kFixPose || rule == Rule::kMarginalizeOrFixPose;
   WindowProblem& problem = context.problem();
   double* fixed = nullptr;  // the constant copy of the node's pose, made on first use
   for (auto it = tracks_.begin(); it != tracks_.end();) {
@@ -305,9 +309,7 @@ void VisionPlugin::ReleaseNode(const Node& node, SmootherContext& context,
     }
     auto seen = std::find_if(track.obs.begin(), track.obs.end(),
                              [&](const Observation& o) { return o.node == &node; });
-    if (seen != track.obs.end() && track.triangulated && seen->factor >= 0 &&
-        (options_.leaving_rule == VisionPluginOptions::LeavingRule::kMarginalize ||
-         options_.leaving_rule == VisionPluginOptions::LeavingRule::kMarginalizeOrFixPose) &&
+    if (seen != track.obs.end() && may_marginalize && track.triangulated && seen->factor >= 0 &&
         InWindow(track) >= 2 && CanMarginalize(track, node, context)) {
       // The marginalizer removes the block and every factor on it.
       marginalize->push_back(track.p_W);
@@ -319,10 +321,8 @@ void VisionPlugin::ReleaseNode(const Node& node, SmootherContext& context,
       continue;
     }
     if (seen != track.obs.end()) {
-      const bool keep =
-          (options_.leaving_rule == VisionPluginOptions::LeavingRule::kFixPose ||
-           options_.leaving_rule == VisionPluginOptions::LeavingRule::kMarginalizeOrFixPose) &&
-          seen->factor >= 0 && InWindow(track) >= 2;  // someone in the window still sees it
+      // Kept only while someone in the window still sees the landmark.
+      const bool keep = may_fix && seen->factor >= 0 && InWindow(track) >= 2;
       if (seen->factor >= 0) problem.RemoveFactor(seen->factor);
       if (keep) {
         if (fixed == nullptr) {

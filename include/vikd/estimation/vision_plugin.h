@@ -97,8 +97,8 @@ class VisionPlugin : public FactorPlugin {
 
  private:
   struct Observation {
-    Node* node = nullptr;          // null once the node left (the pose is a fixed copy)
-    const double* pose = nullptr;  // the pose block of the factor: node->pose or the copy
+    Node* node = nullptr;    // null once the node left (the pose is a fixed copy)
+    double* pose = nullptr;  // the pose block of the factor: node->pose or the copy
     Eigen::Vector2d uv = Eigen::Vector2d::Zero();
     FactorId factor = -1;  // -1 while pending
   };
@@ -124,8 +124,8 @@ class VisionPlugin : public FactorPlugin {
                          double* error_px) const;
   /// Observations whose node is still in the window.
   static int InWindow(const Track& track);
-  /// Moves the observations of `node` to a constant copy of its pose (keep_leaving_observations)
-  /// or removes them; then retires landmarks the window no longer sees.
+  /// Applies `leaving_rule` to the landmarks `node` saw (naming the marginalized ones in
+  /// `marginalize`); then retires landmarks the window no longer sees.
   void ReleaseNode(const Node& node, SmootherContext& context, std::vector<double*>* marginalize);
   void RemoveUnusedFixedPoses(SmootherContext& context);
   /// kMarginalize: whether `track` can leave with `node` (ended, observers within the span).
