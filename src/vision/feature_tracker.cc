@@ -2,6 +2,7 @@
 
 #include <glog/logging.h>
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -44,8 +45,18 @@ bool FeatureTrackerOptions::IsValid(std::string* why) const {
     if (why != nullptr) *why = msg;
     return false;
   };
+  if (affine_patch_half_px < 2 || affine_max_iterations < 1 || !(affine_max_rms > 0.0) ||
+      !(affine_max_scale_change > 1.0) || !(affine_max_shift_px > 0.0)) {
+    return fail(
+        "affine_*: expected patch half >= 2, iterations >= 1, max rms > 0, max scale "
+        "change > 1, max shift > 0");
+  }
   if (grid_cols < 1 || grid_rows < 1) return fail("grid_cols, grid_rows: expected values >= 1");
   if (features_per_cell < 1) return fail("features_per_cell: expected a value >= 1");
+  if (!(normalized_mean > 0.0 && normalized_mean < 255.0)) {
+    return fail("normalized_mean: expected a grey level in (0, 255)");
+  }
+  if (!(max_exposure_gain >= 1.0)) return fail("max_exposure_gain: expected a value >= 1");
   if (!(min_distance_px >= 0.0) || !std::isfinite(min_distance_px)) {
     return fail("min_distance_px: expected a finite value >= 0");
   }
@@ -149,12 +160,27 @@ TrackedFrame FeatureTracker::Track(Timestamp t_ns, const cv::Mat& image,
   // image is smoothed and differentiated once although KLT runs forward and backward on it.
   // The image is copied, never referenced: the caller may reuse its buffer.
   Clock::time_point stage = Clock::now();
+  // Exposure: KLT assumes constant brightness, and a frame-to-frame gain of 1 % already biases
+  // it by hundredths of a pixel per frame, which chain along a track (docs/vision.md). Scaling
+  // each frame to one mean grey removes a global gain.
+  cv::Mat normalized;
+  const cv::Mat& input = options_.normalize_exposure ? normalized : image;
+  if (options_.normalize_exposure) {
+    const double mean = std::max(cv::mean(image)[0], 1e-3);
+    stats.exposure_gain = std::clamp(options_.normalized_mean / mean,
+                                     1.0 / options_.max_exposure_gain, options_.max_exposure_gain);
+    image.convertTo(normalized, CV_8U, stats.exposure_gain);
+  }
   const cv::Size window(options_.klt_window_px, options_.klt_window_px);
-  cv::buildOpticalFlowPyramid(image, pyramid_, window, options_.klt_pyramid_levels, true,
+  cv::buildOpticalFlowPyramid(input, pyramid_, window, options_.klt_pyramid_levels, true,
                               cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
+  if (options_.affine_refinement) PrepareAffineImages(input);
   if (has_previous_) {
     TrackFeatures(R_Cprev_Ccur, &stats);
     stats.track_ms = MsSince(stage);
+    stage = Clock::now();
+    if (options_.affine_refinement) RefineAgainstReferences(&stats);
+    stats.affine_ms = MsSince(stage);
     stage = Clock::now();
     RejectWithRansac(&stats);
     stats.ransac_ms = MsSince(stage);
@@ -164,7 +190,8 @@ TrackedFrame FeatureTracker::Track(Timestamp t_ns, const cv::Mat& image,
   stats.tracked = static_cast<int>(tracks_.size());
 
   stage = Clock::now();
-  DetectFeatures(t_ns, image, &stats);
+  DetectFeatures(t_ns, input, &stats);
+  if (options_.affine_refinement) CaptureReferences();
   stats.detect_ms = MsSince(stage);
 
   if (has_previous_ && R_Cprev_Ccur != nullptr) {
@@ -198,6 +225,7 @@ TrackedFrame FeatureTracker::Track(Timestamp t_ns, const cv::Mat& image,
   totals_.lost_klt += stats.lost_klt;
   totals_.lost_fb += stats.lost_fb;
   totals_.lost_ransac += stats.lost_ransac;
+  totals_.lost_affine += stats.lost_affine;
   totals_.total_ms += stats.total_ms;
   totals_.max_ms = std::max(totals_.max_ms, stats.total_ms);
   return frame;
@@ -254,6 +282,66 @@ void FeatureTracker::TrackFeatures(const Eigen::Matrix3d* R_Cprev_Ccur,
     track.uv = current[i];
     track.length += 1;
     kept.push_back(track);
+  }
+  tracks_.swap(kept);
+}
+
+void FeatureTracker::PrepareAffineImages(const cv::Mat& image) {
+  image.convertTo(image_f_, CV_32F);
+  // Central differences, matching the bilinear sampling of the alignment.
+  cv::Sobel(image_f_, gx_, CV_32F, 1, 0, 1, 0.5, 0.0, cv::BORDER_REPLICATE);
+  cv::Sobel(image_f_, gy_, CV_32F, 0, 1, 1, 0.5, 0.0, cv::BORDER_REPLICATE);
+}
+
+void FeatureTracker::RefineAgainstReferences(FeatureTrackerFrameStats* stats) {
+  const int half = options_.affine_patch_half_px;
+  const double max_scale = options_.affine_max_scale_change;
+  std::vector<TrackState> kept;
+  kept.reserve(tracks_.size());
+  for (TrackState& track : tracks_) {
+    AffineAlignment a = track.affine;  // the previous frame's warp, moved to KLT's position
+    const Eigen::Vector2d klt(track.uv.x, track.uv.y);
+    a.t = klt;
+    if (!AlignAffinePatch(image_f_, gx_, gy_, track.reference, half, options_.affine_max_iterations,
+                          0.005, options_.affine_prior_weight, &a)) {
+      ++stats->lost_affine;  // left the image or degenerate: nothing to measure it against
+      continue;
+    }
+    const Eigen::Vector2d sv = Eigen::JacobiSVD<Eigen::Matrix2d>(a.A).singularValues();
+    const cv::Point2f uv(static_cast<float>(a.t.x()), static_cast<float>(a.t.y()));
+    // The checks apply to the last iterate also when it has not converged: a KLT position far
+    // from where the reference fits is a jump onto other structure either way.
+    if (a.rms > options_.affine_max_rms || (a.t - klt).norm() > options_.affine_max_shift_px ||
+        sv[0] > max_scale || sv[1] < 1.0 / max_scale || !(a.gain > 0.25 && a.gain < 4.0) ||
+        !Inside(uv)) {
+      ++stats->lost_affine;
+      continue;
+    }
+    if (!a.converged) {
+      // Weak texture for the warp: keep KLT's position and the previous warp this frame.
+      ++stats->affine_unconverged;
+      kept.push_back(std::move(track));
+      continue;
+    }
+    track.affine = a;
+    track.uv = uv;
+    kept.push_back(std::move(track));
+  }
+  tracks_.swap(kept);
+}
+
+void FeatureTracker::CaptureReferences() {
+  std::vector<TrackState> kept;
+  kept.reserve(tracks_.size());
+  for (TrackState& track : tracks_) {
+    if (track.reference.empty()) {
+      track.affine = AffineAlignment();
+      track.affine.t = Eigen::Vector2d(track.uv.x, track.uv.y);
+      if (!SamplePatch(image_f_, track.affine.t, options_.affine_patch_half_px, &track.reference)) {
+        continue;  // too near the border for a patch: not started
+      }
+    }
+    kept.push_back(std::move(track));
   }
   tracks_.swap(kept);
 }

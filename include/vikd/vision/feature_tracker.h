@@ -2,11 +2,14 @@
 // (docs/vision.md).
 //
 // Per frame, FeatureTracker::Track
+//  0. scales the frame to a fixed mean grey (a global exposure change would bias KLT);
 //  1. tracks the previous frame's features with pyramidal KLT (cv::calcOpticalFlowPyrLK), seeded,
 //     when the caller gives the inter-frame camera rotation (from the gyro), at the positions the
 //     infinite homography predicts through the camera model: u' = π(R_Ccur_Cprev π⁻¹(u));
 //  2. drops tracks that fail the forward-backward check (track back to the previous frame and
 //     compare with where the feature was);
+//  2b. aligns each track with the patch where it was first seen (affine warp, gain and bias) and
+//     drops those that no longer fit it, so frame-to-frame drift does not accumulate;
 //  3. drops tracks that are outliers of a RANSAC essential matrix on the undistorted,
 //     normalised coordinates (PinholeRadtanCamera::Unproject);
 //  4. tops up with new Shi-Tomasi (GFTT) corners on a grid of cells: each cell is refilled to its
@@ -24,6 +27,7 @@
 #include <vector>
 
 #include "vikd/core/types.h"
+#include "vikd/vision/affine_patch.h"
 #include "vikd/vision/camera_model.h"
 
 namespace vikd {
@@ -47,6 +51,13 @@ struct FeatureTrackerOptions {
   /// the pixels around them).
   int border_px = 10;
 
+  // --- Exposure ---
+  /// Scale every frame to a mean grey of `normalized_mean` before tracking and detection, so a
+  /// camera's exposure changes do not bias KLT (the gain is clamped to [1/max, max]).
+  bool normalize_exposure = true;
+  double normalized_mean = 128.0;
+  double max_exposure_gain = 4.0;
+
   // --- Tracking (pyramidal KLT) ---
   /// Side of the KLT window [px], odd.
   int klt_window_px = 21;
@@ -58,6 +69,24 @@ struct FeatureTrackerOptions {
   /// Forward-backward check: a track is dropped when tracking it back lands further than this
   /// from where it was [px].
   double fb_threshold_px = 0.5;
+
+  // --- Affine refinement against the track's first appearance (affine_patch.h) ---
+  /// After KLT, each track is aligned with the patch where it was detected (affine warp plus
+  /// gain and bias), so KLT's frame-to-frame drift under perspective change does not accumulate.
+  bool affine_refinement = true;
+  /// Half side of the reference patch [px] (7: 15 × 15).
+  int affine_patch_half_px = 7;
+  int affine_max_iterations = 10;
+  /// Pull of the warp towards the previous frame's, relative to the data's curvature (0: none).
+  double affine_prior_weight = 0.1;
+  /// A track is dropped when the aligned patch still differs from its reference by more than
+  /// this RMS [grey levels of the normalized frame] (occlusion, a change of appearance) ...
+  double affine_max_rms = 12.0;
+  /// ... when the warp scales the patch by more than this factor either way ...
+  double affine_max_scale_change = 2.0;
+  /// ... or when the alignment moves the KLT position by more than this [px] (KLT locked onto
+  /// something else).
+  double affine_max_shift_px = 1.5;
 
   // --- Outlier rejection (RANSAC on the essential matrix) ---
   bool ransac = true;
@@ -86,16 +115,20 @@ struct FeatureTrackerOptions {
 
 /// What happened in one call of Track.
 struct FeatureTrackerFrameStats {
-  int tracked = 0;      // tracks continued from the previous frame (after all checks)
-  int new_tracks = 0;   // tracks started in this frame
-  int lost_klt = 0;     // KLT failed or the track left the image (border_px)
-  int lost_fb = 0;      // dropped by the forward-backward check
-  int lost_ransac = 0;  // dropped as RANSAC outliers
+  int tracked = 0;             // tracks continued from the previous frame (after all checks)
+  int new_tracks = 0;          // tracks started in this frame
+  int lost_klt = 0;            // KLT failed or the track left the image (border_px)
+  int lost_fb = 0;             // dropped by the forward-backward check
+  int lost_ransac = 0;         // dropped as RANSAC outliers
+  int lost_affine = 0;         // dropped by the affine refinement (no fit to the reference patch)
+  int affine_unconverged = 0;  // kept at KLT's position: the alignment did not converge
   bool ransac_run = false;
+  double exposure_gain = 1.0;       // applied by normalize_exposure
   double inlier_ratio = 1.0;        // RANSAC inliers / tracks tested; 1 when RANSAC did not run
   bool predicted = false;           // KLT was seeded by the given rotation
   double median_parallax_px = 0.0;  // of the tracks shared with the last keyframe
   double track_ms = 0.0;            // pyramid + KLT + forward-backward check
+  double affine_ms = 0.0;           // affine refinement (derivative images included)
   double ransac_ms = 0.0;
   double detect_ms = 0.0;
   double total_ms = 0.0;
@@ -110,6 +143,7 @@ struct FeatureTrackerTotals {
   int64_t lost_klt = 0;
   int64_t lost_fb = 0;
   int64_t lost_ransac = 0;
+  int64_t lost_affine = 0;
   int64_t ransac_frames = 0;  // frames where RANSAC ran
   int64_t ransac_tested = 0;  // tracks given to RANSAC (in frames where it ran)
   int64_t ransac_inliers = 0;
@@ -160,12 +194,19 @@ class FeatureTracker {
     cv::Point2f uv;
     cv::Point2f uv_previous;  // in the previous frame (continued tracks)
     int length = 1;
-    bool at_keyframe = false;  // seen in the last keyframe
-    cv::Point2f uv_keyframe;   // where, then
+    bool at_keyframe = false;      // seen in the last keyframe
+    cv::Point2f uv_keyframe;       // where, then
+    std::vector<float> reference;  // affine refinement: the patch where it was detected
+    AffineAlignment affine;        // and its current alignment
   };
 
   void TrackFeatures(const Eigen::Matrix3d* R_Cprev_Ccur, FeatureTrackerFrameStats* stats);
   void RejectWithRansac(FeatureTrackerFrameStats* stats);
+  /// Float copy and derivatives of the current (normalized) frame for the affine refinement.
+  void PrepareAffineImages(const cv::Mat& image);
+  void RefineAgainstReferences(FeatureTrackerFrameStats* stats);
+  /// Reference patches of the tracks started in this frame (dropping those too near the border).
+  void CaptureReferences();
   void DetectFeatures(Timestamp t_ns, const cv::Mat& image, FeatureTrackerFrameStats* stats);
   /// Detection cell `index` (row-major) less the border.
   cv::Rect Cell(int index) const;
@@ -191,6 +232,7 @@ class FeatureTracker {
   bool has_previous_ = false;
   Timestamp t_previous_ns_ = 0;
   std::vector<cv::Mat> previous_pyramid_;
+  cv::Mat image_f_, gx_, gy_;
   std::vector<cv::Mat> pyramid_;
 
   bool has_keyframe_ = false;
