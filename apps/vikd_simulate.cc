@@ -18,6 +18,7 @@
 #include "vikd/io/sequence.h"
 #include "vikd/runner/progress.h"
 #include "vikd/runner/resources.h"
+#include "vikd/simulation/renderer.h"
 #include "vikd/simulation/simulator.h"
 
 DEFINE_string(scenario, "flat", "flat | slippery | soft | obstacle | mine");
@@ -28,6 +29,11 @@ DEFINE_string(out, "", "output sequence directory (required)");
 DEFINE_string(robot, "", "robot URDF (default: the shipped data/robots/anymal_c_class.urdf)");
 DEFINE_string(gait, "trot", "trot | walk");
 DEFINE_bool(camera, true, "simulate camera 0 feature tracks (features.csv)");
+DEFINE_bool(render_images, false,
+            "render camera 0's images (cam0/, one PNG per frame) from the true camera pose instead "
+            "of writing simulated feature tracks (features.csv); docs/simulator.md \"Rendered "
+            "images\"");
+DEFINE_double(image_noise, 1.0, "--render_images: sensor noise sigma [grey levels]");
 DEFINE_bool(noise, true, "sensor noise, biases, vibration, delays and outliers (false: exact)");
 DEFINE_bool(vibration, true, "touchdown vibration in the accelerometer and gyroscope");
 DEFINE_bool(torques, false, "write quasi-static joint torques (tau_ columns of joints.csv)");
@@ -129,6 +135,12 @@ int CheckFlags(vikd::sim::SimulatorOptions* options, double* duration_s) {
   if (!fs::is_regular_file(FLAGS_robot)) {
     return Fail("--robot: no such URDF file: '" + FLAGS_robot + "' (set VIKD_DATA_DIR?)", 2);
   }
+  if (FLAGS_render_images && !FLAGS_camera) {
+    return Fail("--render_images needs the camera (--camera=true)", 2);
+  }
+  vikd::sim::RenderOptions render;
+  render.image_noise = FLAGS_image_noise;
+  if (std::string why; !render.IsValid(&why)) return Fail("--image_noise: " + why, 2);
   *duration_s = duration;
   return 0;
 }
@@ -197,9 +209,35 @@ int PrepareOutputDirectory() {
                     2);
       }
       for (const char* f : kSequenceFiles) fs::remove(fs::path(FLAGS_out) / f, ec);
+      fs::remove_all(fs::path(FLAGS_out) / "cam0", ec);
     }
   }
   return 0;
+}
+
+// --render_images: camera 0's images into --out/cam0/data/, in place of the simulated tracks.
+void RenderImages(const vikd::sim::SimulatorOptions& options,
+                  const vikd::ProgressLine::Options& line_options,
+                  vikd::sim::SimulationResult* result) {
+  vikd::sim::RenderOptions render;
+  render.image_noise = FLAGS_image_noise;
+  vikd::ProgressLine line(&std::cerr, "vikd_simulate: rendering", line_options);
+  const double duration_s = options.scenario.duration_s;
+  result->sequence.images = vikd::sim::RenderSequenceImages(
+      *result, options, render, (fs::path(FLAGS_out) / "cam0" / "data").string(),
+      [&line, duration_s](double f) { line.Update(f, f * duration_s); });
+  line.Clear();
+  // The simulated tracks are replaced: sequence.yaml names the images instead.
+  vikd::SequenceInfo& info = result->sequence.info;
+  const std::string tracks = ", " + std::to_string(result->truth.stats.num_features) + " features";
+  if (const size_t at = info.description.find(tracks); at != std::string::npos) {
+    info.description.replace(
+        at, tracks.size(),
+        ", " + std::to_string(result->sequence.images.size()) + " rendered camera images");
+  }
+  info.tags.push_back("rendered");
+  result->sequence.features.clear();
+  result->truth.features.clear();
 }
 
 // Whether to draw the progress line: --progress, with auto resolved against stderr.
@@ -212,14 +250,20 @@ bool ShowProgress() {
 // Prints the one-line summary of a written sequence, and a warning for IK misses.
 void PrintSummary(const vikd::sim::SimulationResult& result) {
   const vikd::sim::SimulationStats& s = result.truth.stats;
+  char camera[96];
+  if (!result.sequence.images.empty()) {
+    std::snprintf(camera, sizeof(camera), "%zu images rendered", result.sequence.images.size());
+  } else {
+    std::snprintf(camera, sizeof(camera), "%lld features in %lld tracks",
+                  static_cast<long long>(s.num_features), static_cast<long long>(s.num_tracks));
+  }
   std::printf(
       "wrote %s: '%s', %.1f s, %zu IMU samples, %.1f m walked (max %.2f m/s), %d stances, "
-      "%d slips, %d sinks, %d standstills, ground %.2f..%.2f m, %lld features in %lld tracks, "
-      "%.1f s blackout, IK failures %d (max error %.1e m); simulated in %.2f s\n",
+      "%d slips, %d sinks, %d standstills, ground %.2f..%.2f m, %s, %.1f s blackout, IK "
+      "failures %d (max error %.1e m); simulated in %.2f s\n",
       FLAGS_out.c_str(), result.sequence.info.name.c_str(), result.sequence.info.duration_s,
       result.sequence.imu.size(), s.distance_m, s.max_speed_mps, s.num_stances, s.num_slips,
-      s.num_sinks, s.num_stands, s.min_height_m, s.max_height_m,
-      static_cast<long long>(s.num_features), static_cast<long long>(s.num_tracks), s.blackout_s,
+      s.num_sinks, s.num_stands, s.min_height_m, s.max_height_m, camera, s.blackout_s,
       s.ik_failures, s.max_ik_error_m, s.wall_time_s);
   if (s.ik_failures > 0) {
     std::fprintf(stderr,
@@ -255,7 +299,7 @@ int main(int argc, char** argv) {
   vikd::ProgressLine line(&std::cerr, "vikd_simulate:", line_options);
   options.progress = [&line, duration_s](double f) { line.Update(f, f * duration_s); };
   try {
-    const vikd::sim::SimulationResult result = vikd::sim::Simulate(options);
+    vikd::sim::SimulationResult result = vikd::sim::Simulate(options);
     line.Clear();
     // A foot out of its leg's reach (a slip or sink too large for the leg) leaves the leg
     // stretched and singular: its joint angles and velocities would not be physical.
@@ -270,6 +314,7 @@ int main(int argc, char** argv) {
                     st.ik_failures);
       return Fail(msg, 1);
     }
+    if (FLAGS_render_images) RenderImages(options, line_options, &result);
     vikd::WriteSequence(result.sequence, FLAGS_out);
     PrintSummary(result);
   } catch (const vikd::InputError& e) {

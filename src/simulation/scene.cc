@@ -165,7 +165,7 @@ void PlaceObstacles(const ScenarioOptions& o, const std::vector<PathPoint>& path
 // Landmarks: four walls (3 m high) and the floor (on the obstacles too).
 void AddRoomLandmarks(const CameraSimOptions& cam, Random* rng, Scene* scene) {
   const double X = 0.5 * scene->room_length_m, Y = 0.5 * scene->room_width_m;
-  const double wall_h = 3.0;
+  const double wall_h = scene->room_height_m;
   const TerrainMap& terrain = scene->terrain;
   std::vector<Landmark>* landmarks = &scene->landmarks;
   AddWall({-X, -Y}, {X, -Y}, {0, 1}, wall_h, cam.wall_landmark_density, -1, terrain, rng,
@@ -321,6 +321,18 @@ void BuildMine(const ScenarioOptions& o, const CameraSimOptions& cam, MineRoute 
 }
 
 }  // namespace
+
+double BlackoutFade(const std::vector<Blackout>& blackouts, double t, double fade_s,
+                    bool* blackout) {
+  double fade = 1.0;
+  *blackout = false;
+  for (const Blackout& b : blackouts) {
+    if (t >= b.t_start && t < b.t_end) *blackout = true;
+    const double d = t < b.t_start ? b.t_start - t : t - b.t_end;
+    if (fade_s > 0.0 && d >= 0.0) fade = std::min(fade, 0.25 + 0.75 * std::min(1.0, d / fade_s));
+  }
+  return fade;
+}
 
 Scene BuildScene(const ScenarioOptions& o, const CameraSimOptions& cam, const MotionPlan& plan,
                  MineRoute route, Random* rng) {

@@ -644,20 +644,6 @@ double MaxImageRadius(const PinholeRadtanCamera& camera, const CameraSimOptions&
   return r_max > 0.0 ? 1.1 * r_max : 2.0;
 }
 
-// Fraction of the target feature count near the visual blackouts (1 far from them); sets
-// *blackout when t lies inside one.
-double BlackoutFade(const std::vector<Blackout>& blackouts, double t, double fade_s,
-                    bool* blackout) {
-  double fade = 1.0;
-  *blackout = false;
-  for (const Blackout& b : blackouts) {
-    if (t >= b.t_start && t < b.t_end) *blackout = true;
-    const double d = t < b.t_start ? b.t_start - t : t - b.t_end;
-    if (fade_s > 0.0 && d >= 0.0) fade = std::min(fade, 0.25 + 0.75 * std::min(1.0, d / fade_s));
-  }
-  return fade;
-}
-
 // Camera feature tracks of one run, frame by frame: landmark visibility, track births and
 // deaths, and the noisy observations.
 class FeatureTracker {

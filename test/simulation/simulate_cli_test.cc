@@ -1,7 +1,7 @@
 // vikd_simulate's severity flags (docs/simulator.md "Severity"): --slip_speed_scale and
 // --sink_scale multiply the slip peak-speed and sink-depth ranges, --board_slip_rate_hz and
-// --board_slip_speed_scale set the board slips ("Board slips"); the program is run from the
-// build tree and its events.csv read back.
+// --board_slip_speed_scale set the board slips ("Board slips"), --render_images renders cam0/;
+// the program is run from the build tree and its files read back.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -110,6 +110,36 @@ TEST(SimulateCli, AFootOutOfReachIsAnErrorNotASequence) {
   EXPECT_FALSE(fs::exists(out + "/joints.csv"));
   fs::remove_all(out);
   fs::remove(log);
+}
+
+// --render_images writes cam0/ (a PNG per frame and data.csv) instead of features.csv, and
+// --overwrite replaces it; without the camera the flag is refused.
+TEST(SimulateCli, RenderImagesWritesCam0InsteadOfTracks) {
+  const std::string binary = std::string(VIKD_BINARY_DIR) + "/apps/vikd_simulate";
+  if (!fs::exists(binary)) GTEST_SKIP() << "vikd_simulate not built";
+  const std::string out = testing::TempDir("simulate_cli_render");
+  const std::string cmd = binary +
+                          " --scenario=flat --duration_s=1 --seed=5 --render_images --progress=off "
+                          "--overwrite --out=" +
+                          out + " > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << "again, with --overwrite: " << cmd;
+  const Sequence seq = ReadSequence(out);
+  EXPECT_FALSE(seq.HasFeatures());
+  EXPECT_FALSE(fs::exists(out + "/features.csv"));
+  ASSERT_EQ(seq.images.size(), 21u);  // 20 Hz, t = 0 … 1 s
+  EXPECT_EQ(seq.images[20].t_ns, 1000000000);
+  EXPECT_TRUE(fs::is_regular_file(seq.images[20].image_path));
+  EXPECT_NE(std::find(seq.info.tags.begin(), seq.info.tags.end(), "rendered"), seq.info.tags.end());
+  fs::remove_all(out);
+  const std::string no_camera = binary +
+                                " --scenario=flat --duration_s=1 --render_images --camera=false "
+                                "--progress=off --out=" +
+                                out + " > /dev/null 2>&1";
+  const int status = std::system(no_camera.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  fs::remove_all(out);
 }
 
 }  // namespace

@@ -31,6 +31,7 @@ struct Scene {
   MineRoute route;  // mine only
   bool has_room = false;
   double room_length_m = 0.0, room_width_m = 0.0;
+  double room_height_m = 3.0;  // walls (their landmarks) and, for rendering, the ceiling
   /// Mine: landmark indices per route segment (camera visibility culling).
   std::vector<std::vector<int>> landmarks_by_region;
 };
@@ -39,6 +40,11 @@ struct Scene {
 /// on the room's walls and floor or the tunnels' walls, floor and ceiling, and blackouts (mine).
 Scene BuildScene(const ScenarioOptions& options, const CameraSimOptions& camera,
                  const MotionPlan& plan, MineRoute route, Random* rng);
+
+/// Fraction of the camera's usual feature count near the visual blackouts: 0.25 at their edges,
+/// rising linearly to 1 over `fade_s` away from them; sets *blackout when t lies inside one.
+double BlackoutFade(const std::vector<Blackout>& blackouts, double t, double fade_s,
+                    bool* blackout);
 
 }  // namespace sim
 }  // namespace vikd
