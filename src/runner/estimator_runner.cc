@@ -9,9 +9,11 @@
 #include <iomanip>
 #include <limits>
 #include <sstream>
+#include <unordered_map>
 
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
+#include "vikd/imu/gyro_integration.h"
 #include "vikd/robot/robot_model.h"
 #include "vikd/runner/consistency.h"
 #include "vikd/runner/sequence_inputs.h"
@@ -105,6 +107,11 @@ bool EstimatorConfig::IsValid(std::string* why) const {
     return false;
   }
   if (use_vision && !vision.IsValid(why)) return false;
+  if (use_vision && vision_keyframe_nodes && !vision_keyframes.IsValid(why)) return false;
+  if (!(vision_frontend_noise_scale > 0.0)) {
+    if (why) *why = "vision_frontend_noise_scale must be > 0";
+    return false;
+  }
   if (!(displacement.rate_hz > 0)) {
     if (why) *why = "displacement_rate_hz must be > 0";
     return false;
@@ -278,9 +285,60 @@ const CameraCalibration& VisionCamera(const Sequence& seq, const EstimatorConfig
           " in calibration.yaml (vision_camera_id)");
 }
 
+// The image front-end over cam<k>/, KLT seeded with the gyro's rotation between frames (none
+// across IMU gaps); its totals go to `stats` as frontend_*.
+std::vector<FeatureFrame> TrackImages(const Sequence& seq, const EstimatorConfig& config,
+                                      EstimatorStatistics* stats) {
+  const int cam = config.vision.camera_id;
+  const CameraCalibration& calibration = VisionCamera(seq, config);
+  const Eigen::Matrix3d R_I_C = (seq.calibration.imu.T_B_I.inverse() * calibration.T_B_C).linear();
+  FeatureTracker tracker{PinholeRadtanCamera(calibration)};
+  std::vector<FeatureFrame> frames;
+  std::unordered_map<int64_t, int> track_length;
+  int64_t predicted = 0;
+  size_t cursor = 0;
+  for (const CameraFrame& image : seq.images) {
+    if (image.camera_id != cam) continue;
+    Eigen::Matrix3d R_Iprev_Icur, R_Cprev_Ccur;
+    const bool rotation =
+        !frames.empty() && GyroRotation(seq.imu, frames.back().t_ns, image.t_ns, FromSeconds(0.05),
+                                        &R_Iprev_Icur, &cursor);
+    if (rotation) R_Cprev_Ccur = R_I_C.transpose() * R_Iprev_Icur * R_I_C;
+    const TrackedFrame tracked = tracker.Track(image.t_ns, ReadGrayImage(image.image_path),
+                                               rotation ? &R_Cprev_Ccur : nullptr);
+    predicted += tracked.stats.predicted ? 1 : 0;
+    for (size_t i = 0; i < tracked.features.size(); ++i) {
+      track_length[tracked.features[i].track_id] = tracked.track_lengths[i];
+    }
+    FeatureFrame frame;
+    frame.t_ns = image.t_ns;
+    frame.camera_id = cam;
+    frame.features = tracked.features;
+    frames.push_back(std::move(frame));
+  }
+  const FeatureTrackerTotals& totals = tracker.totals();
+  std::vector<int> lengths;
+  for (const auto& [id, length] : track_length) lengths.push_back(length);
+  std::sort(lengths.begin(), lengths.end());
+  stats->Add("frontend_frames", static_cast<double>(totals.frames));
+  stats->Add("frontend_keyframes", static_cast<double>(totals.keyframes));
+  stats->Add("frontend_predicted_frames", static_cast<double>(predicted));
+  stats->Add("frontend_tracks", static_cast<double>(lengths.size()));
+  stats->Add("frontend_median_track_length", lengths.empty() ? 0.0 : lengths[lengths.size() / 2]);
+  stats->Add("frontend_inlier_ratio", totals.InlierRatio());
+  stats->Add("frontend_lost_klt", static_cast<double>(totals.lost_klt));
+  stats->Add("frontend_lost_fb", static_cast<double>(totals.lost_fb));
+  stats->Add("frontend_lost_ransac", static_cast<double>(totals.lost_ransac));
+  stats->Add("frontend_lost_affine", static_cast<double>(totals.lost_affine));
+  stats->Add("frontend_mean_ms", totals.MeanMs());
+  stats->Add("frontend_max_ms", totals.max_ms);
+  return frames;
+}
+
 // The vision camera's observations, one FeatureFrame per image: features.csv when the sequence
-// has it, else the image front-end (FeatureTracker) over cam<k>/.
-std::vector<FeatureFrame> FeatureFramesOf(const Sequence& seq, const EstimatorConfig& config) {
+// has it, else the image front-end over cam<k>/.
+std::vector<FeatureFrame> FeatureFramesOf(const Sequence& seq, const EstimatorConfig& config,
+                                          EstimatorStatistics* stats) {
   const int cam = config.vision.camera_id;
   std::vector<FeatureFrame> frames;
   if (seq.HasFeatures()) {
@@ -295,15 +353,7 @@ std::vector<FeatureFrame> FeatureFramesOf(const Sequence& seq, const EstimatorCo
     }
     return frames;
   }
-  FeatureTracker tracker{PinholeRadtanCamera(VisionCamera(seq, config))};
-  for (const CameraFrame& image : seq.images) {
-    if (image.camera_id != cam) continue;
-    FeatureFrame frame;
-    frame.t_ns = image.t_ns;
-    frame.camera_id = cam;
-    frame.features = tracker.Track(image.t_ns, ReadGrayImage(image.image_path)).features;
-    frames.push_back(std::move(frame));
-  }
+  frames = TrackImages(seq, config, stats);
   if (frames.empty()) {
     throw InputError(seq.dir, 0, "features.csv",
                      config.preset + " needs features.csv or images of camera " +
@@ -312,29 +362,55 @@ std::vector<FeatureFrame> FeatureFramesOf(const Sequence& seq, const EstimatorCo
   return frames;
 }
 
-// Node times with vision: every camera frame, and the regular node clock (from the first IMU
-// sample) wherever no frame is within half a period: before the first frame, in blackouts.
+// Camera inputs of a vision preset: the frames and the node times they impose.
+struct VisionInputs {
+  std::vector<FeatureFrame> frames;
+  std::vector<Timestamp> node_times;
+};
+
+// Node times with vision: every node frame (every camera frame, or its keyframes), and the
+// regular node clock (from the first IMU sample) wherever no camera frame at all is within half
+// a period: before the first frame, in blackouts.
 std::vector<Timestamp> VisionNodeSchedule(const Sequence& seq,
                                           const std::vector<FeatureFrame>& frames,
+                                          const std::vector<bool>& node_frame,
                                           double node_rate_hz) {
   const Timestamp period = FromSeconds(1.0 / node_rate_hz);
   std::vector<Timestamp> times;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    if (node_frame[f]) times.push_back(frames[f].t_ns);
+  }
   size_t f = 0;
   for (Timestamp t = seq.imu.front().t_ns; t <= seq.imu.back().t_ns; t += period) {
-    while (f < frames.size() && frames[f].t_ns < t - period / 2) times.push_back(frames[f++].t_ns);
+    while (f < frames.size() && frames[f].t_ns < t - period / 2) ++f;
     const bool frame_near = f < frames.size() && frames[f].t_ns <= t + period / 2;
     if (!frame_near) times.push_back(t);
   }
-  while (f < frames.size()) times.push_back(frames[f++].t_ns);
   std::sort(times.begin(), times.end());
   times.erase(std::unique(times.begin(), times.end()), times.end());
   return times;
 }
 
+// The camera inputs of a vision preset: the frames that carry nodes and the node times.
+VisionInputs VisionInputsOf(const Sequence& seq, const EstimatorConfig& config,
+                            EstimatorStatistics* stats) {
+  std::vector<FeatureFrame> frames = FeatureFramesOf(seq, config, stats);
+  std::vector<bool> node_frame(frames.size(), true);
+  if (config.vision_keyframe_nodes) node_frame = SelectKeyframes(frames, config.vision_keyframes);
+  VisionInputs inputs;
+  inputs.node_times = VisionNodeSchedule(seq, frames, node_frame, config.smoother.node_rate_hz);
+  for (size_t f = 0; f < frames.size(); ++f) {
+    if (node_frame[f]) inputs.frames.push_back(std::move(frames[f]));
+  }
+  stats->Add("vision_node_frames", static_cast<double>(inputs.frames.size()));
+  return inputs;
+}
+
 std::unique_ptr<FactorPlugin> MakeVisionPlugin(const Sequence& seq, const EstimatorConfig& config) {
   const CameraCalibration& cam = VisionCamera(seq, config);
   auto model = std::make_shared<const ReprojectionModel>(seq.calibration.imu, cam);
-  return std::make_unique<VisionPlugin>(std::move(model), cam.pixel_noise, config.vision);
+  const double scale = seq.HasFeatures() ? 1.0 : config.vision_frontend_noise_scale;
+  return std::make_unique<VisionPlugin>(std::move(model), scale * cam.pixel_noise, config.vision);
 }
 
 // The FG preset's smoother with its plugins; `displacement` receives the learned-displacement
@@ -427,12 +503,6 @@ int64_t DropUnusableImu(const Sequence& seq, Sequence* cleaned) {
                << " IMU sample(s) that are not finite or not after the previous one";
   return dropped;
 }
-
-// Camera inputs of a vision preset: the frames and the node times they impose.
-struct VisionInputs {
-  std::vector<FeatureFrame> frames;
-  std::vector<Timestamp> node_times;
-};
 
 // Feeds IMU, leg and camera measurements in time order (legs and frames up to each IMU sample
 // first, so a frame is with the plugin before the sample that creates its node), requesting the
@@ -533,9 +603,9 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
     fed_until = InitializeAtGroundTruth(seq, T_I_G, estimator.get());
   }
   VisionInputs vision;
+  EstimatorStatistics frontend_stats;
   if (config.use_vision && config.family == EstimatorConfig::Family::kSmoother) {
-    vision.frames = FeatureFramesOf(seq, config);
-    vision.node_times = VisionNodeSchedule(seq, vision.frames, config.smoother.node_rate_hz);
+    vision = VisionInputsOf(seq, config, &frontend_stats);
   }
   FeedInTimeOrder(seq, legs, vision, fed_until, progress, estimator.get());
   estimator->Finish();
@@ -551,6 +621,7 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
   }
   result.statistics = estimator->Statistics();
   result.statistics.Add("input_imu_samples_rejected", static_cast<double>(imu_rejected));
+  for (const auto& [name, value] : frontend_stats.values) result.statistics.Add(name, value);
   ReportEncoderJumps(seq, result.encoder_jumps, &result.statistics);
   if (config.smoother.use_leg_odometry) {
     ReportJointVelocityCheck(seq, result.joint_velocity_check, config.leg_odometry.source,

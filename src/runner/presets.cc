@@ -162,7 +162,13 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "vision_solve_gate_px",
                                               "vision_max_landmarks",
                                               "vision_leaving_rule",
-                                              "vision_marginalize_span_s"};
+                                              "vision_marginalize_span_s",
+                                              "vision_nodes",
+                                              "vision_keyframe_parallax_px",
+                                              "vision_keyframe_tracked_fraction",
+                                              "vision_keyframe_max_interval_s",
+                                              "vision_keyframe_min_interval_s",
+                                              "vision_frontend_noise_scale"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -308,6 +314,18 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
       &v.leaving_rule);
   std::string vision_why;
   if (!v.IsValid(&vision_why)) throw InputError(path, 0, "vision_*", vision_why);
+  ApplyChoice<bool>(m, path, "vision_nodes", {{"frames", false}, {"keyframes", true}},
+                    &config->vision_keyframe_nodes);
+  KeyframeOptions& k = config->vision_keyframes;
+  ApplyScalarKeys(m, {{"vision_keyframe_parallax_px", &k.min_parallax_px},
+                      {"vision_keyframe_tracked_fraction", &k.min_tracked_fraction},
+                      {"vision_keyframe_max_interval_s", &k.max_interval_s},
+                      {"vision_keyframe_min_interval_s", &k.min_interval_s},
+                      {"vision_frontend_noise_scale", &config->vision_frontend_noise_scale}});
+  if (!k.IsValid(&vision_why)) throw InputError(path, 0, "vision_keyframe_*", vision_why);
+  if (!(config->vision_frontend_noise_scale > 0.0)) {
+    throw InputError(path, 0, "vision_frontend_noise_scale", "expected a value > 0");
+  }
   ApplyLinearSolver(m, path, &s.solver);
   LegOdometryOptions& lo = config->leg_odometry;
   ApplyScalarKeys(

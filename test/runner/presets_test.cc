@@ -64,6 +64,12 @@ filter_leg_bias_random_walk: 0.003
 vision_max_landmarks: 120
 use_leg_odometry: false
 vision_min_parallax_deg: 2.5
+vision_nodes: keyframes
+vision_keyframe_parallax_px: 12
+vision_keyframe_tracked_fraction: 0.5
+vision_keyframe_max_interval_s: 0.2
+vision_keyframe_min_interval_s: 0.05
+vision_frontend_noise_scale: 2
 )");
   EstimatorConfig c;
   std::string why;
@@ -96,6 +102,12 @@ vision_min_parallax_deg: 2.5
   EXPECT_EQ(c.vision.max_landmarks, 120);
   EXPECT_FALSE(c.smoother.use_leg_odometry);
   EXPECT_EQ(c.vision.min_parallax_deg, 2.5);
+  EXPECT_TRUE(c.vision_keyframe_nodes);
+  EXPECT_EQ(c.vision_keyframes.min_parallax_px, 12);
+  EXPECT_EQ(c.vision_keyframes.min_tracked_fraction, 0.5);
+  EXPECT_EQ(c.vision_keyframes.max_interval_s, 0.2);
+  EXPECT_EQ(c.vision_keyframes.min_interval_s, 0.05);
+  EXPECT_EQ(c.vision_frontend_noise_scale, 2);
   EXPECT_EQ(FilterOptionsOf(c).gate_probability, 0.95);
   EXPECT_EQ(FilterOptionsOf(c).gate_recovery_s, 0.75);
   EXPECT_EQ(FilterDisplacementOptionsOf(c).inflation, Eigen::Vector3d::Constant(16));
@@ -183,7 +195,11 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "filter_leg_bias: maybe\n",
                            "vision_min_track_observations: 1\n",
                            "vision_max_depth_m: 0.1\n",
-                           "vision_max_landmarks: 1.5\n"}) {
+                           "vision_max_landmarks: 1.5\n",
+                           "vision_nodes: some\n",
+                           "vision_keyframe_tracked_fraction: 2\n",
+                           "vision_keyframe_min_interval_s: 1\n",
+                           "vision_frontend_noise_scale: 0\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

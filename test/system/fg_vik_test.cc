@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "preset_runs.h"
 #include "test_paths.h"
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/runner/presets.h"
@@ -68,18 +69,8 @@ TEST(FgVik, SimulatedTracksAreTheReprojectionModelOfTheTruth) {
   EXPECT_LT(errors.back(), 0.02) << "median " << errors[errors.size() / 2];
 }
 
-RunResult RunPreset(const Sequence& seq, const std::string& preset) {
-  EstimatorConfig c;
-  std::string why;
-  EXPECT_TRUE(MakePreset(preset, &c, &why)) << why;
-  return RunEstimator(seq, c);
-}
-
-double Ape(const Sequence& seq, const RunResult& r) {
-  return ev::Evaluate(ev::TrajectoryFromGroundTruth(seq.groundtruth, "groundtruth"),
-                      ev::TrajectoryFromPoses(r.final_G, "estimate"), ev::EvaluationOptions())
-      .ape.rmse;
-}
+using testing::Ape;
+using testing::RunPreset;
 
 // The window with landmarks on the simulator's noisy tracks (0.8 px, 2 % wrong associations):
 // landmarks are triangulated, capped, gated and leave with the window; the estimate is finite

@@ -19,6 +19,7 @@
 #include "vikd/filter/error_state_ekf.h"
 #include "vikd/io/sequence.h"
 #include "vikd/legs/leg_odometry_runner.h"
+#include "vikd/vision/keyframe_selector.h"
 
 namespace vikd {
 
@@ -63,6 +64,16 @@ struct EstimatorConfig {
   /// vision_*).
   bool use_vision = false;
   VisionPluginOptions vision;
+  /// Which camera frames carry nodes: every frame, or the keyframes SelectKeyframes picks
+  /// (vision_nodes: frames | keyframes; vision_keyframe_* keys; docs/vision.md "Keyframes").
+  /// Frames without a node are not used.
+  bool vision_keyframe_nodes = false;
+  KeyframeOptions vision_keyframes;
+  /// Multiplies calibration.yaml's pixel_noise when the tracks come from the image front-end
+  /// (no features.csv): its errors are correlated along a track, which per-observation
+  /// independent noise overstates (vision_frontend_noise_scale; docs/vision.md "FG-VIK on
+  /// rendered images").
+  double vision_frontend_noise_scale = 1.0;
   /// Multipliers of the calibration's IMU white-noise densities (gyro, accelerometer), for
   /// recordings whose IMU is noisier in motion than at rest (vibration, impacts).
   double imu_gyro_noise_scale = 1.0;
