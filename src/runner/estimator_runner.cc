@@ -108,6 +108,7 @@ bool EstimatorConfig::IsValid(std::string* why) const {
   }
   if (use_vision && !vision.IsValid(why)) return false;
   if (use_vision && vision_keyframe_nodes && !vision_keyframes.IsValid(why)) return false;
+  if (use_vision && !frontend.IsValid(why)) return false;
   if (!(vision_frontend_noise_scale > 0.0)) {
     if (why) *why = "vision_frontend_noise_scale must be > 0";
     return false;
@@ -292,7 +293,7 @@ std::vector<FeatureFrame> TrackImages(const Sequence& seq, const EstimatorConfig
   const int cam = config.vision.camera_id;
   const CameraCalibration& calibration = VisionCamera(seq, config);
   const Eigen::Matrix3d R_I_C = (seq.calibration.imu.T_B_I.inverse() * calibration.T_B_C).linear();
-  FeatureTracker tracker{PinholeRadtanCamera(calibration)};
+  FeatureTracker tracker(PinholeRadtanCamera(calibration), config.frontend, cam);
   std::vector<FeatureFrame> frames;
   std::unordered_map<int64_t, int> track_length;
   int64_t predicted = 0;

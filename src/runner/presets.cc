@@ -90,6 +90,31 @@ void ApplyScalarKeys(const YamlMap& m, const std::vector<ScalarKey>& keys) {
   }
 }
 
+// The image front-end's keys (FeatureTrackerOptions).
+void ApplyFrontendKeys(const YamlMap& m, const std::string& path, FeatureTrackerOptions* f) {
+  ApplyScalarKeys(m, {{"frontend_features_per_cell", &f->features_per_cell},
+                      {"frontend_min_distance_px", &f->min_distance_px},
+                      {"frontend_quality_level", &f->quality_level},
+                      {"frontend_klt_window_px", &f->klt_window_px},
+                      {"frontend_klt_pyramid_levels", &f->klt_pyramid_levels},
+                      {"frontend_fb_threshold_px", &f->fb_threshold_px},
+                      {"frontend_ransac_threshold_px", &f->ransac_threshold_px},
+                      {"frontend_normalize_exposure", &f->normalize_exposure},
+                      {"frontend_affine_refinement", &f->affine_refinement},
+                      {"frontend_affine_patch_half_px", &f->affine_patch_half_px},
+                      {"frontend_affine_prior_weight", &f->affine_prior_weight},
+                      {"frontend_affine_max_rms", &f->affine_max_rms},
+                      {"frontend_affine_max_shift_px", &f->affine_max_shift_px}});
+  using Unconverged = FeatureTrackerOptions::Unconverged;
+  ApplyChoice<Unconverged>(m, path, "frontend_affine_unconverged",
+                           {{"klt", Unconverged::kKeepKlt},
+                            {"iterate", Unconverged::kUseIterate},
+                            {"drop", Unconverged::kDrop}},
+                           &f->affine_unconverged);
+  std::string why;
+  if (!f->IsValid(&why)) throw InputError(path, 0, "frontend_*", why);
+}
+
 // Rejects keys that are not configuration keys (a misspelt key would silently do nothing).
 void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
   static const std::vector<std::string> kKeys{"lag_s",
@@ -168,7 +193,21 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "vision_keyframe_tracked_fraction",
                                               "vision_keyframe_max_interval_s",
                                               "vision_keyframe_min_interval_s",
-                                              "vision_frontend_noise_scale"};
+                                              "vision_frontend_noise_scale",
+                                              "frontend_features_per_cell",
+                                              "frontend_min_distance_px",
+                                              "frontend_quality_level",
+                                              "frontend_klt_window_px",
+                                              "frontend_klt_pyramid_levels",
+                                              "frontend_fb_threshold_px",
+                                              "frontend_ransac_threshold_px",
+                                              "frontend_normalize_exposure",
+                                              "frontend_affine_refinement",
+                                              "frontend_affine_patch_half_px",
+                                              "frontend_affine_prior_weight",
+                                              "frontend_affine_max_rms",
+                                              "frontend_affine_max_shift_px",
+                                              "frontend_affine_unconverged"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -326,6 +365,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   if (!(config->vision_frontend_noise_scale > 0.0)) {
     throw InputError(path, 0, "vision_frontend_noise_scale", "expected a value > 0");
   }
+  ApplyFrontendKeys(m, path, &config->frontend);
   ApplyLinearSolver(m, path, &s.solver);
   LegOdometryOptions& lo = config->leg_odometry;
   ApplyScalarKeys(

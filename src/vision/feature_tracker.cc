@@ -317,7 +317,12 @@ void FeatureTracker::RefineAgainstReferences(FeatureTrackerFrameStats* stats) {
       ++stats->lost_affine;
       continue;
     }
-    if (!a.converged) {
+    using Unconverged = FeatureTrackerOptions::Unconverged;
+    if (!a.converged && options_.affine_unconverged == Unconverged::kDrop) {
+      ++stats->lost_affine;
+      continue;
+    }
+    if (!a.converged && options_.affine_unconverged == Unconverged::kKeepKlt) {
       // Weak texture for the warp: keep KLT's position and the previous warp this frame.
       ++stats->affine_unconverged;
       kept.push_back(std::move(track));

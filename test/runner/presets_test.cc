@@ -70,6 +70,20 @@ vision_keyframe_tracked_fraction: 0.5
 vision_keyframe_max_interval_s: 0.2
 vision_keyframe_min_interval_s: 0.05
 vision_frontend_noise_scale: 2
+frontend_features_per_cell: 6
+frontend_min_distance_px: 15
+frontend_quality_level: 0.02
+frontend_klt_window_px: 15
+frontend_klt_pyramid_levels: 2
+frontend_fb_threshold_px: 0.7
+frontend_ransac_threshold_px: 1.5
+frontend_normalize_exposure: false
+frontend_affine_refinement: false
+frontend_affine_patch_half_px: 9
+frontend_affine_prior_weight: 0.2
+frontend_affine_max_rms: 8
+frontend_affine_max_shift_px: 1
+frontend_affine_unconverged: drop
 )");
   EstimatorConfig c;
   std::string why;
@@ -108,6 +122,20 @@ vision_frontend_noise_scale: 2
   EXPECT_EQ(c.vision_keyframes.max_interval_s, 0.2);
   EXPECT_EQ(c.vision_keyframes.min_interval_s, 0.05);
   EXPECT_EQ(c.vision_frontend_noise_scale, 2);
+  EXPECT_EQ(c.frontend.features_per_cell, 6);
+  EXPECT_EQ(c.frontend.min_distance_px, 15);
+  EXPECT_EQ(c.frontend.quality_level, 0.02);
+  EXPECT_EQ(c.frontend.klt_window_px, 15);
+  EXPECT_EQ(c.frontend.klt_pyramid_levels, 2);
+  EXPECT_EQ(c.frontend.fb_threshold_px, 0.7);
+  EXPECT_EQ(c.frontend.ransac_threshold_px, 1.5);
+  EXPECT_FALSE(c.frontend.normalize_exposure);
+  EXPECT_FALSE(c.frontend.affine_refinement);
+  EXPECT_EQ(c.frontend.affine_patch_half_px, 9);
+  EXPECT_EQ(c.frontend.affine_prior_weight, 0.2);
+  EXPECT_EQ(c.frontend.affine_max_rms, 8);
+  EXPECT_EQ(c.frontend.affine_max_shift_px, 1);
+  EXPECT_EQ(c.frontend.affine_unconverged, FeatureTrackerOptions::Unconverged::kDrop);
   EXPECT_EQ(FilterOptionsOf(c).gate_probability, 0.95);
   EXPECT_EQ(FilterOptionsOf(c).gate_recovery_s, 0.75);
   EXPECT_EQ(FilterDisplacementOptionsOf(c).inflation, Eigen::Vector3d::Constant(16));
@@ -199,7 +227,11 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "vision_nodes: some\n",
                            "vision_keyframe_tracked_fraction: 2\n",
                            "vision_keyframe_min_interval_s: 1\n",
-                           "vision_frontend_noise_scale: 0\n"}) {
+                           "vision_frontend_noise_scale: 0\n",
+                           "frontend_klt_window_px: 20\n",
+                           "frontend_affine_max_rms: 0\n",
+                           "frontend_affine_refinement: perhaps\n",
+                           "frontend_affine_unconverged: retry\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

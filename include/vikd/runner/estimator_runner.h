@@ -19,6 +19,7 @@
 #include "vikd/filter/error_state_ekf.h"
 #include "vikd/io/sequence.h"
 #include "vikd/legs/leg_odometry_runner.h"
+#include "vikd/vision/feature_tracker.h"
 #include "vikd/vision/keyframe_selector.h"
 
 namespace vikd {
@@ -74,6 +75,8 @@ struct EstimatorConfig {
   /// independent noise overstates (vision_frontend_noise_scale; docs/vision.md "FG-VIK on
   /// rendered images").
   double vision_frontend_noise_scale = 1.0;
+  /// The image front-end's options (config keys frontend_*; docs/vision.md "Options").
+  FeatureTrackerOptions frontend;
   /// Multipliers of the calibration's IMU white-noise densities (gyro, accelerometer), for
   /// recordings whose IMU is noisier in motion than at rest (vibration, impacts).
   double imu_gyro_noise_scale = 1.0;

@@ -79,6 +79,11 @@ struct FeatureTrackerOptions {
   int affine_max_iterations = 10;
   /// Pull of the warp towards the previous frame's, relative to the data's curvature (0: none).
   double affine_prior_weight = 0.1;
+  /// What an alignment that does not converge in affine_max_iterations does (after the same
+  /// checks as a converged one): keep KLT's position for the frame, take the last iterate, or
+  /// end the track.
+  enum class Unconverged { kKeepKlt, kUseIterate, kDrop };
+  Unconverged affine_unconverged = Unconverged::kKeepKlt;
   /// A track is dropped when the aligned patch still differs from its reference by more than
   /// this RMS [grey levels of the normalized frame] (occlusion, a change of appearance) ...
   double affine_max_rms = 12.0;
