@@ -18,6 +18,7 @@
 #include "vikd/runner/consistency.h"
 #include "vikd/runner/sequence_inputs.h"
 #include "vikd/vision/feature_tracker.h"
+#include "vikd/vision/reprojection_model.h"
 
 namespace vikd {
 namespace {
@@ -292,7 +293,7 @@ std::vector<FeatureFrame> TrackImages(const Sequence& seq, const EstimatorConfig
                                       EstimatorStatistics* stats) {
   const int cam = config.vision.camera_id;
   const CameraCalibration& calibration = VisionCamera(seq, config);
-  const Eigen::Matrix3d R_I_C = (seq.calibration.imu.T_B_I.inverse() * calibration.T_B_C).linear();
+  const Eigen::Matrix3d R_I_C = ImuFromCamera(seq.calibration.imu, calibration).linear();
   FeatureTracker tracker(PinholeRadtanCamera(calibration), config.frontend, cam);
   std::vector<FeatureFrame> frames;
   std::unordered_map<int64_t, int> track_length;
@@ -363,7 +364,7 @@ std::vector<FeatureFrame> FeatureFramesOf(const Sequence& seq, const EstimatorCo
   return frames;
 }
 
-// Camera inputs of a vision preset: the frames and the node times they impose.
+// Camera inputs of a vision preset: the frames that carry nodes and the node times.
 struct VisionInputs {
   std::vector<FeatureFrame> frames;
   std::vector<Timestamp> node_times;
@@ -392,7 +393,7 @@ std::vector<Timestamp> VisionNodeSchedule(const Sequence& seq,
   return times;
 }
 
-// The camera inputs of a vision preset: the frames that carry nodes and the node times.
+// The frames (features.csv or the front-end), their node frames and the node schedule.
 VisionInputs VisionInputsOf(const Sequence& seq, const EstimatorConfig& config,
                             EstimatorStatistics* stats) {
   std::vector<FeatureFrame> frames = FeatureFramesOf(seq, config, stats);

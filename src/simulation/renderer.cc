@@ -433,15 +433,29 @@ SceneRenderer::SceneRenderer(const Scene& scene, const PinholeRadtanCamera& came
 
 SceneRenderer::~SceneRenderer() = default;
 
+SceneRenderer::RayOrigin SceneRenderer::Origin(const Eigen::Vector3d& o_W) const {
+  const Geometry& g = *geometry_;
+  RayOrigin origin;
+  origin.o_W = o_W;
+  origin.camera_ceiling = g.H;
+  if (!g.room) {
+    origin.candidates = g.Candidates(o_W.head<2>());
+    origin.camera_ceiling = g.CeilingAt(o_W.head<2>(), origin.candidates, 3.5);
+  }
+  return origin;
+}
+
 bool SceneRenderer::CastRay(const Eigen::Vector3d& o_W, const Eigen::Vector3d& d_W,
                             RayHit* hit) const {
+  return CastRayFrom(Origin(o_W), d_W, hit);
+}
+
+bool SceneRenderer::CastRayFrom(const RayOrigin& origin, const Eigen::Vector3d& d_W,
+                                RayHit* hit) const {
   const Geometry& g = *geometry_;
-  std::vector<int> candidates;
-  double camera_ceiling = g.H;
-  if (!g.room) {
-    candidates = g.Candidates(o_W.head<2>());
-    camera_ceiling = g.CeilingAt(o_W.head<2>(), candidates, 3.5);
-  }
+  const Eigen::Vector3d& o_W = origin.o_W;
+  const std::vector<int>& candidates = origin.candidates;
+  const double camera_ceiling = origin.camera_ceiling;
   RayHit wall;
   const double t_wall =
       g.room ? g.RoomWall(o_W, d_W, &wall) : g.TunnelWall(o_W, d_W, candidates, &wall);
@@ -535,7 +549,8 @@ cv::Mat SceneRenderer::Render(const Eigen::Isometry3d& T_W_C, double brightness,
   const int width = camera_.width(), height = camera_.height();
   cv::Mat image(height, width, CV_8UC1);
   const Eigen::Matrix3d R_W_C = T_W_C.linear();
-  const Eigen::Vector3d o_W = T_W_C.translation();
+  // The segment search and the camera's ceiling once per frame, not per pixel.
+  const RayOrigin origin = Origin(T_W_C.translation());
   const uint32_t noise_seed = Hash(static_cast<int64_t>(frame_index), 0x0153, seed_);
   auto render_rows = [&](int v0, int v1) {
     for (int v = v0; v < v1; ++v) {
@@ -547,7 +562,7 @@ cv::Mat SceneRenderer::Render(const Eigen::Isometry3d& T_W_C, double brightness,
         RayHit hit;
         if (ray.z() > 0.0f) {
           const Eigen::Vector3d d_W = R_W_C * ray.cast<double>();
-          if (CastRay(o_W, d_W, &hit)) value = 0.85 * 255.0 * brightness * Shade(d_W, hit);
+          if (CastRayFrom(origin, d_W, &hit)) value = 0.85 * 255.0 * brightness * Shade(d_W, hit);
         }
         if (options_.image_noise > 0.0) {
           // Approximately Gaussian: the sum of four uniform bytes of one hash, unit variance.

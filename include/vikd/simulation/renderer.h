@@ -84,6 +84,15 @@ class SceneRenderer {
 
  private:
   struct Geometry;
+  /// What every ray from one camera position shares: the position, the tunnel segments near it
+  /// (mine) and the ceiling above it.
+  struct RayOrigin {
+    Eigen::Vector3d o_W = Eigen::Vector3d::Zero();
+    std::vector<int> candidates;
+    double camera_ceiling = 0.0;
+  };
+  RayOrigin Origin(const Eigen::Vector3d& o_W) const;
+  bool CastRayFrom(const RayOrigin& origin, const Eigen::Vector3d& d_W, RayHit* hit) const;
   /// Grey level in [0, 1] before exposure and noise of the surface seen along d_W.
   double Shade(const Eigen::Vector3d& d_W, const RayHit& hit) const;
 
