@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <iostream>
@@ -34,6 +35,9 @@ DEFINE_bool(render_images, false,
             "of writing simulated feature tracks (features.csv); docs/simulator.md \"Rendered "
             "images\"");
 DEFINE_double(image_noise, 1.0, "--render_images: sensor noise sigma [grey levels]");
+DEFINE_int32(pillars, 0,
+             "round floor-to-ceiling pillars in the lab room, kept clear of the walked path: seen "
+             "by the camera only (rendered and occluding; docs/simulator.md \"Pillars\")");
 DEFINE_bool(noise, true, "sensor noise, biases, vibration, delays and outliers (false: exact)");
 DEFINE_bool(vibration, true, "touchdown vibration in the accelerometer and gyroscope");
 DEFINE_bool(torques, false, "write quasi-static joint torques (tau_ columns of joints.csv)");
@@ -141,6 +145,9 @@ int CheckFlags(vikd::sim::SimulatorOptions* options, double* duration_s) {
   vikd::sim::RenderOptions render;
   render.image_noise = FLAGS_image_noise;
   if (std::string why; !render.IsValid(&why)) return Fail("--image_noise: " + why, 2);
+  if (FLAGS_pillars != 0 && options->scenario.scenario == vikd::sim::Scenario::kMine) {
+    return Fail("--pillars: the mine's tunnels have no pillars (lab scenarios only)", 2);
+  }
   *duration_s = duration;
   return 0;
 }
@@ -166,6 +173,7 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   options->sensors.camera.enabled = FLAGS_camera;
   if (!FLAGS_vibration) options->sensors.imu.touchdown_vibration = false;
   options->sensors.joints.torques = FLAGS_torques;
+  options->sensors.camera.room_pillars = FLAGS_pillars;
   // Gait overrides: only flags given on the command line change GaitOptions, so the defaults
   // stay those of the library (and the files byte-identical to a run without the flags).
   auto given = [](const char* flag) {
@@ -250,12 +258,16 @@ bool ShowProgress() {
 // Prints the one-line summary of a written sequence, and a warning for IK misses.
 void PrintSummary(const vikd::sim::SimulationResult& result) {
   const vikd::sim::SimulationStats& s = result.truth.stats;
-  char camera[96];
+  char camera[128];
   if (!result.sequence.images.empty()) {
     std::snprintf(camera, sizeof(camera), "%zu images rendered", result.sequence.images.size());
   } else {
     std::snprintf(camera, sizeof(camera), "%lld features in %lld tracks",
                   static_cast<long long>(s.num_features), static_cast<long long>(s.num_tracks));
+  }
+  if (s.num_pillars > 0) {
+    const size_t n = std::strlen(camera);
+    std::snprintf(camera + n, sizeof(camera) - n, " (%d pillars)", s.num_pillars);
   }
   std::printf(
       "wrote %s: '%s', %.1f s, %zu IMU samples, %.1f m walked (max %.2f m/s), %d stances, "

@@ -465,10 +465,28 @@ bool SceneRenderer::CastRayFrom(const RayOrigin& origin, const Eigen::Vector3d& 
   } else {
     t_ceiling = g.TunnelCeiling(o_W, d_W, candidates, camera_ceiling);
   }
-  const double t_max = std::min({t_wall, t_ceiling, options_.max_range_m});
+  double t_pillar = kInf;
+  int pillar = -1;
+  for (int i = 0; i < static_cast<int>(scene_.pillars.size()); ++i) {
+    const double t = RayPillarEntry(scene_.pillars[i], o_W, d_W);
+    if (t < t_pillar) {
+      t_pillar = t;
+      pillar = i;
+    }
+  }
+  const double t_max = std::min({t_wall, t_ceiling, t_pillar, options_.max_range_m});
   if (g.FloorHit(o_W, d_W, t_max, hit)) return true;
   if (!(t_max < options_.max_range_m)) return false;
-  if (t_ceiling <= t_wall) {
+  if (t_pillar <= std::min(t_wall, t_ceiling)) {
+    const Pillar& p = scene_.pillars[pillar];
+    hit->range = t_pillar;
+    hit->p_W = o_W + t_pillar * d_W;
+    const Eigen::Vector2d radial = (hit->p_W.head<2>() - p.center) / p.radius;
+    hit->n_W = Eigen::Vector3d(radial.x(), radial.y(), 0.0);
+    // Unrolled: arc length around the pillar, height.
+    hit->texture_uv = Eigen::Vector2d(p.radius * std::atan2(radial.y(), radial.x()), hit->p_W.z());
+    hit->surface = kFirstPillarSurface + pillar;
+  } else if (t_ceiling <= t_wall) {
     hit->range = t_ceiling;
     hit->p_W = o_W + t_ceiling * d_W;
     hit->n_W = -Eigen::Vector3d::UnitZ();

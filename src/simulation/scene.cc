@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 namespace vikd {
@@ -320,7 +321,91 @@ void BuildMine(const ScenarioOptions& o, const CameraSimOptions& cam, MineRoute 
   scene->blackouts = Blackouts(o, rng);
 }
 
+// Landmarks on a pillar's surface, up to the wall height, facing out.
+void AddPillarLandmarks(const Pillar& pillar, double density, double height, Random* rng,
+                        std::vector<Landmark>* out) {
+  const int n = static_cast<int>(std::round(density * 2.0 * M_PI * pillar.radius * height));
+  for (int i = 0; i < n; ++i) {
+    const double a = rng->Uniform(0.0, 2.0 * M_PI);
+    const Eigen::Vector2d dir(std::cos(a), std::sin(a));
+    Landmark l;
+    const Eigen::Vector2d xy = pillar.center + pillar.radius * dir;
+    l.p_W = Eigen::Vector3d(xy.x(), xy.y(), rng->Uniform(0.0, height));
+    l.n_W = Eigen::Vector3d(dir.x(), dir.y(), 0.0);
+    out->push_back(l);
+  }
+}
+
 }  // namespace
+
+int AddPillars(const CameraSimOptions& camera, const std::vector<Eigen::Vector2d>& walked_xy,
+               Random* rng, Scene* scene) {
+  if (!scene->has_room || camera.room_pillars <= 0) return 0;
+  const double X = 0.5 * scene->room_length_m, Y = 0.5 * scene->room_width_m;
+  // Rejection sampling; a crowded room simply gets fewer pillars.
+  for (int attempt = 0; attempt < 400 * camera.room_pillars &&
+                        static_cast<int>(scene->pillars.size()) < camera.room_pillars;
+       ++attempt) {
+    Pillar p;
+    p.radius = rng->Uniform(camera.min_pillar_radius_m, camera.max_pillar_radius_m);
+    const double mx = X - p.radius - 0.3, my = Y - p.radius - 0.3;
+    if (mx <= 0.0 || my <= 0.0) continue;
+    p.center = Eigen::Vector2d(rng->Uniform(-mx, mx), rng->Uniform(-my, my));
+    const double keep_out = p.radius + camera.pillar_clearance_m;
+    bool free = true;
+    for (const Eigen::Vector2d& q : walked_xy) {
+      if ((q - p.center).squaredNorm() < keep_out * keep_out) {
+        free = false;
+        break;
+      }
+    }
+    for (const Pillar& other : scene->pillars) {
+      if ((other.center - p.center).norm() < other.radius + p.radius + 0.5) free = false;
+    }
+    if (free) scene->pillars.push_back(p);
+  }
+  // Landmarks inside a pillar (floor, obstacles) are hidden by it.
+  std::vector<Landmark>& lms = scene->landmarks;
+  lms.erase(std::remove_if(lms.begin(), lms.end(),
+                           [&](const Landmark& l) {
+                             for (const Pillar& p : scene->pillars) {
+                               if ((l.p_W.head<2>() - p.center).norm() < p.radius) return true;
+                             }
+                             return false;
+                           }),
+            lms.end());
+  for (const Pillar& p : scene->pillars) {
+    AddPillarLandmarks(p, camera.wall_landmark_density, scene->room_height_m, rng, &lms);
+  }
+  return static_cast<int>(scene->pillars.size());
+}
+
+double RayPillarEntry(const Pillar& pillar, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+  // |o2 + t·d2 − c|² = r² in the plane: a t² + 2 b t + c0 = 0.
+  const Eigen::Vector2d rel = o.head<2>() - pillar.center;
+  const double a = d.head<2>().squaredNorm();
+  if (a < 1e-18) return std::numeric_limits<double>::infinity();
+  const double b = rel.dot(d.head<2>());
+  const double c0 = rel.squaredNorm() - pillar.radius * pillar.radius;
+  if (c0 < 0.0) return std::numeric_limits<double>::infinity();  // starts inside
+  const double disc = b * b - a * c0;
+  if (disc < 0.0 || b >= 0.0)
+    return std::numeric_limits<double>::infinity();  // misses, or moves away
+  return (-b - std::sqrt(disc)) / a;
+}
+
+bool PillarOccludes(const std::vector<Pillar>& pillars, const Eigen::Vector3d& a,
+                    const Eigen::Vector3d& b) {
+  const Eigen::Vector3d d = b - a;
+  const double length = d.norm();
+  if (length <= 0.0) return false;
+  const Eigen::Vector3d u = d / length;
+  for (const Pillar& p : pillars) {
+    // Entering before b (minus a margin for points on this pillar's own surface).
+    if (RayPillarEntry(p, a, u) < length - 1e-6 * (1.0 + length)) return true;
+  }
+  return false;
+}
 
 double BlackoutFade(const std::vector<Blackout>& blackouts, double t, double fade_s,
                     bool* blackout) {

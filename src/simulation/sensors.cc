@@ -162,6 +162,18 @@ bool CameraSimOptions::IsValid(std::string* why) const {
     return Fail(why, "camera.wall_landmark_density", "expected densities in [0, 100] per m²",
                 wall_landmark_density);
   }
+  if (room_pillars < 0 || room_pillars > 64) {
+    return Fail(why, "camera.room_pillars", "expected 0 to 64 pillars", room_pillars);
+  }
+  if (!(min_pillar_radius_m > 0.0 && max_pillar_radius_m >= min_pillar_radius_m &&
+        max_pillar_radius_m <= 2.0)) {
+    return Fail(why, "camera.max_pillar_radius_m",
+                "expected 0 < min_pillar_radius_m <= max_pillar_radius_m <= 2 m",
+                max_pillar_radius_m);
+  }
+  if (!NonNegative(pillar_clearance_m)) {
+    return Fail(why, "camera.pillar_clearance_m", "expected a value >= 0", pillar_clearance_m);
+  }
   return true;
 }
 

@@ -35,6 +35,7 @@ enum Stream : uint32_t {
   kStreamContacts,
   kStreamCamera,
   kStreamBoardSlip,
+  kStreamPillars,
 };
 
 double Round(double v, int decimals) {
@@ -278,6 +279,15 @@ void GenerateMotion(const ScenarioOptions& so, const CameraSimOptions& camera,
   Random rng_board(seed, kStreamBoardSlip);
   truth->drift = BoardDrift(
       SampleBoardSlides(so.terrain, truth->scene, truth->gait.base, so.duration_s, &rng_board));
+  if (camera.room_pillars > 0) {
+    // Clear of the true path, board slides included.
+    std::vector<Eigen::Vector2d> walked;
+    for (double t = 0.0; t <= so.duration_s; t += 0.05) {
+      walked.push_back(truth->drift.Apply(truth->gait.base.Evaluate(t)).p_W_B.head<2>());
+    }
+    Random rng_pillars(seed, kStreamPillars);
+    AddPillars(camera, walked, &rng_pillars, &truth->scene);
+  }
 }
 
 // Column of each leg joint in the sequence's joint vector, per leg.
@@ -756,6 +766,7 @@ std::map<int, Eigen::Vector2d> FeatureTracker::VisibleLandmarks(const BaseState&
     const double range = d.norm();
     if (range < co_.min_range_m || range > co_.max_range_m) continue;
     if (-lm.n_W.dot(d) < co_.min_view_cosine * range) continue;
+    if (!scene_.pillars.empty() && PillarOccludes(scene_.pillars, p_W_C, lm.p_W)) continue;
     const Eigen::Vector3d p_C = R_W_C.transpose() * d;
     if (p_C.z() < 0.1) continue;
     if (std::hypot(p_C.x() / p_C.z(), p_C.y() / p_C.z()) > r_max_) continue;
@@ -978,6 +989,7 @@ void WriteSequenceInfo(const SimulatorOptions& options, const RobotModel& robot,
        << stats.num_stands << " standstills";
   if (stats.num_board_slips > 0) desc << ", " << stats.num_board_slips << " board slips";
   if (sen.camera.enabled) {
+    if (stats.num_pillars > 0) desc << ", " << stats.num_pillars << " pillars";
     desc << ", " << stats.num_features << " features";
     if (stats.blackout_s > 0.0)
       desc << ", " << FormatNumber(stats.blackout_s, 1) << " s of visual blackout";
@@ -987,6 +999,7 @@ void WriteSequenceInfo(const SimulatorOptions& options, const RobotModel& robot,
   info->description = desc.str();
   info->tags = {"simulated", scenario_name, GaitName(so.gait.type)};
   if (sen.camera.enabled) info->tags.push_back("camera");
+  if (stats.num_pillars > 0) info->tags.push_back("pillars");
   if (!sen.imu.white_noise && !sen.imu.touchdown_vibration && sen.joints.position_noise == 0.0) {
     info->tags.push_back("noise-free");
   }
@@ -1069,6 +1082,7 @@ SimulationResult Simulate(const SimulatorOptions& options) {
   SimulationStats& stats = truth.stats;
   WriteTerrainIntervals(clock, labels, truth.scene.blackouts, &seq, &stats);
   WriteFootEvents(robot, truth.gait, truth.drift, so.duration_s, &seq, &stats);
+  stats.num_pillars = static_cast<int>(truth.scene.pillars.size());
   CountMotionStats(truth.gait, truth.plan, so.duration_s, &stats);
   WriteCalibration(options, robot, truth, clock.rate, &seq.calibration);
   WriteSequenceInfo(options, robot, clock, stats, &seq.info);

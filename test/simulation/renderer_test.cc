@@ -127,6 +127,47 @@ TEST(SceneRenderer, TunnelRaysMeetTheWallsOfTheSegmentsUnion) {
   EXPECT_NEAR(hit.p_W.z(), 5.0, 1e-9);
 }
 
+TEST(SceneRenderer, RaysMeetPillarsInFrontOfTheWallsAndFloor) {
+  Scene scene = FlatRoom();
+  Pillar pillar;
+  pillar.center = Eigen::Vector2d(2.0, 0.0);
+  pillar.radius = 0.3;
+  scene.pillars = {pillar};
+  const SceneRenderer renderer(scene, SimCamera(), 4);
+  const Eigen::Vector3d o(0.0, 0.0, 1.0);
+  RayHit hit;
+  ASSERT_TRUE(renderer.CastRay(o, Eigen::Vector3d::UnitX(), &hit));
+  EXPECT_NEAR(hit.range, 1.7, 1e-9);
+  EXPECT_EQ(hit.surface, kFirstPillarSurface);
+  EXPECT_NEAR(hit.n_W.x(), -1.0, 1e-12);
+  // Grazing past it: the wall at x = 4.
+  const Eigen::Vector3d past = Eigen::Vector3d(2.0, 0.31, 0.0).normalized();
+  ASSERT_TRUE(renderer.CastRay(o, past, &hit));
+  EXPECT_NEAR(hit.p_W.x(), 4.0, 1e-9);
+  // Tangent point plus a hair inside: on the pillar, the normal radial.
+  const Eigen::Vector3d inside = Eigen::Vector3d(2.0, 0.29, 0.0).normalized();
+  ASSERT_TRUE(renderer.CastRay(o, inside, &hit));
+  EXPECT_EQ(hit.surface, kFirstPillarSurface);
+  EXPECT_NEAR((hit.p_W.head<2>() - pillar.center).norm(), 0.3, 1e-9);
+  EXPECT_NEAR(hit.n_W.head<2>().dot((hit.p_W.head<2>() - pillar.center) / 0.3), 1.0, 1e-9);
+  // Steeply down towards it: the floor comes first (at x = 1 from 1 m up at 45°).
+  ASSERT_TRUE(renderer.CastRay(o, Eigen::Vector3d(1.0, 0.0, -1.0).normalized(), &hit));
+  EXPECT_EQ(hit.surface, 0);
+  // Upwards at it: the pillar reaches the ceiling, so it is hit (at x = 1.7, z = 1 + 1.7·0.5).
+  ASSERT_TRUE(renderer.CastRay(o, Eigen::Vector3d(1.0, 0.0, 0.5).normalized(), &hit));
+  EXPECT_EQ(hit.surface, kFirstPillarSurface);
+  EXPECT_NEAR(hit.p_W.z(), 1.85, 1e-9);
+  // The free functions behind it.
+  EXPECT_TRUE(std::isinf(RayPillarEntry(pillar, Eigen::Vector3d(2.0, 0.1, 1.0),
+                                        Eigen::Vector3d::UnitX())));  // starts inside
+  EXPECT_TRUE(std::isinf(RayPillarEntry(pillar, o, -Eigen::Vector3d::UnitX())));
+  EXPECT_TRUE(PillarOccludes(scene.pillars, o, Eigen::Vector3d(3.0, 0.0, 1.0)));
+  EXPECT_FALSE(PillarOccludes(scene.pillars, o, Eigen::Vector3d(1.6, 0.0, 1.0)));
+  // A point on the pillar's own surface, facing the camera, is not hidden by it.
+  EXPECT_FALSE(PillarOccludes(scene.pillars, o, Eigen::Vector3d(1.7, 0.0, 2.5)));
+  EXPECT_TRUE(PillarOccludes(scene.pillars, o, Eigen::Vector3d(2.3, 0.0, 1.0)));  // far side
+}
+
 TEST(SceneRenderer, ImagesAreDeterministicTexturedAndDarkInBlackouts) {
   const Scene scene = FlatRoom();
   RenderOptions options;
@@ -158,19 +199,23 @@ struct FrontEndOnRenderedImages {
   std::vector<double> far_errors_px;  // those of points more than 3 m in front of the camera
   std::vector<int> track_lengths;
   int64_t off_surface = 0;  // first observations whose ray met no surface
+  int64_t hidden = 0;       // continued observations whose surface point something hides
+  int64_t on_pillars = 0;   // continued observations of points on pillars
 };
 
 // Renders a simulated sequence, runs the front-end over it with the gyro's rotations, and
 // measures every track against the surface point under its first observation: that point,
 // projected through the true camera poses, is where the track should be.
 FrontEndOnRenderedImages RunFrontEnd(Scenario scenario, double duration_s, uint32_t seed,
-                                     const FeatureTrackerOptions& tracker_options = {}) {
+                                     const FeatureTrackerOptions& tracker_options = {},
+                                     int pillars = 0) {
   SimulatorOptions o;
   o.urdf = vikd::testing::SourcePath("data/robots/anymal_c_class.urdf");
   o.scenario.scenario = scenario;
   o.scenario.duration_s = duration_s;
   o.scenario.seed = seed;
   o.keep_sample_truth = false;
+  o.sensors.camera.room_pillars = pillars;
   const SimulationResult r = Simulate(o);
   const std::string dir = vikd::testing::TempDir("rendered_" + std::to_string(seed));
   const std::vector<CameraFrame> frames = RenderSequenceImages(r, o, RenderOptions{}, dir);
@@ -204,6 +249,15 @@ FrontEndOnRenderedImages RunFrontEnd(Scenario scenario, double duration_s, uint3
         }
         continue;
       }
+      const Eigen::Vector3d ray_W = it->second - T_W_C.translation();
+      RayHit hit;
+      if (renderer.CastRay(T_W_C.translation(), ray_W.normalized(), &hit)) {
+        if (hit.range < ray_W.norm() - 0.01) {
+          ++out.hidden;
+        } else if (hit.surface >= kFirstPillarSurface) {
+          ++out.on_pillars;
+        }
+      }
       Eigen::Vector2d uv;
       if (camera.Project(T_W_C.inverse() * it->second, &uv)) {
         out.errors_px.push_back((uv - obs.uv).norm());
@@ -236,13 +290,15 @@ void Print(const char* what, const FrontEndOnRenderedImages& fe) {
       "%s: %lld frames, %zu tracks, median length %.0f frames (by observation %.0f), inlier ratio "
       "%.3f, error against "
       "truth median %.3f px, p95 %.3f px (beyond 3 m: %.3f, %.3f px), %.1f ms per frame; lost: "
-      "KLT %lld, forward-backward %lld, affine %lld, RANSAC %lld\n",
+      "KLT %lld, forward-backward %lld, affine %lld, RANSAC %lld; observations of hidden points "
+      "%lld, of points on pillars %lld\n",
       what, static_cast<long long>(fe.totals.frames), fe.track_lengths.size(),
       Quantile(lengths, 0.5), ObservationMedianLength(fe), fe.totals.InlierRatio(),
       Quantile(fe.errors_px, 0.5), Quantile(fe.errors_px, 0.95), Quantile(fe.far_errors_px, 0.5),
       Quantile(fe.far_errors_px, 0.95), fe.totals.MeanMs(),
       static_cast<long long>(fe.totals.lost_klt), static_cast<long long>(fe.totals.lost_fb),
-      static_cast<long long>(fe.totals.lost_affine), static_cast<long long>(fe.totals.lost_ransac));
+      static_cast<long long>(fe.totals.lost_affine), static_cast<long long>(fe.totals.lost_ransac),
+      static_cast<long long>(fe.hidden), static_cast<long long>(fe.on_pillars));
 }
 
 // Mostly standing (the walk starts after 2 s): the renderer's exposure changes. KLT alone holds
@@ -285,6 +341,22 @@ TEST(RenderedFrontEnd, WalkingTracksFollowTheirSurfacePoints) {
   // Observations by the length of their track: half are in tracks of at least this many frames.
   EXPECT_GE(ObservationMedianLength(fe), 50.0);  // 103 (KLT only 133)
   EXPECT_GT(fe.totals.InlierRatio(), 0.9);       // 0.99
+}
+
+// Walking past pillars: their silhouettes cross the background, so corners appear where two
+// surfaces meet and tracks go behind them. A track must end (or stay on its own surface) rather
+// than slide along the silhouette onto the pillar.
+TEST(RenderedFrontEnd, TracksEndBehindPillarsInsteadOfSlidingOntoThem) {
+  const FrontEndOnRenderedImages fe = RunFrontEnd(Scenario::kFlat, 10.0, 7841, {}, 10);
+  Print("rendered, walking among pillars", fe);
+  ASSERT_GT(fe.errors_px.size(), 2000u);
+  EXPECT_GT(fe.on_pillars, 300);  // the pillars are in view and tracked
+  EXPECT_EQ(fe.off_surface, 0);
+  // Measured 0.20 / 2.09 px (the same walk without pillars 0.19 / 1.31 px): silhouette
+  // corners add a tail that the back-end's gates and robust loss must handle.
+  EXPECT_LT(Quantile(fe.errors_px, 0.5), 0.25);
+  EXPECT_LT(Quantile(fe.errors_px, 0.95), 3.0);
+  EXPECT_LT(static_cast<double>(fe.hidden), 0.01 * fe.errors_px.size());  // 48 of ~16,000
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // vikd_simulate's severity flags (docs/simulator.md "Severity"): --slip_speed_scale and
 // --sink_scale multiply the slip peak-speed and sink-depth ranges, --board_slip_rate_hz and
-// --board_slip_speed_scale set the board slips ("Board slips"), --render_images renders cam0/;
+// --board_slip_speed_scale set the board slips ("Board slips"), --render_images renders cam0/,
+// --pillars puts pillars into the room ("Pillars");
 // the program is run from the build tree and its files read back.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -139,6 +140,29 @@ TEST(SimulateCli, RenderImagesWritesCam0InsteadOfTracks) {
   const int status = std::system(no_camera.c_str());
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 2);
+  fs::remove_all(out);
+}
+
+// --pillars: the count in sequence.yaml and the tag; refused for the mine and out of range.
+TEST(SimulateCli, PillarsAreCountedAndRefusedWhereTheyCannotStand) {
+  const std::string binary = std::string(VIKD_BINARY_DIR) + "/apps/vikd_simulate";
+  if (!fs::exists(binary)) GTEST_SKIP() << "vikd_simulate not built";
+  const std::string out = testing::TempDir("simulate_cli_pillars");
+  auto run = [&](const std::string& flags) {
+    const std::string cmd = binary + " --duration_s=10 --seed=5 --progress=off --overwrite " +
+                            flags + " --out=" + out + " > /dev/null 2>&1";
+    const int status = std::system(cmd.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  ASSERT_EQ(run("--scenario=flat --pillars=5"), 0);
+  const Sequence seq = ReadSequence(out);
+  EXPECT_NE(seq.info.description.find(", 5 pillars,"), std::string::npos) << seq.info.description;
+  EXPECT_NE(std::find(seq.info.tags.begin(), seq.info.tags.end(), "pillars"), seq.info.tags.end());
+  ASSERT_EQ(run("--scenario=flat"), 0);
+  EXPECT_EQ(ReadSequence(out).info.description.find("pillars"), std::string::npos);
+  EXPECT_EQ(run("--scenario=mine --pillars=2"), 2);
+  EXPECT_EQ(run("--scenario=flat --pillars=65"), 2);
+  EXPECT_EQ(run("--scenario=flat --pillars=-1"), 2);
   fs::remove_all(out);
 }
 

@@ -16,6 +16,7 @@
 #include "vikd/core/so3.h"
 #include "vikd/io/sequence.h"
 #include "vikd/robot/robot_model.h"
+#include "vikd/simulation/renderer.h"
 #include "vikd/vision/camera_model.h"
 
 namespace vikd::sim {
@@ -775,6 +776,56 @@ TEST(SimulatorTest, FeaturesAreExactProjectionsOfTheLandmarks) {
     EXPECT_LE(p_C.norm(), o.sensors.camera.max_range_m + 0.3);
   }
   EXPECT_LT(worst, 1e-6);
+}
+
+// Pillars change what the camera sees and nothing else: the same seed without them has the same
+// IMU, joints and truth; they stand clear of the true path; no track sees through one.
+TEST(SimulatorTest, PillarsOccludeTheCameraAndLeaveTheOtherSensorsAlone) {
+  SimulatorOptions plain = Options(Scenario::kFlat, 20.0, 7851, true);
+  SimulatorOptions pillared = plain;
+  pillared.sensors.camera.room_pillars = 8;
+  const SimulationResult a = Simulate(plain);
+  const SimulationResult b = Simulate(pillared);
+  const std::vector<Pillar>& pillars = b.truth.scene.pillars;
+  ASSERT_GE(pillars.size(), 4u);
+  EXPECT_TRUE(a.truth.scene.pillars.empty());
+  EXPECT_EQ(b.truth.stats.num_pillars, static_cast<int>(pillars.size()));
+  ASSERT_EQ(a.sequence.imu.size(), b.sequence.imu.size());
+  for (size_t k = 0; k < a.sequence.imu.size(); ++k) {
+    ASSERT_EQ(a.sequence.imu[k].accel, b.sequence.imu[k].accel) << k;
+    ASSERT_EQ(a.sequence.imu[k].gyro, b.sequence.imu[k].gyro) << k;
+  }
+  ASSERT_EQ(a.sequence.joints.samples.size(), b.sequence.joints.samples.size());
+  EXPECT_EQ(a.sequence.joints.samples.back().q, b.sequence.joints.samples.back().q);
+  const double clearance = pillared.sensors.camera.pillar_clearance_m;
+  for (const GroundTruthState& gt : b.sequence.groundtruth) {
+    for (const Pillar& p : pillars) {
+      ASSERT_GE((gt.p_W.head<2>() - p.center).norm(), p.radius + clearance - 1e-6);
+    }
+  }
+  int on_pillars = 0;
+  for (const Landmark& l : b.truth.scene.landmarks) {
+    for (const Pillar& p : pillars) {
+      const double r = (l.p_W.head<2>() - p.center).norm();
+      EXPECT_GE(r, p.radius - 1e-9);  // none inside
+      if (std::abs(r - p.radius) < 1e-9) ++on_pillars;
+    }
+  }
+  EXPECT_GT(on_pillars, 50);
+  // Lines of sight: none of the pillared run's observations passes through a pillar, while the
+  // plain run sees landmarks that those pillars would hide.
+  auto occluded = [&](const SimulationResult& r, size_t i) {
+    const Eigen::Isometry3d T_W_C = TrueCameraPose(r, ToSeconds(r.sequence.features[i].t_ns));
+    return PillarOccludes(pillars, T_W_C.translation(),
+                          r.truth.scene.landmarks[r.truth.features[i].landmark].p_W);
+  };
+  int hidden_b = 0, hidden_a = 0;
+  for (size_t i = 0; i < b.sequence.features.size(); ++i) hidden_b += occluded(b, i);
+  for (size_t i = 0; i < a.sequence.features.size(); ++i) hidden_a += occluded(a, i);
+  EXPECT_EQ(hidden_b, 0);
+  EXPECT_GT(hidden_a, 100);
+  std::printf("%zu pillars, %d pillar landmarks, plain run: %d of %zu observations behind them\n",
+              pillars.size(), on_pillars, hidden_a, a.sequence.features.size());
 }
 
 TEST(SimulatorTest, FeatureNoiseOutliersAndTracksAreRealistic) {

@@ -1,6 +1,7 @@
 // Rendered camera images of the simulated scene (docs/simulator.md "Rendered images"): every
 // pixel's ray, through the calibrated pinhole-radtan model, is cast against the scene's surfaces
-// (the terrain height field, the room's walls and ceiling, the mine's tunnel walls and ceiling)
+// (the terrain height field, the room's walls, ceiling and pillars, the mine's tunnel walls and
+// ceiling)
 // and shaded with a procedural texture of the surface coordinates, so the image front-end runs on
 // real pixels whose geometry is known exactly (SceneRenderer::CastRay gives the truth).
 //
@@ -56,8 +57,11 @@ struct RayHit {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d n_W = Eigen::Vector3d::UnitZ();        // unit surface normal, facing the ray
   Eigen::Vector2d texture_uv = Eigen::Vector2d::Zero();  // surface coordinates [m]
-  int surface = 0;  // 0 floor, 1 ceiling, 2.. walls (room: 4; mine: 4 per segment)
+  int surface = 0;  // 0 floor, 1 ceiling, 2.. walls (room: 4; mine: 4 per segment), pillars
 };
+
+/// RayHit::surface of the room's first pillar (scene.h Pillar); pillar i is this + i.
+constexpr int kFirstPillarSurface = 6;
 
 class SceneRenderer {
  public:

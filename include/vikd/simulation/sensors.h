@@ -90,6 +90,13 @@ struct CameraSimOptions {
   double wall_landmark_density = 3.0;
   double floor_landmark_density = 2.0;
   double ceiling_landmark_density = 0.2;
+  // Pillars of the lab room (scene.h AddPillars): seen by the camera only (rendered images and
+  // feature tracks, which they occlude), kept this far from the walked path [m]. 0 pillars keeps
+  // the sequences of a seed as they were before pillars existed.
+  int room_pillars = 0;
+  double min_pillar_radius_m = 0.12;
+  double max_pillar_radius_m = 0.3;
+  double pillar_clearance_m = 0.8;
   bool IsValid(std::string* why) const;
 };
 

@@ -67,6 +67,7 @@ struct SimulationStats {
   int num_stances = 0;
   int num_slips = 0;
   int num_board_slips = 0;  // slides of the whole robot (board_slip.h)
+  int num_pillars = 0;      // pillars placed in the lab room (scene.h AddPillars)
   int num_sinks = 0;
   int num_stands = 0;
   int ik_failures = 0;               // samples where IK missed its 1e-9 m tolerance
