@@ -9,16 +9,14 @@
 #include <iomanip>
 #include <limits>
 #include <sstream>
-#include <unordered_map>
 
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
-#include "vikd/imu/gyro_integration.h"
 #include "vikd/robot/robot_model.h"
 #include "vikd/runner/consistency.h"
 #include "vikd/runner/sequence_inputs.h"
-#include "vikd/vision/feature_tracker.h"
 #include "vikd/vision/reprojection_model.h"
+#include "vision_frames.h"
 
 namespace vikd {
 namespace {
@@ -276,136 +274,20 @@ std::vector<LegVelocityMeasurement> LegMeasurementsOf(const Sequence& seq,
   return std::move(run.measurements);
 }
 
-const CameraCalibration& VisionCamera(const Sequence& seq, const EstimatorConfig& config) {
-  for (const CameraCalibration& c : seq.calibration.cameras) {
-    if (c.id == config.vision.camera_id) return c;
-  }
-  throw InputError(
-      seq.calibration.path.empty() ? seq.dir + "/calibration.yaml" : seq.calibration.path, 0,
-      "cameras",
-      config.preset + " needs camera " + std::to_string(config.vision.camera_id) +
-          " in calibration.yaml (vision_camera_id)");
-}
-
-// The image front-end over cam<k>/, KLT seeded with the gyro's rotation between frames (none
-// across IMU gaps); its totals go to `stats` as frontend_*.
-std::vector<FeatureFrame> TrackImages(const Sequence& seq, const EstimatorConfig& config,
-                                      EstimatorStatistics* stats) {
-  const int cam = config.vision.camera_id;
-  const CameraCalibration& calibration = VisionCamera(seq, config);
-  const Eigen::Matrix3d R_I_C = ImuFromCamera(seq.calibration.imu, calibration).linear();
-  FeatureTracker tracker(PinholeRadtanCamera(calibration), config.frontend, cam);
-  std::vector<FeatureFrame> frames;
-  std::unordered_map<int64_t, int> track_length;
-  int64_t predicted = 0;
-  size_t cursor = 0;
-  for (const CameraFrame& image : seq.images) {
-    if (image.camera_id != cam) continue;
-    Eigen::Matrix3d R_Iprev_Icur, R_Cprev_Ccur;
-    const bool rotation =
-        !frames.empty() && GyroRotation(seq.imu, frames.back().t_ns, image.t_ns, FromSeconds(0.05),
-                                        &R_Iprev_Icur, &cursor);
-    if (rotation) R_Cprev_Ccur = R_I_C.transpose() * R_Iprev_Icur * R_I_C;
-    const TrackedFrame tracked = tracker.Track(image.t_ns, ReadGrayImage(image.image_path),
-                                               rotation ? &R_Cprev_Ccur : nullptr);
-    predicted += tracked.stats.predicted ? 1 : 0;
-    for (size_t i = 0; i < tracked.features.size(); ++i) {
-      track_length[tracked.features[i].track_id] = tracked.track_lengths[i];
-    }
-    FeatureFrame frame;
-    frame.t_ns = image.t_ns;
-    frame.camera_id = cam;
-    frame.features = tracked.features;
-    frames.push_back(std::move(frame));
-  }
-  const FeatureTrackerTotals& totals = tracker.totals();
-  std::vector<int> lengths;
-  for (const auto& [id, length] : track_length) lengths.push_back(length);
-  std::sort(lengths.begin(), lengths.end());
-  stats->Add("frontend_frames", static_cast<double>(totals.frames));
-  stats->Add("frontend_keyframes", static_cast<double>(totals.keyframes));
-  stats->Add("frontend_predicted_frames", static_cast<double>(predicted));
-  stats->Add("frontend_tracks", static_cast<double>(lengths.size()));
-  stats->Add("frontend_median_track_length", lengths.empty() ? 0.0 : lengths[lengths.size() / 2]);
-  stats->Add("frontend_inlier_ratio", totals.InlierRatio());
-  stats->Add("frontend_lost_klt", static_cast<double>(totals.lost_klt));
-  stats->Add("frontend_lost_fb", static_cast<double>(totals.lost_fb));
-  stats->Add("frontend_lost_ransac", static_cast<double>(totals.lost_ransac));
-  stats->Add("frontend_lost_affine", static_cast<double>(totals.lost_affine));
-  stats->Add("frontend_mean_ms", totals.MeanMs());
-  stats->Add("frontend_max_ms", totals.max_ms);
-  return frames;
-}
-
-// The vision camera's observations, one FeatureFrame per image: features.csv when the sequence
-// has it, else the image front-end over cam<k>/.
-std::vector<FeatureFrame> FeatureFramesOf(const Sequence& seq, const EstimatorConfig& config,
-                                          EstimatorStatistics* stats) {
-  const int cam = config.vision.camera_id;
-  std::vector<FeatureFrame> frames;
-  if (seq.HasFeatures()) {
-    for (const FeatureObservation& f : seq.features) {
-      if (f.camera_id != cam) continue;
-      if (frames.empty() || frames.back().t_ns != f.t_ns) {
-        frames.emplace_back();
-        frames.back().t_ns = f.t_ns;
-        frames.back().camera_id = cam;
-      }
-      frames.back().features.push_back(f);
-    }
-    return frames;
-  }
-  frames = TrackImages(seq, config, stats);
-  if (frames.empty()) {
-    throw InputError(seq.dir, 0, "features.csv",
-                     config.preset + " needs features.csv or images of camera " +
-                         std::to_string(cam) + " (cam" + std::to_string(cam) + "/)");
-  }
-  return frames;
-}
-
-// Camera inputs of a vision preset: the frames that carry nodes and the node times.
-struct VisionInputs {
-  std::vector<FeatureFrame> frames;
-  std::vector<Timestamp> node_times;
-};
-
-// Node times with vision: every node frame (every camera frame, or its keyframes), and the
-// regular node clock (from the first IMU sample) wherever no camera frame at all is within half
-// a period: before the first frame, in blackouts.
-std::vector<Timestamp> VisionNodeSchedule(const Sequence& seq,
-                                          const std::vector<FeatureFrame>& frames,
-                                          const std::vector<bool>& node_frame,
-                                          double node_rate_hz) {
+// Node times of the regular node clock (from the first IMU sample) wherever no camera frame at
+// all is within half a period: before the first frame, in blackouts. The frames' own nodes come
+// from the frame source as the frames are consumed.
+std::vector<Timestamp> ClockNodesBetweenFrames(const Sequence& seq, const VisionFrameSource& frames,
+                                               double node_rate_hz) {
   const Timestamp period = FromSeconds(1.0 / node_rate_hz);
   std::vector<Timestamp> times;
-  for (size_t f = 0; f < frames.size(); ++f) {
-    if (node_frame[f]) times.push_back(frames[f].t_ns);
-  }
   size_t f = 0;
   for (Timestamp t = seq.imu.front().t_ns; t <= seq.imu.back().t_ns; t += period) {
-    while (f < frames.size() && frames[f].t_ns < t - period / 2) ++f;
-    const bool frame_near = f < frames.size() && frames[f].t_ns <= t + period / 2;
+    while (f < frames.size() && frames.time(f) < t - period / 2) ++f;
+    const bool frame_near = f < frames.size() && frames.time(f) <= t + period / 2;
     if (!frame_near) times.push_back(t);
   }
-  std::sort(times.begin(), times.end());
-  times.erase(std::unique(times.begin(), times.end()), times.end());
   return times;
-}
-
-// The frames (features.csv or the front-end), their node frames and the node schedule.
-VisionInputs VisionInputsOf(const Sequence& seq, const EstimatorConfig& config,
-                            EstimatorStatistics* stats) {
-  std::vector<FeatureFrame> frames = FeatureFramesOf(seq, config, stats);
-  std::vector<bool> node_frame(frames.size(), true);
-  if (config.vision_keyframe_nodes) node_frame = SelectKeyframes(frames, config.vision_keyframes);
-  VisionInputs inputs;
-  inputs.node_times = VisionNodeSchedule(seq, frames, node_frame, config.smoother.node_rate_hz);
-  for (size_t f = 0; f < frames.size(); ++f) {
-    if (node_frame[f]) inputs.frames.push_back(std::move(frames[f]));
-  }
-  stats->Add("vision_node_frames", static_cast<double>(inputs.frames.size()));
-  return inputs;
 }
 
 std::unique_ptr<FactorPlugin> MakeVisionPlugin(const Sequence& seq, const EstimatorConfig& config) {
@@ -508,11 +390,17 @@ int64_t DropUnusableImu(const Sequence& seq, Sequence* cleaned) {
 
 // Feeds IMU, leg and camera measurements in time order (legs and frames up to each IMU sample
 // first, so a frame is with the plugin before the sample that creates its node), requesting the
-// vision node times as the samples reach them; skips IMU samples at or before `fed_until`.
+// vision node times (node frames and the clock between frames, merged in time order) as the
+// samples reach them; skips IMU samples at or before `fed_until`. `frames` may be null.
 void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasurement>& legs,
-                     const VisionInputs& vision, Timestamp fed_until,
+                     VisionFrameSource* frames, double node_rate_hz, Timestamp fed_until,
                      const ProgressCallback& progress, Estimator* estimator) {
-  size_t leg_i = 0, frame_i = 0, node_i = 0;
+  const std::vector<Timestamp> clock_nodes =
+      frames != nullptr ? ClockNodesBetweenFrames(seq, *frames, node_rate_hz)
+                        : std::vector<Timestamp>();
+  std::vector<Timestamp> frame_nodes;  // node frames consumed, not yet requested
+  size_t leg_i = 0, frame_i = 0, clock_i = 0, frame_node_i = 0;
+  const size_t n_frames = frames != nullptr ? frames->size() : 0;
   const Timestamp t_first = seq.imu.front().t_ns;
   const double total = DeltaSeconds(t_first, seq.imu.back().t_ns);
   int64_t last_tick = -1;
@@ -522,11 +410,22 @@ void FeedInTimeOrder(const Sequence& seq, const std::vector<LegVelocityMeasureme
     while (leg_i < legs.size() && legs[leg_i].t_ns <= s.t_ns) {
       estimator->AddLegVelocity(legs[leg_i++]);
     }
-    while (frame_i < vision.frames.size() && vision.frames[frame_i].t_ns <= s.t_ns) {
-      estimator->AddMeasurement(vision.frames[frame_i++]);
+    while (frame_i < n_frames && frames->time(frame_i) <= s.t_ns) {
+      bool node_frame = false;
+      const FeatureFrame& frame = frames->Next(frame_i++, &node_frame);
+      if (!node_frame) continue;  // frames without a node are not used
+      estimator->AddMeasurement(frame);
+      frame_nodes.push_back(frame.t_ns);
     }
-    while (node_i < vision.node_times.size() && vision.node_times[node_i] <= s.t_ns) {
-      estimator->RequestNode(vision.node_times[node_i++]);
+    for (;;) {
+      const bool clock = clock_i < clock_nodes.size() && clock_nodes[clock_i] <= s.t_ns;
+      const bool frame = frame_node_i < frame_nodes.size();
+      if (!clock && !frame) break;
+      if (frame && (!clock || frame_nodes[frame_node_i] < clock_nodes[clock_i])) {
+        estimator->RequestNode(frame_nodes[frame_node_i++]);
+      } else {
+        estimator->RequestNode(clock_nodes[clock_i++]);
+      }
     }
     estimator->AddImu(s);
     if (progress) {
@@ -604,12 +503,14 @@ RunResult RunEstimator(const Sequence& input, const EstimatorConfig& config,
   if (config.smoother.init.mode == InitOptions::Mode::kGroundTruth) {
     fed_until = InitializeAtGroundTruth(seq, T_I_G, estimator.get());
   }
-  VisionInputs vision;
-  EstimatorStatistics frontend_stats;
+  std::unique_ptr<VisionFrameSource> frames;
   if (config.use_vision && config.family == EstimatorConfig::Family::kSmoother) {
-    vision = VisionInputsOf(seq, config, &frontend_stats);
+    frames = std::make_unique<VisionFrameSource>(seq, config);
   }
-  FeedInTimeOrder(seq, legs, vision, fed_until, progress, estimator.get());
+  FeedInTimeOrder(seq, legs, frames.get(), config.smoother.node_rate_hz, fed_until, progress,
+                  estimator.get());
+  EstimatorStatistics frontend_stats;
+  if (frames != nullptr) frames->AddStatistics(&frontend_stats);
   estimator->Finish();
 
   result.processing_s =

@@ -207,7 +207,8 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "frontend_affine_prior_weight",
                                               "frontend_affine_max_rms",
                                               "frontend_affine_max_shift_px",
-                                              "frontend_affine_unconverged"};
+                                              "frontend_affine_unconverged",
+                                              "frontend_thread"};
   for (const std::string& key : m.Keys()) {
     if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
       throw InputError(path, m.Line(key), key, "unknown configuration key");
@@ -366,6 +367,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
     throw InputError(path, 0, "vision_frontend_noise_scale", "expected a value > 0");
   }
   ApplyFrontendKeys(m, path, &config->frontend);
+  ApplyScalarKeys(m, {{"frontend_thread", &config->frontend_thread}});
   ApplyLinearSolver(m, path, &s.solver);
   LegOdometryOptions& lo = config->leg_odometry;
   ApplyScalarKeys(

@@ -3,7 +3,6 @@
 #include <glog/logging.h>
 
 #include <algorithm>
-#include <unordered_map>
 
 namespace vikd {
 
@@ -23,41 +22,45 @@ bool KeyframeOptions::IsValid(std::string* why) const {
   return true;
 }
 
-std::vector<bool> SelectKeyframes(const std::vector<FeatureFrame>& frames,
-                                  const KeyframeOptions& options) {
+KeyframeSelector::KeyframeSelector(const KeyframeOptions& options) : options_(options) {
   std::string why;
   CHECK(options.IsValid(&why)) << "KeyframeOptions: " << why;
-  std::vector<bool> keyframe(frames.size(), false);
-  std::unordered_map<int64_t, Eigen::Vector2d> at_keyframe;  // track → pixel in the keyframe
-  bool have_keyframe = false;
-  Timestamp t_keyframe = 0;
-  for (size_t f = 0; f < frames.size(); ++f) {
-    const FeatureFrame& frame = frames[f];
-    const double since_s = have_keyframe ? ToSeconds(frame.t_ns - t_keyframe) : 0.0;
-    const bool after_gap =
-        f > 0 && ToSeconds(frame.t_ns - frames[f - 1].t_ns) >= options.max_interval_s;
-    bool is_keyframe = !have_keyframe || after_gap || since_s >= options.max_interval_s;
-    if (!is_keyframe && since_s >= options.min_interval_s) {
-      std::vector<double> parallax;
-      for (const FeatureObservation& obs : frame.features) {
-        auto it = at_keyframe.find(obs.track_id);
-        if (it != at_keyframe.end()) parallax.push_back((obs.uv - it->second).norm());
-      }
-      const double kept =
-          at_keyframe.empty() ? 1.0 : static_cast<double>(parallax.size()) / at_keyframe.size();
-      if (kept < options.min_tracked_fraction) is_keyframe = true;
-      if (!parallax.empty()) {
-        std::nth_element(parallax.begin(), parallax.begin() + parallax.size() / 2, parallax.end());
-        if (parallax[parallax.size() / 2] >= options.min_parallax_px) is_keyframe = true;
-      }
+}
+
+bool KeyframeSelector::Add(const FeatureFrame& frame) {
+  const double since_s = have_keyframe_ ? ToSeconds(frame.t_ns - t_keyframe_) : 0.0;
+  const bool after_gap =
+      have_frame_ && ToSeconds(frame.t_ns - t_previous_) >= options_.max_interval_s;
+  have_frame_ = true;
+  t_previous_ = frame.t_ns;
+  bool is_keyframe = !have_keyframe_ || after_gap || since_s >= options_.max_interval_s;
+  if (!is_keyframe && since_s >= options_.min_interval_s) {
+    std::vector<double> parallax;
+    for (const FeatureObservation& obs : frame.features) {
+      auto it = at_keyframe_.find(obs.track_id);
+      if (it != at_keyframe_.end()) parallax.push_back((obs.uv - it->second).norm());
     }
-    if (!is_keyframe || frame.features.empty()) continue;
-    keyframe[f] = true;
-    have_keyframe = true;
-    t_keyframe = frame.t_ns;
-    at_keyframe.clear();
-    for (const FeatureObservation& obs : frame.features) at_keyframe[obs.track_id] = obs.uv;
+    const double kept =
+        at_keyframe_.empty() ? 1.0 : static_cast<double>(parallax.size()) / at_keyframe_.size();
+    if (kept < options_.min_tracked_fraction) is_keyframe = true;
+    if (!parallax.empty()) {
+      std::nth_element(parallax.begin(), parallax.begin() + parallax.size() / 2, parallax.end());
+      if (parallax[parallax.size() / 2] >= options_.min_parallax_px) is_keyframe = true;
+    }
   }
+  if (!is_keyframe || frame.features.empty()) return false;
+  have_keyframe_ = true;
+  t_keyframe_ = frame.t_ns;
+  at_keyframe_.clear();
+  for (const FeatureObservation& obs : frame.features) at_keyframe_[obs.track_id] = obs.uv;
+  return true;
+}
+
+std::vector<bool> SelectKeyframes(const std::vector<FeatureFrame>& frames,
+                                  const KeyframeOptions& options) {
+  KeyframeSelector selector(options);
+  std::vector<bool> keyframe(frames.size(), false);
+  for (size_t f = 0; f < frames.size(); ++f) keyframe[f] = selector.Add(frames[f]);
   return keyframe;
 }
 

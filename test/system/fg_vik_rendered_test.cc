@@ -1,15 +1,18 @@
 // FG-VIK on rendered images: the simulator's renderer, the image front-end (with the gyro's
 // rotation), the landmarks and the smoother together, as vikd_run runs a sequence with cam0/.
-// Seeds 7615 and 7616 are used by no other test, training run or table.
+// Seeds 7615, 7616 and 7861 are used by no other test, training run or table.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <string>
 #include <vector>
 
 #include "preset_runs.h"
 #include "test_paths.h"
+#include "vikd/core/error.h"
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/runner/presets.h"
 #include "vikd/simulation/renderer.h"
@@ -121,6 +124,47 @@ TEST(FgVikRendered, ABlackoutFallsBackToLegsAndVisionReturnsAfterIt) {
   // After it, the front-end tracks again and the landmarks come back.
   EXPECT_LT(after_vik, after_ik + 0.005);  // 0.014 against 0.020 m
   EXPECT_GT(vik.statistics.Get("plugins/vision.landmarks_triangulated"), 100);
+}
+
+// The front-end thread (frontend_thread, the default) runs ahead of the smoother: the estimates
+// and the front-end's statistics are bit-identical to tracking inline, with keyframe nodes too;
+// an unreadable image is an error that names the file in both modes.
+TEST(FgVikRendered, TheFrontEndThreadChangesOnlyTheClock) {
+  RenderedSequence s;
+  Render(sim::Scenario::kFlat, 4.0, 7861, nullptr, &s);
+  Sequence& seq = s.result.sequence;
+  EstimatorConfig threaded;
+  std::string why;
+  ASSERT_TRUE(MakePreset("FG-VIK", &threaded, &why)) << why;
+  threaded.vision_keyframe_nodes = true;
+  EstimatorConfig inline_config = threaded;
+  inline_config.frontend_thread = false;
+  const RunResult a = RunEstimator(seq, threaded);
+  const RunResult b = RunEstimator(seq, inline_config);
+  ASSERT_EQ(a.final_G.size(), b.final_G.size());
+  ASSERT_GT(a.final_G.size(), 10u);
+  for (size_t i = 0; i < a.final_G.size(); ++i) {
+    ASSERT_EQ(a.final_G[i].t_ns, b.final_G[i].t_ns);
+    ASSERT_EQ(a.final_G[i].p, b.final_G[i].p) << i;
+    ASSERT_EQ(a.final_G[i].q.coeffs(), b.final_G[i].q.coeffs()) << i;
+  }
+  for (const char* key : {"frontend_frames", "frontend_tracks", "frontend_lost_klt",
+                          "vision_node_frames", "plugins/vision.landmarks_triangulated"}) {
+    EXPECT_EQ(a.statistics.Get(key), b.statistics.Get(key)) << key;
+  }
+  EXPECT_EQ(a.statistics.Get("frontend_frames"), 81);
+  EXPECT_LT(a.statistics.Get("vision_node_frames"), 81);  // keyframes only
+  // A broken image half-way through.
+  const std::string broken = seq.images[40].image_path;
+  std::ofstream(broken, std::ios::trunc) << "not a png";
+  for (const EstimatorConfig* c : {&threaded, &inline_config}) {
+    try {
+      RunEstimator(seq, *c);
+      ADD_FAILURE() << "a broken image was not reported";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(broken), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

@@ -77,6 +77,9 @@ struct EstimatorConfig {
   double vision_frontend_noise_scale = 1.0;
   /// The image front-end's options (config keys frontend_*; docs/vision.md "Options").
   FeatureTrackerOptions frontend;
+  /// Runs the image front-end on its own thread, ahead of the smoother, instead of inline
+  /// (frontend_thread). The results are identical; only the wall-clock time differs.
+  bool frontend_thread = true;
   /// Multipliers of the calibration's IMU white-noise densities (gyro, accelerometer), for
   /// recordings whose IMU is noisier in motion than at rest (vibration, impacts).
   double imu_gyro_noise_scale = 1.0;

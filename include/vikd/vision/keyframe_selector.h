@@ -10,7 +10,9 @@
 // after a gap in the frames (a blackout: no frame for `max_interval_s`) is one too.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "vikd/core/measurement.h"
@@ -25,6 +27,24 @@ struct KeyframeOptions {
   double max_interval_s = 0.25;
   double min_interval_s = 0.0;
   bool IsValid(std::string* why) const;
+};
+
+/// The same rule one frame at a time, for a front-end that runs ahead of the smoother: Add(f)
+/// depends only on the frames before f.
+class KeyframeSelector {
+ public:
+  /// CHECK-fails on invalid options.
+  explicit KeyframeSelector(const KeyframeOptions& options);
+  /// Whether `frame` (later than every frame added before) is a keyframe.
+  bool Add(const FeatureFrame& frame);
+
+ private:
+  KeyframeOptions options_;
+  std::unordered_map<int64_t, Eigen::Vector2d> at_keyframe_;  // track → pixel in the keyframe
+  bool have_keyframe_ = false;
+  bool have_frame_ = false;
+  Timestamp t_keyframe_ = 0;
+  Timestamp t_previous_ = 0;
 };
 
 /// One flag per frame (frames in time order).
