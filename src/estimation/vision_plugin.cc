@@ -44,6 +44,9 @@ bool VisionPluginOptions::IsValid(std::string* why) const {
     return Fail(why, "insertion_gate_px and solve_gate_px must be > 0");
   }
   if (max_landmarks < 1) return Fail(why, "max_landmarks must be >= 1");
+  if (max_track_observations != 0 && max_track_observations < min_track_observations) {
+    return Fail(why, "max_track_observations must be 0 or >= min_track_observations");
+  }
   if (!(node_tolerance_s >= 0)) return Fail(why, "node_tolerance_s must be >= 0");
   if (!(marginalize_span_s >= 0) || !std::isfinite(marginalize_span_s)) {
     return Fail(why, "marginalize_span_s must be finite and >= 0");
@@ -88,7 +91,7 @@ void VisionPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
   }
   ++frames_used_;
   for (const FeatureObservation& f : frame->features) {
-    Track& track = tracks_[f.track_id];
+    Track& track = tracks_[SegmentKey(f.track_id)];
     track.last_node_index = node.index;
     if (track.culled) continue;
     AddObservation(track, node, f.uv, context);
@@ -249,6 +252,21 @@ void VisionPlugin::RemoveLandmark(Track& track, SmootherContext& context) {
 
 // Tracks not seen at this node have ended (track ids are not reused): pending ones can no longer
 // reach a triangulation, culled ones need no marker.
+int64_t VisionPlugin::SegmentKey(int64_t track_id) {
+  if (options_.max_track_observations <= 0) return track_id;
+  // Later segments take keys far below any front-end track id (those are >= 0 in practice).
+  constexpr int64_t kSegmentKeys = std::numeric_limits<int64_t>::min() / 2;
+  auto [it, inserted] = segments_.try_emplace(track_id, Segment{track_id, 0});
+  Segment& s = it->second;
+  if (s.observations >= options_.max_track_observations) {
+    s.key = kSegmentKeys + next_segment_key_++;
+    s.observations = 0;
+    ++tracks_split_;
+  }
+  ++s.observations;
+  return s.key;
+}
+
 void VisionPlugin::ForgetEndedPendingTracks(int64_t node_index) {
   for (auto it = tracks_.begin(); it != tracks_.end();) {
     const Track& t = it->second;
@@ -257,6 +275,10 @@ void VisionPlugin::ForgetEndedPendingTracks(int64_t node_index) {
     } else {
       ++it;
     }
+  }
+  // Segments of tracks that no longer exist; a track id seen again starts afresh.
+  for (auto it = segments_.begin(); it != segments_.end();) {
+    it = tracks_.count(it->second.key) ? std::next(it) : segments_.erase(it);
   }
 }
 
@@ -371,6 +393,7 @@ void VisionPlugin::RemoveUnusedFixedPoses(SmootherContext& context) {
 void VisionPlugin::OnReset() {
   // The problem was replaced: its blocks and factors are gone with it.
   tracks_.clear();
+  segments_.clear();
   frames_.clear();
   fixed_poses_.clear();
   landmarks_ = 0;
@@ -399,6 +422,7 @@ std::vector<std::pair<std::string, double>> VisionPlugin::Counters() const {
           {"observations_dropped_leaving", static_cast<double>(observations_dropped_leaving_)},
           {"observations_kept_leaving", static_cast<double>(observations_kept_leaving_)},
           {"landmarks_marginalized", static_cast<double>(landmarks_marginalized_)},
+          {"tracks_split", static_cast<double>(tracks_split_)},
           {"triangulation_low_parallax", static_cast<double>(triangulation_parallax_)},
           {"triangulation_bad_depth", static_cast<double>(triangulation_depth_)},
           {"triangulation_bad_reprojection", static_cast<double>(triangulation_error_)},

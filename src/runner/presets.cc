@@ -102,6 +102,8 @@ void ApplyFrontendKeys(const YamlMap& m, const std::string& path, FeatureTracker
                       {"frontend_normalize_exposure", &f->normalize_exposure},
                       {"frontend_affine_refinement", &f->affine_refinement},
                       {"frontend_affine_patch_half_px", &f->affine_patch_half_px},
+                      {"frontend_affine_max_iterations", &f->affine_max_iterations},
+                      {"frontend_affine_min_step_px", &f->affine_min_step_px},
                       {"frontend_affine_prior_weight", &f->affine_prior_weight},
                       {"frontend_affine_max_rms", &f->affine_max_rms},
                       {"frontend_affine_max_shift_px", &f->affine_max_shift_px}});
@@ -186,6 +188,7 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "vision_insertion_gate_px",
                                               "vision_solve_gate_px",
                                               "vision_max_landmarks",
+                                              "vision_max_track_observations",
                                               "vision_leaving_rule",
                                               "vision_marginalize_span_s",
                                               "vision_nodes",
@@ -194,6 +197,7 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "vision_keyframe_max_interval_s",
                                               "vision_keyframe_min_interval_s",
                                               "vision_frontend_noise_scale",
+                                              "vision_frontend_max_track_observations",
                                               "frontend_features_per_cell",
                                               "frontend_min_distance_px",
                                               "frontend_quality_level",
@@ -204,6 +208,8 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "frontend_normalize_exposure",
                                               "frontend_affine_refinement",
                                               "frontend_affine_patch_half_px",
+                                              "frontend_affine_max_iterations",
+                                              "frontend_affine_min_step_px",
                                               "frontend_affine_prior_weight",
                                               "frontend_affine_max_rms",
                                               "frontend_affine_max_shift_px",
@@ -344,6 +350,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                       {"vision_insertion_gate_px", &v.insertion_gate_px},
                       {"vision_solve_gate_px", &v.solve_gate_px},
                       {"vision_max_landmarks", &v.max_landmarks},
+                      {"vision_max_track_observations", &v.max_track_observations},
                       {"vision_marginalize_span_s", &v.marginalize_span_s}});
   ApplyChoice<VisionPluginOptions::LeavingRule>(
       m, path, "vision_leaving_rule",
@@ -361,10 +368,18 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                       {"vision_keyframe_tracked_fraction", &k.min_tracked_fraction},
                       {"vision_keyframe_max_interval_s", &k.max_interval_s},
                       {"vision_keyframe_min_interval_s", &k.min_interval_s},
-                      {"vision_frontend_noise_scale", &config->vision_frontend_noise_scale}});
+                      {"vision_frontend_noise_scale", &config->vision_frontend_noise_scale},
+                      {"vision_frontend_max_track_observations",
+                       &config->vision_frontend_max_track_observations}});
   if (!k.IsValid(&vision_why)) throw InputError(path, 0, "vision_keyframe_*", vision_why);
   if (!(config->vision_frontend_noise_scale > 0.0)) {
     throw InputError(path, 0, "vision_frontend_noise_scale", "expected a value > 0");
+  }
+  if (const int n = config->vision_frontend_max_track_observations;
+      n != 0 && n < v.min_track_observations) {
+    throw InputError(path, m.Line("vision_frontend_max_track_observations"),
+                     "vision_frontend_max_track_observations",
+                     "expected 0 or at least vision_min_track_observations");
   }
   ApplyFrontendKeys(m, path, &config->frontend);
   ApplyScalarKeys(m, {{"frontend_thread", &config->frontend_thread}});

@@ -34,6 +34,7 @@ struct VisionFrameSource::Tracking {
   size_t next = 0;
   size_t imu_cursor = 0;
   int64_t predicted = 0;
+  int64_t features = 0;  // tracked, summed over frames
   std::unordered_map<int64_t, int> track_length;
 };
 
@@ -93,6 +94,7 @@ bool VisionFrameSource::TrackNext() {
   const TrackedFrame tracked = t.tracker.Track(image.t_ns, ReadGrayImage(image.image_path),
                                                rotation ? &R_Cprev_Ccur : nullptr);
   t.predicted += tracked.stats.predicted ? 1 : 0;
+  t.features += static_cast<int64_t>(tracked.features.size());
   for (size_t i = 0; i < tracked.features.size(); ++i) {
     t.track_length[tracked.features[i].track_id] = tracked.track_lengths[i];
   }
@@ -155,6 +157,8 @@ void VisionFrameSource::AddStatistics(EstimatorStatistics* stats) {
   stats->Add("frontend_keyframes", static_cast<double>(totals.keyframes));
   stats->Add("frontend_predicted_frames", static_cast<double>(tracking_->predicted));
   stats->Add("frontend_tracks", static_cast<double>(lengths.size()));
+  stats->Add("frontend_features_per_frame",
+             totals.frames > 0 ? static_cast<double>(tracking_->features) / totals.frames : 0.0);
   stats->Add("frontend_median_track_length", lengths.empty() ? 0.0 : lengths[lengths.size() / 2]);
   stats->Add("frontend_inlier_ratio", totals.InlierRatio());
   stats->Add("frontend_lost_klt", static_cast<double>(totals.lost_klt));

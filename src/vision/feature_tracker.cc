@@ -46,10 +46,11 @@ bool FeatureTrackerOptions::IsValid(std::string* why) const {
     return false;
   };
   if (affine_patch_half_px < 2 || affine_max_iterations < 1 || !(affine_max_rms > 0.0) ||
-      !(affine_max_scale_change > 1.0) || !(affine_max_shift_px > 0.0)) {
+      !(affine_max_scale_change > 1.0) || !(affine_max_shift_px > 0.0) ||
+      !(affine_min_step_px > 0.0)) {
     return fail(
         "affine_*: expected patch half >= 2, iterations >= 1, max rms > 0, max scale "
-        "change > 1, max shift > 0");
+        "change > 1, max shift > 0, min step > 0");
   }
   if (grid_cols < 1 || grid_rows < 1) return fail("grid_cols, grid_rows: expected values >= 1");
   if (features_per_cell < 1) return fail("features_per_cell: expected a value >= 1");
@@ -303,7 +304,7 @@ void FeatureTracker::RefineAgainstReferences(FeatureTrackerFrameStats* stats) {
     const Eigen::Vector2d klt(track.uv.x, track.uv.y);
     a.t = klt;
     if (!AlignAffinePatch(image_f_, gx_, gy_, track.reference, half, options_.affine_max_iterations,
-                          0.005, options_.affine_prior_weight, &a)) {
+                          options_.affine_min_step_px, options_.affine_prior_weight, &a)) {
       ++stats->lost_affine;  // left the image or degenerate: nothing to measure it against
       continue;
     }

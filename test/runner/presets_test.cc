@@ -84,6 +84,11 @@ frontend_affine_prior_weight: 0.2
 frontend_affine_max_rms: 8
 frontend_affine_max_shift_px: 1
 frontend_affine_unconverged: drop
+frontend_affine_max_iterations: 20
+frontend_affine_min_step_px: 0.01
+frontend_thread: false
+vision_max_track_observations: 40
+vision_frontend_max_track_observations: 25
 )");
   EstimatorConfig c;
   std::string why;
@@ -133,6 +138,11 @@ frontend_affine_unconverged: drop
   EXPECT_FALSE(c.frontend.affine_refinement);
   EXPECT_EQ(c.frontend.affine_patch_half_px, 9);
   EXPECT_EQ(c.frontend.affine_prior_weight, 0.2);
+  EXPECT_EQ(c.frontend.affine_max_iterations, 20);
+  EXPECT_EQ(c.frontend.affine_min_step_px, 0.01);
+  EXPECT_FALSE(c.frontend_thread);
+  EXPECT_EQ(c.vision.max_track_observations, 40);
+  EXPECT_EQ(c.vision_frontend_max_track_observations, 25);
   EXPECT_EQ(c.frontend.affine_max_rms, 8);
   EXPECT_EQ(c.frontend.affine_max_shift_px, 1);
   EXPECT_EQ(c.frontend.affine_unconverged, FeatureTrackerOptions::Unconverged::kDrop);
@@ -231,7 +241,11 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "frontend_klt_window_px: 20\n",
                            "frontend_affine_max_rms: 0\n",
                            "frontend_affine_refinement: perhaps\n",
-                           "frontend_affine_unconverged: retry\n"}) {
+                           "frontend_affine_unconverged: retry\n",
+                           "frontend_affine_min_step_px: 0\n",
+                           "frontend_thread: sometimes\n",
+                           "vision_max_track_observations: 2\n",
+                           "vision_frontend_max_track_observations: 2\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

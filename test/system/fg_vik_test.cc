@@ -1,5 +1,5 @@
 // FG-VIK: the simulator's camera tracks, the reprojection model and the smoother together.
-// Seeds 7611–7614 are used by no other test, training run or table.
+// Seeds 7611–7614 and 7862 are used by no other test, training run or table.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -149,6 +149,41 @@ TEST(FgVik, LandmarksLeavingThroughThePriorBeatDroppingTheirObservations) {
   const RunResult none = RunVik(r.sequence, Rule::kMarginalize, 0.0);
   EXPECT_EQ(none.statistics.Get("plugins/vision.landmarks_marginalized"), 0);
   EXPECT_EQ(Ape(r.sequence, none), vik_drop);
+}
+
+// vision_max_track_observations: a track feeds one landmark for at most N nodes, then a new
+// landmark is triangulated from its later observations (docs/estimation.md "Landmarks in the
+// window"). The simulated tracks run up to 100 frames, so with N = 10 many are split, and each
+// split adds a landmark; N = 0 splits none.
+TEST(FgVik, LongTracksFeedLandmarksOfBoundedLength) {
+  const sim::SimulationResult r = Simulate(sim::Scenario::kFlat, 15.0, 7862, true);
+  EstimatorConfig c;
+  std::string why;
+  ASSERT_TRUE(MakePreset("FG-VIK", &c, &why)) << why;
+  c.vision.max_track_observations = 10;
+  const RunResult split = RunEstimator(r.sequence, c);
+  c.vision.max_track_observations = 0;
+  const RunResult whole = RunEstimator(r.sequence, c);
+  const EstimatorStatistics& a = split.statistics;
+  const EstimatorStatistics& b = whole.statistics;
+  EXPECT_GT(a.Get("plugins/vision.tracks_split"), 200);
+  EXPECT_EQ(b.Get("plugins/vision.tracks_split"), 0);
+  // Every split starts a landmark that needs its own triangulation.
+  EXPECT_GT(a.Get("plugins/vision.landmarks_triangulated"),
+            b.Get("plugins/vision.landmarks_triangulated") + 100);
+  // Observations per landmark: at most 10 (the first triangulation needs 3 of them).
+  EXPECT_LE(a.Get("plugins/vision.observations_added"),
+            10.0 * a.Get("plugins/vision.landmarks_triangulated"));
+  std::printf(
+      "split %.0f tracks: %.0f landmarks (%.0f without), %.0f observations; APE %.4f m "
+      "(%.4f without)\n",
+      a.Get("plugins/vision.tracks_split"), a.Get("plugins/vision.landmarks_triangulated"),
+      b.Get("plugins/vision.landmarks_triangulated"), a.Get("plugins/vision.observations_added"),
+      Ape(r.sequence, split), Ape(r.sequence, whole));
+  for (const PoseSample& p : split.final_G) ASSERT_TRUE(p.p.allFinite());
+  EXPECT_LT(Ape(r.sequence, split), 0.03);
+  c.vision.max_track_observations = 2;  // below min_track_observations (3)
+  EXPECT_FALSE(c.IsValid(&why));
 }
 
 }  // namespace

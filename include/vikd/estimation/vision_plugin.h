@@ -64,6 +64,12 @@ struct VisionPluginOptions {
   /// Reprojection error bound [px] after a solve; beyond, the observation is removed.
   double solve_gate_px = 5.0;
   int max_landmarks = 300;
+  /// A track's observations feed one landmark for at most this many nodes; its later
+  /// observations start a new landmark (triangulated afresh), and the full one ends as if its
+  /// track had. For tracks whose errors are correlated along the track (the image front-end's
+  /// slowly sliding patches) a long track's information does not grow with its length
+  /// (docs/estimation.md "Landmarks in the window"). 0: no limit.
+  int max_track_observations = 0;
   /// A frame attaches to a node within this time [s]; later frames wait, older ones are dropped.
   double node_tolerance_s = 0.002;
   /// What happens to a leaving node's observations of a landmark the window still sees (header
@@ -134,12 +140,20 @@ class VisionPlugin : public FactorPlugin {
   void AddFactor(Track& track, Observation& o, SmootherContext& context);
   void RemoveLandmark(Track& track, SmootherContext& context);
   void ForgetEndedPendingTracks(int64_t node_index);
+  /// The key in tracks_ of the front-end track's current segment (max_track_observations).
+  int64_t SegmentKey(int64_t track_id);
 
   std::shared_ptr<const ReprojectionModel> model_;
   double pixel_sigma_;
   VisionPluginOptions options_;
   std::deque<FeatureFrame> frames_;
   std::unordered_map<int64_t, Track> tracks_;
+  struct Segment {
+    int64_t key = 0;
+    int observations = 0;
+  };
+  std::unordered_map<int64_t, Segment> segments_;  // front-end track id → current segment
+  int64_t next_segment_key_ = 0;
   std::deque<std::unique_ptr<std::array<double, 7>>> fixed_poses_;  // constant pose blocks
   int landmarks_ = 0;
   // Counters.
@@ -148,7 +162,7 @@ class VisionPlugin : public FactorPlugin {
   int64_t rejected_insertion_ = 0, rejected_after_solve_ = 0, observations_dropped_leaving_ = 0;
   int64_t triangulation_parallax_ = 0, triangulation_depth_ = 0, triangulation_error_ = 0;
   int64_t cap_reached_ = 0, max_landmarks_seen_ = 0, observations_kept_leaving_ = 0;
-  int64_t landmarks_marginalized_ = 0;
+  int64_t landmarks_marginalized_ = 0, tracks_split_ = 0;
 };
 
 }  // namespace vikd

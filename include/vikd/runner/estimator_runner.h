@@ -75,6 +75,11 @@ struct EstimatorConfig {
   /// independent noise overstates (vision_frontend_noise_scale; docs/vision.md "FG-VIK on
   /// rendered images").
   double vision_frontend_noise_scale = 1.0;
+  /// VisionPluginOptions::max_track_observations for the image front-end's tracks (no
+  /// features.csv), whose errors are correlated along a track; tracks from features.csv use
+  /// vision.max_track_observations (vision_frontend_max_track_observations; docs/estimation.md
+  /// "Landmarks in the window").
+  int vision_frontend_max_track_observations = 30;
   /// The image front-end's options (config keys frontend_*; docs/vision.md "Options").
   FeatureTrackerOptions frontend;
   /// Runs the image front-end on its own thread, ahead of the smoother, instead of inline

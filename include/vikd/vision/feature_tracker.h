@@ -77,6 +77,8 @@ struct FeatureTrackerOptions {
   /// Half side of the reference patch [px] (7: 15 × 15).
   int affine_patch_half_px = 7;
   int affine_max_iterations = 10;
+  /// Converged: a Gauss-Newton step moves the patch centre by less than this [px].
+  double affine_min_step_px = 0.005;
   /// Pull of the warp towards the previous frame's, relative to the data's curvature (0: none).
   double affine_prior_weight = 0.1;
   /// What an alignment that does not converge in affine_max_iterations does (after the same
