@@ -5,6 +5,7 @@
 # node at every frame, and each with the front-end on its own thread (the default) and inline
 # (frontend_thread: false) for the per-stage split. Every run is repeated VIKD_BENCH_REPEATS
 # times (default 3), interleaved; the table shows the run with the median real-time factor.
+# VIKD_BENCH_CONFIGS picks a subset of the configurations (e.g. "keyframes keyframes_inline").
 # The rendered sequence is cached (scripts/sim_cache.sh); rendering takes a few minutes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,7 +27,7 @@ run() {  # name preset config
   local args=(--sequence="$SEQ" --estimators="$2" --out="$OUT/$1" --plots=false --config="$3")
   "$BUILD_DIR"/apps/vikd_run "${args[@]}" >/dev/null 2>"$OUT/$1.log"
 }
-CONFIGS="keyframes keyframes_inline frames frames_inline"
+CONFIGS=${VIKD_BENCH_CONFIGS:-keyframes keyframes_inline frames frames_inline}
 for r in $(seq 1 "$REPEATS"); do
   [ "${VIKD_BENCH_TABLE_ONLY:-0}" = 1 ] && break
   for c in $CONFIGS; do
