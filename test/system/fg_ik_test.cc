@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iostream>
 
+#include "preset_runs.h"
 #include "test_paths.h"
 #include "vikd/evaluation/evaluate.h"
 #include "vikd/runner/presets.h"
@@ -152,14 +153,8 @@ TEST(FgIk, FixedLagStaysCloseToFullBatch) {
   EXPECT_EQ(full.statistics.Get("batch/converged"), 1) << "batch reference did not converge";
   EXPECT_GT(full.statistics.Get("batch/iterations"), 1);
   EXPECT_LT(full.statistics.Get("batch/final_cost"), full.statistics.Get("batch/initial_cost"));
-  ASSERT_EQ(fl.final_I.size(), full.final_I.size());
-  double sum_sq = 0.0;
-  for (size_t i = 0; i < fl.final_I.size(); ++i) {
-    ASSERT_EQ(fl.final_I[i].t_ns, full.final_I[i].t_ns);
-    sum_sq += (fl.final_I[i].p_W_I - full.final_I[i].p_W_I).squaredNorm();
-  }
-  const double rms = std::sqrt(sum_sq / fl.final_I.size());
-  const double final_diff = (fl.final_I.back().p_W_I - full.final_I.back().p_W_I).norm();
+  const testing::TrajectoryDifference diff = testing::CompareNodeTrajectories(fl, full);
+  const double rms = diff.rms, final_diff = diff.final;
   const double ape_fl = ApeRmse(seq, fl), ape_batch = ApeRmse(seq, full);
   std::cout << "fixed-lag vs batch, 120 s: RMS position difference " << rms << " m, final "
             << final_diff << " m; APE fixed-lag " << ape_fl << " m, batch " << ape_batch << " m\n";

@@ -1,5 +1,5 @@
 // FG-VIK: the simulator's camera tracks, the reprojection model and the smoother together.
-// Seeds 7611–7614 and 7862 are used by no other test, training run or table.
+// Seeds 7611–7614, 7862 and 7863 are used by no other test, training run or table.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -184,6 +184,49 @@ TEST(FgVik, LongTracksFeedLandmarksOfBoundedLength) {
   EXPECT_LT(Ape(r.sequence, split), 0.03);
   c.vision.max_track_observations = 2;  // below min_track_observations (3)
   EXPECT_FALSE(c.IsValid(&why));
+}
+
+// The fixed-lag window with landmarks leaving through the prior against the full batch of the
+// same graph (every node, landmark and observation kept, solved to convergence from the
+// fixed-lag result), as FgIk.FixedLagStaysCloseToFullBatch does without vision. Measured
+// (24 December 2026): RMS difference 0.011 m, final 0.011 m; APE fixed-lag 0.0026 m, batch
+// 0.0080 m, FG-IK 0.0073 m (without wrong associations: 0.0025 / 0.0067 m). That the batch of
+// all the information is less accurate than the window, and than FG-IK, points at an
+// inconsistency between the visual and the inertial/leg factors over long graphs that the
+// window's marginalization hides (docs/estimation.md "Landmarks in the window"); the bounds
+// are about twice the measured values, so a regression that pulls the two further apart fails.
+TEST(FgVik, FixedLagStaysCloseToFullBatch) {
+  const sim::SimulationResult r = Simulate(sim::Scenario::kSlippery, 30.0, 7863, true);
+  const Sequence& seq = r.sequence;
+  EstimatorConfig fixed_lag;
+  std::string why;
+  ASSERT_TRUE(MakePreset("FG-VIK", &fixed_lag, &why)) << why;
+  const RunResult fl = RunEstimator(seq, fixed_lag);
+  EstimatorConfig batch = fixed_lag;
+  batch.smoother.batch = true;
+  batch.smoother.batch_max_iterations = 100;
+  batch.initial_guess = fl.final_I;
+  // Nothing leaves a batch, so the window's landmark cap would stop triangulation early.
+  batch.vision.max_landmarks = 1000000;
+  const RunResult full = RunEstimator(seq, batch);
+  EXPECT_EQ(full.statistics.Get("batch/converged"), 1) << "batch reference did not converge";
+  EXPECT_LT(full.statistics.Get("batch/final_cost"), full.statistics.Get("batch/initial_cost"));
+  EXPECT_GT(full.statistics.Get("plugins/vision.landmarks_triangulated"),
+            0.8 * fl.statistics.Get("plugins/vision.landmarks_triangulated"));
+  const testing::TrajectoryDifference diff = testing::CompareNodeTrajectories(fl, full);
+  const double rms = diff.rms, final_diff = diff.final;
+  const double ape_fl = Ape(seq, fl), ape_batch = Ape(seq, full);
+  const double ape_ik = Ape(seq, RunPreset(seq, "FG-IK"));
+  std::printf(
+      "FG-VIK fixed-lag vs batch, 30 s: RMS position difference %.4f m, final %.4f m; APE "
+      "fixed-lag %.4f, batch %.4f, FG-IK %.4f m; landmarks %.0f / %.0f\n",
+      rms, final_diff, ape_fl, ape_batch, ape_ik,
+      fl.statistics.Get("plugins/vision.landmarks_triangulated"),
+      full.statistics.Get("plugins/vision.landmarks_triangulated"));
+  EXPECT_LT(rms, 0.025);
+  EXPECT_LT(final_diff, 0.025);
+  EXPECT_LT(ape_fl, ape_batch + 0.002);
+  EXPECT_LT(ape_batch, 2.0 * ape_ik);
 }
 
 }  // namespace
