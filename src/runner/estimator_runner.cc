@@ -108,13 +108,7 @@ bool EstimatorConfig::IsValid(std::string* why) const {
   if (use_vision && !vision.IsValid(why)) return false;
   if (use_vision && vision_keyframe_nodes && !vision_keyframes.IsValid(why)) return false;
   if (use_vision && !frontend.IsValid(why)) return false;
-  if (use_vision && vision_frontend_max_track_observations != 0 &&
-      vision_frontend_max_track_observations < vision.min_track_observations) {
-    if (why) {
-      *why = "vision_frontend_max_track_observations must be 0 or >= min_track_observations";
-    }
-    return false;
-  }
+  if (use_vision && !FrontendVisionOptions().IsValid(why)) return false;
   if (!(vision_frontend_noise_scale > 0.0)) {
     if (why) *why = "vision_frontend_noise_scale must be > 0";
     return false;
@@ -301,11 +295,9 @@ std::unique_ptr<FactorPlugin> MakeVisionPlugin(const Sequence& seq, const Estima
   const CameraCalibration& cam = VisionCamera(seq, config);
   auto model = std::make_shared<const ReprojectionModel>(seq.calibration.imu, cam);
   const double scale = seq.HasFeatures() ? 1.0 : config.vision_frontend_noise_scale;
-  VisionPluginOptions options = config.vision;
-  if (!seq.HasFeatures()) {
-    options.max_track_observations = config.vision_frontend_max_track_observations;
-  }
-  return std::make_unique<VisionPlugin>(std::move(model), scale * cam.pixel_noise, options);
+  return std::make_unique<VisionPlugin>(
+      std::move(model), scale * cam.pixel_noise,
+      seq.HasFeatures() ? config.vision : config.FrontendVisionOptions());
 }
 
 // The FG preset's smoother with its plugins; `displacement` receives the learned-displacement

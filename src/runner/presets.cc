@@ -375,11 +375,9 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   if (!(config->vision_frontend_noise_scale > 0.0)) {
     throw InputError(path, 0, "vision_frontend_noise_scale", "expected a value > 0");
   }
-  if (const int n = config->vision_frontend_max_track_observations;
-      n != 0 && n < v.min_track_observations) {
+  if (!config->FrontendVisionOptions().IsValid(&vision_why)) {
     throw InputError(path, m.Line("vision_frontend_max_track_observations"),
-                     "vision_frontend_max_track_observations",
-                     "expected 0 or at least vision_min_track_observations");
+                     "vision_frontend_max_track_observations", vision_why);
   }
   ApplyFrontendKeys(m, path, &config->frontend);
   ApplyScalarKeys(m, {{"frontend_thread", &config->frontend_thread}});

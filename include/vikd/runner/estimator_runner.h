@@ -80,6 +80,13 @@ struct EstimatorConfig {
   /// vision.max_track_observations (vision_frontend_max_track_observations; docs/estimation.md
   /// "Landmarks in the window").
   int vision_frontend_max_track_observations = 30;
+  /// The vision plugin's options for the image front-end's tracks: `vision` with
+  /// vision_frontend_max_track_observations.
+  VisionPluginOptions FrontendVisionOptions() const {
+    VisionPluginOptions v = vision;
+    v.max_track_observations = vision_frontend_max_track_observations;
+    return v;
+  }
   /// The image front-end's options (config keys frontend_*; docs/vision.md "Options").
   FeatureTrackerOptions frontend;
   /// Runs the image front-end on its own thread, ahead of the smoother, instead of inline
