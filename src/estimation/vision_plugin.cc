@@ -83,7 +83,8 @@ const FeatureFrame* VisionPlugin::FrameFor(const Node& node) {
 
 void VisionPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
   EraseMarginalizedTracks();
-  CheckLandmarks(context);
+  // Step 4 checks the previous solve; a batch has not solved yet.
+  if (!context.batch()) CheckLandmarks(context);
   const FeatureFrame* frame = FrameFor(node);
   if (frame == nullptr) {
     ForgetEndedPendingTracks(node.index);
@@ -129,6 +130,13 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
   o.pose = node.pose;
   o.uv = uv;
   if (track.triangulated) {
+    // In a batch no solve refines the landmark between nodes: gating against its first
+    // triangulation (three observations, little parallax) would throw away the later, more
+    // informative observations of long tracks. Re-triangulate from all of them instead.
+    Eigen::Vector3d p_W;
+    if (context.batch() && Midpoint(track, &p_W, nullptr)) {
+      std::copy(p_W.data(), p_W.data() + 3, track.p_W);
+    }
     double e = 0.0;
     if (!ReprojectionError(node.pose, track.p_W, uv, &e) || e > options_.insertion_gate_px) {
       ++rejected_insertion_;
@@ -165,33 +173,41 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
 }
 
 // Midpoint triangulation: the point nearest (in least squares) to every ray c_k + s d_k.
-VisionPlugin::Triangulation VisionPlugin::Triangulate(const Track& track, Eigen::Vector3d* p_W) {
+bool VisionPlugin::Midpoint(const Track& track, Eigen::Vector3d* p_W, double* parallax_deg) const {
   const Eigen::Isometry3d& T_I_C = model_->T_I_C();
-  std::vector<Eigen::Isometry3d> T_W_C;
   std::vector<Eigen::Vector3d> d_W;
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
   for (const Observation& o : track.obs) {
     Eigen::Vector3d ray_C;
     if (!model_->camera().Unproject(o.uv, &ray_C)) continue;
-    T_W_C.push_back(PoseOf(o.pose) * T_I_C);
-    d_W.push_back((T_W_C.back().linear() * ray_C).normalized());
+    const Eigen::Isometry3d T_W_C = PoseOf(o.pose) * T_I_C;
+    d_W.push_back((T_W_C.linear() * ray_C).normalized());
     const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d_W.back() * d_W.back().transpose();
     A += P;
-    b += P * T_W_C.back().translation();
+    b += P * T_W_C.translation();
   }
-  double max_cos = 1.0;
-  for (size_t i = 0; i < d_W.size(); ++i) {
-    for (size_t j = i + 1; j < d_W.size(); ++j) max_cos = std::min(max_cos, d_W[i].dot(d_W[j]));
+  if (parallax_deg != nullptr) {
+    double max_cos = 1.0;
+    for (size_t i = 0; i < d_W.size(); ++i) {
+      for (size_t j = i + 1; j < d_W.size(); ++j) max_cos = std::min(max_cos, d_W[i].dot(d_W[j]));
+    }
+    *parallax_deg = std::acos(std::clamp(max_cos, -1.0, 1.0)) * 180.0 / M_PI;
   }
-  const double parallax_deg = std::acos(std::clamp(max_cos, -1.0, 1.0)) * 180.0 / M_PI;
-  if (d_W.size() < 2 || parallax_deg < options_.min_parallax_deg) {
+  if (d_W.size() < 2) return false;
+  *p_W = A.ldlt().solve(b);
+  return p_W->allFinite();
+}
+
+VisionPlugin::Triangulation VisionPlugin::Triangulate(const Track& track, Eigen::Vector3d* p_W) {
+  double parallax_deg = 0.0;
+  if (!Midpoint(track, p_W, &parallax_deg) || parallax_deg < options_.min_parallax_deg) {
     ++triangulation_parallax_;
     return Triangulation::kLowParallax;
   }
-  *p_W = A.ldlt().solve(b);
-  for (size_t k = 0; k < T_W_C.size(); ++k) {
-    const double z = (T_W_C[k].inverse() * *p_W).z();
+  const Eigen::Isometry3d& T_I_C = model_->T_I_C();
+  for (const Observation& o : track.obs) {
+    const double z = ((PoseOf(o.pose) * T_I_C).inverse() * *p_W).z();
     if (!(z >= options_.min_depth_m && z <= options_.max_depth_m)) {
       ++triangulation_depth_;
       return Triangulation::kBadDepth;

@@ -189,12 +189,11 @@ TEST(FgVik, LongTracksFeedLandmarksOfBoundedLength) {
 // The fixed-lag window with landmarks leaving through the prior against the full batch of the
 // same graph (every node, landmark and observation kept, solved to convergence from the
 // fixed-lag result), as FgIk.FixedLagStaysCloseToFullBatch does without vision. Measured
-// (24 December 2026): RMS difference 0.011 m, final 0.011 m; APE fixed-lag 0.0026 m, batch
-// 0.0080 m, FG-IK 0.0073 m (without wrong associations: 0.0025 / 0.0067 m). That the batch of
-// all the information is less accurate than the window, and than FG-IK, points at an
-// inconsistency between the visual and the inertial/leg factors over long graphs that the
-// window's marginalization hides (docs/estimation.md "Landmarks in the window"); the bounds
-// are about twice the measured values, so a regression that pulls the two further apart fails.
+// (24 December 2026): RMS difference 0.0029 m, final 0.0017 m; APE fixed-lag 0.0026 m, batch
+// 0.0029 m, FG-IK 0.0073 m. Before the batch re-triangulated its landmarks for the insertion
+// gate it gated against their first triangulation, threw away 18 % of the observations (the
+// later ones of long tracks) and ended at 0.0080 m, 0.011 m from the window (docs/estimation.md
+// "Landmarks in the window"); the bounds sit between the two.
 TEST(FgVik, FixedLagStaysCloseToFullBatch) {
   const sim::SimulationResult r = Simulate(sim::Scenario::kSlippery, 30.0, 7863, true);
   const Sequence& seq = r.sequence;
@@ -223,10 +222,16 @@ TEST(FgVik, FixedLagStaysCloseToFullBatch) {
       rms, final_diff, ape_fl, ape_batch, ape_ik,
       fl.statistics.Get("plugins/vision.landmarks_triangulated"),
       full.statistics.Get("plugins/vision.landmarks_triangulated"));
-  EXPECT_LT(rms, 0.025);
-  EXPECT_LT(final_diff, 0.025);
-  EXPECT_LT(ape_fl, ape_batch + 0.002);
-  EXPECT_LT(ape_batch, 2.0 * ape_ik);
+  // The batch keeps what the window keeps: nothing solved means nothing gated away after a
+  // solve, and the re-triangulated landmarks accept the later observations of long tracks.
+  EXPECT_EQ(full.statistics.Get("plugins/vision.observations_rejected_after_solve"), 0);
+  EXPECT_LT(full.statistics.Get("plugins/vision.observations_rejected_at_insertion"),
+            2.0 * fl.statistics.Get("plugins/vision.observations_rejected_at_insertion") + 100);
+  EXPECT_LT(rms, 0.006);
+  EXPECT_LT(final_diff, 0.006);
+  EXPECT_LT(ape_fl, ape_batch + 0.001);
+  EXPECT_LT(ape_batch, ape_fl + 0.002);
+  EXPECT_LT(ape_batch, 0.6 * ape_ik);
 }
 
 }  // namespace

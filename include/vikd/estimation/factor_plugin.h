@@ -35,6 +35,9 @@ class SmootherContext {
   /// t, propagated with the bias-corrected gyro. False when t is outside the window.
   virtual bool OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) const = 0;
   virtual const ImuNoiseParams& imu_params() const = 0;
+  /// True for the full-batch reference (SmootherOptions::batch): nothing is solved before
+  /// Finish, so every estimate a plugin sees while the graph grows is an initial guess.
+  virtual bool batch() const { return false; }
 };
 
 class FactorPlugin {

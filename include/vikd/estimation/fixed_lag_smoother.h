@@ -129,6 +129,7 @@ class FixedLagSmoother : public Estimator, public SmootherContext {
   const std::deque<ImuSample>& imu_history() const override { return imu_; }
   bool OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) const override;
   const ImuNoiseParams& imu_params() const override { return imu_params_; }
+  bool batch() const override { return options_.batch; }
 
  private:
   struct ImuLink {

@@ -12,6 +12,9 @@
 //   4. at every new node, before the solve, every observation is checked against the previous
 //      solve's estimate: beyond `solve_gate_px` (or behind the camera) it is removed, and a
 //      landmark left with fewer than two observations is removed with its factors;
+//   In the full-batch reference (SmootherContext::batch) nothing is solved before the end, so
+//   step 4 is skipped and step 3 gates against the landmark re-triangulated from all of its
+//   observations so far.
 //   5. the number of landmarks in the window is capped (`max_landmarks`): at the cap, no new
 //      track is triangulated.
 // A track that fails triangulation on parallax or depth stays pending and is tried again with
@@ -125,6 +128,9 @@ class VisionPlugin : public FactorPlugin {
   /// The midpoint estimate goes to *p_W whenever the rays allow one (also on kBadDepth and
   /// kBadReprojection).
   Triangulation Triangulate(const Track& track, Eigen::Vector3d* p_W);
+  /// The least-squares point nearest to the rays of the track's observations; false when fewer
+  /// than two rays. `parallax_deg` (optional) receives the widest angle between two rays.
+  bool Midpoint(const Track& track, Eigen::Vector3d* p_W, double* parallax_deg) const;
   void DropWorstObservation(Track& track, const Eigen::Vector3d& p_W);
   bool ReprojectionError(const double* pose, const double* p_W, const Eigen::Vector2d& uv,
                          double* error_px) const;
