@@ -105,9 +105,15 @@ void VisionPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
 void VisionPlugin::CheckLandmarks(SmootherContext& context) {
   for (auto& [id, track] : tracks_) {
     if (!track.triangulated || track.marginalized) continue;
+    Eigen::Vector3d p_W;
+    const bool in_front = PointOf(track, &p_W);
     for (Observation& o : track.obs) {
+      if (o.anchor) continue;
       double e = 0.0;
-      if (ReprojectionError(o.pose, track.p_W, o.uv, &e) && e <= options_.solve_gate_px) continue;
+      if (in_front && ReprojectionError(o.pose, p_W.data(), o.uv, &e) &&
+          e <= options_.solve_gate_px) {
+        continue;
+      }
       context.problem().RemoveFactor(o.factor);
       o.factor = -2;  // marked for erasing below
       ++rejected_after_solve_;
@@ -134,11 +140,10 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
     // triangulation (three observations, little parallax) would throw away the later, more
     // informative observations of long tracks. Re-triangulate from all of them instead.
     Eigen::Vector3d p_W;
-    if (context.batch() && Midpoint(track, &p_W, nullptr)) {
-      std::copy(p_W.data(), p_W.data() + 3, track.p_W);
-    }
+    if (context.batch() && Midpoint(track, &p_W, nullptr)) SetPoint(track, p_W);
     double e = 0.0;
-    if (!ReprojectionError(node.pose, track.p_W, uv, &e) || e > options_.insertion_gate_px) {
+    if (!PointOf(track, &p_W) || !ReprojectionError(node.pose, p_W.data(), uv, &e) ||
+        e > options_.insertion_gate_px) {
       ++rejected_insertion_;
       return;
     }
@@ -163,13 +168,97 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
     DropWorstObservation(track, p_W);
     ++rejected_insertion_;
   }
-  std::copy(p_W.data(), p_W.data() + 3, track.p_W);
+  if (options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth) {
+    // The newest observation anchors: its node stays longest in the window.
+    Eigen::Vector3d ray_C;
+    if (!model_->camera().Unproject(track.obs.back().uv, &ray_C) || !(ray_C.z() > 0)) return;
+    track.obs.back().anchor = true;
+    track.bearing_Ca = ray_C / ray_C.z();
+    if (!SetPoint(track, p_W)) {
+      track.obs.back().anchor = false;
+      ++triangulation_depth_;
+      return;
+    }
+  } else {
+    std::copy(p_W.data(), p_W.data() + 3, track.p_W);
+  }
   track.triangulated = true;
   ++landmarks_;
   ++landmarks_triangulated_;
   max_landmarks_seen_ = std::max<int64_t>(max_landmarks_seen_, landmarks_);
-  context.problem().AddBlock(track.p_W, BlockSpec::Euclidean(3));
-  for (Observation& ob : track.obs) AddFactor(track, ob, context);
+  const bool inverse_depth =
+      options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth;
+  context.problem().AddBlock(LandmarkBlock(track), BlockSpec::Euclidean(inverse_depth ? 1 : 3));
+  for (Observation& ob : track.obs) {
+    if (!ob.anchor) AddFactor(track, ob, context);
+  }
+}
+
+double* VisionPlugin::LandmarkBlock(Track& track) const {
+  return options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth
+             ? &track.rho
+             : track.p_W;
+}
+
+const VisionPlugin::Observation* VisionPlugin::Anchor(const Track& track) const {
+  auto it = std::find_if(track.obs.begin(), track.obs.end(),
+                         [](const Observation& o) { return o.anchor; });
+  return it == track.obs.end() ? nullptr : &*it;
+}
+
+bool VisionPlugin::PointOf(const Track& track, Eigen::Vector3d* p_W) const {
+  if (options_.parametrization == VisionPluginOptions::Parametrization::kWorldPoint) {
+    *p_W = Eigen::Vector3d(track.p_W[0], track.p_W[1], track.p_W[2]);
+    return true;
+  }
+  const Observation* a = Anchor(track);
+  return a != nullptr && model_->InverseDepthToWorld(track.bearing_Ca, a->pose, track.rho, p_W);
+}
+
+bool VisionPlugin::SetPoint(Track& track, const Eigen::Vector3d& p_W) const {
+  if (options_.parametrization == VisionPluginOptions::Parametrization::kWorldPoint) {
+    std::copy(p_W.data(), p_W.data() + 3, track.p_W);
+    return true;
+  }
+  const Observation* a = Anchor(track);
+  if (a == nullptr) return false;
+  // The depth along the anchor's bearing of the point on that ray nearest to p_W.
+  const Eigen::Vector3d p_C = (PoseOf(a->pose) * model_->T_I_C()).inverse() * p_W;
+  const Eigen::Vector3d& b = track.bearing_Ca;
+  const double depth = b.dot(p_C) / b.squaredNorm();
+  if (!(depth > model_->min_depth()) || !std::isfinite(depth)) return false;
+  track.rho = 1.0 / depth;
+  return true;
+}
+
+bool VisionPlugin::Reanchor(Track& track, const Node& leaving, SmootherContext& context) {
+  Eigen::Vector3d p_W;
+  if (!PointOf(track, &p_W)) return false;
+  // The newest observer stays longest: one re-anchoring per landmark, not one per leaving node.
+  auto next = std::find_if(track.obs.rbegin(), track.obs.rend(), [&](const Observation& o) {
+    return o.node != nullptr && o.node != &leaving && o.factor >= 0;
+  });
+  Eigen::Vector3d ray_C;
+  if (next == track.obs.rend() || !model_->camera().Unproject(next->uv, &ray_C) ||
+      !(ray_C.z() > 0)) {
+    return false;
+  }
+  WindowProblem& problem = context.problem();
+  for (Observation& o : track.obs) {
+    if (o.factor >= 0) problem.RemoveFactor(o.factor);
+    o.factor = -1;
+    o.anchor = false;
+  }
+  next->anchor = true;
+  track.bearing_Ca = ray_C / ray_C.z();
+  if (!SetPoint(track, p_W)) return false;
+  for (Observation& o : track.obs) {
+    if (o.anchor) continue;
+    AddFactor(track, o, context);
+    --observations_added_;  // rebuilt, not added
+  }
+  ++reanchored_;
+  return true;
 }
 
 // Midpoint triangulation: the point nearest (in least squares) to every ray c_k + s d_k.
@@ -252,15 +341,23 @@ bool VisionPlugin::ReprojectionError(const double* pose, const double* p_W,
 void VisionPlugin::AddFactor(Track& track, Observation& o, SmootherContext& context) {
   ceres::LossFunction* loss =
       options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
-  o.factor =
-      context.problem().AddFactor(std::make_unique<ReprojectionFactor>(model_, o.uv, pixel_sigma_),
-                                  loss, {o.pose, track.p_W}, "reprojection");
+  if (options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth) {
+    const Observation* a = Anchor(track);
+    CHECK(a != nullptr && a != &o) << "an inverse-depth factor needs an anchor besides itself";
+    o.factor = context.problem().AddFactor(std::make_unique<InverseDepthReprojectionFactor>(
+                                               model_, track.bearing_Ca, o.uv, pixel_sigma_),
+                                           loss, {a->pose, o.pose, &track.rho}, "reprojection");
+  } else {
+    o.factor = context.problem().AddFactor(
+        std::make_unique<ReprojectionFactor>(model_, o.uv, pixel_sigma_), loss, {o.pose, track.p_W},
+        "reprojection");
+  }
   ++observations_added_;
 }
 
 void VisionPlugin::RemoveLandmark(Track& track, SmootherContext& context) {
   if (!track.triangulated) return;
-  context.problem().RemoveBlock(track.p_W);  // and its factors
+  context.problem().RemoveBlock(LandmarkBlock(track));  // and its factors
   track.triangulated = false;
   track.obs.clear();
   --landmarks_;
@@ -321,7 +418,9 @@ bool VisionPlugin::CanMarginalize(const Track& track, const Node& node,
   if (track.last_node_index >= context.nodes().back().index) return false;  // may be seen again
   const Timestamp span = FromSeconds(options_.marginalize_span_s);
   for (const Observation& o : track.obs) {
-    if (o.node == nullptr || o.factor < 0 || o.node->t_ns - node.t_ns > span) return false;
+    if (o.node == nullptr || (o.factor < 0 && !o.anchor) || o.node->t_ns - node.t_ns > span) {
+      return false;
+    }
   }
   return true;
 }
@@ -347,15 +446,22 @@ void VisionPlugin::ReleaseNode(const Node& node, SmootherContext& context,
     }
     auto seen = std::find_if(track.obs.begin(), track.obs.end(),
                              [&](const Observation& o) { return o.node == &node; });
-    if (seen != track.obs.end() && may_marginalize && track.triangulated && seen->factor >= 0 &&
-        InWindow(track) >= 2 && CanMarginalize(track, node, context)) {
+    const bool in_graph = seen != track.obs.end() && (seen->factor >= 0 || seen->anchor);
+    if (in_graph && may_marginalize && track.triangulated && InWindow(track) >= 2 &&
+        CanMarginalize(track, node, context)) {
       // The marginalizer removes the block and every factor on it.
-      marginalize->push_back(track.p_W);
+      marginalize->push_back(LandmarkBlock(track));
       track.marginalized = true;
       track.culled = true;
       --landmarks_;
       ++landmarks_marginalized_;
       ++it;
+      continue;
+    }
+    if (seen != track.obs.end() && seen->anchor && !Reanchor(track, node, context)) {
+      RemoveLandmark(track, context);
+      ++landmarks_dropped_leaving_;
+      it = tracks_.erase(it);
       continue;
     }
     if (seen != track.obs.end()) {
@@ -420,7 +526,8 @@ int VisionPlugin::num_landmarks() const { return landmarks_; }
 std::vector<Eigen::Vector3d> VisionPlugin::LandmarkPoints() const {
   std::vector<Eigen::Vector3d> out;
   for (const auto& [id, t] : tracks_) {
-    if (t.triangulated && !t.marginalized) out.emplace_back(t.p_W[0], t.p_W[1], t.p_W[2]);
+    Eigen::Vector3d p_W;
+    if (t.triangulated && !t.marginalized && PointOf(t, &p_W)) out.push_back(p_W);
   }
   return out;
 }
@@ -439,6 +546,7 @@ std::vector<std::pair<std::string, double>> VisionPlugin::Counters() const {
           {"observations_kept_leaving", static_cast<double>(observations_kept_leaving_)},
           {"landmarks_marginalized", static_cast<double>(landmarks_marginalized_)},
           {"tracks_split", static_cast<double>(tracks_split_)},
+          {"landmarks_reanchored", static_cast<double>(reanchored_)},
           {"triangulation_low_parallax", static_cast<double>(triangulation_parallax_)},
           {"triangulation_bad_depth", static_cast<double>(triangulation_depth_)},
           {"triangulation_bad_reprojection", static_cast<double>(triangulation_error_)},

@@ -190,6 +190,7 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "vision_max_landmarks",
                                               "vision_max_track_observations",
                                               "vision_leaving_rule",
+                                              "vision_landmarks",
                                               "vision_marginalize_span_s",
                                               "vision_nodes",
                                               "vision_keyframe_parallax_px",
@@ -359,6 +360,11 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
        {"fix_pose", VisionPluginOptions::LeavingRule::kFixPose},
        {"drop", VisionPluginOptions::LeavingRule::kDrop}},
       &v.leaving_rule);
+  ApplyChoice<VisionPluginOptions::Parametrization>(
+      m, path, "vision_landmarks",
+      {{"world_point", VisionPluginOptions::Parametrization::kWorldPoint},
+       {"inverse_depth", VisionPluginOptions::Parametrization::kInverseDepth}},
+      &v.parametrization);
   std::string vision_why;
   if (!v.IsValid(&vision_why)) throw InputError(path, 0, "vision_*", vision_why);
   ApplyChoice<bool>(m, path, "vision_nodes", {{"frames", false}, {"keyframes", true}},

@@ -89,6 +89,7 @@ frontend_affine_min_step_px: 0.01
 frontend_thread: false
 vision_max_track_observations: 40
 vision_frontend_max_track_observations: 25
+vision_landmarks: inverse_depth
 )");
   EstimatorConfig c;
   std::string why;
@@ -119,6 +120,7 @@ vision_frontend_max_track_observations: 25
   EXPECT_FALSE(c.filter_leg_bias);
   EXPECT_EQ(c.filter_leg_bias_random_walk, 0.003);
   EXPECT_EQ(c.vision.max_landmarks, 120);
+  EXPECT_EQ(c.vision.parametrization, VisionPluginOptions::Parametrization::kInverseDepth);
   EXPECT_FALSE(c.smoother.use_leg_odometry);
   EXPECT_EQ(c.vision.min_parallax_deg, 2.5);
   EXPECT_TRUE(c.vision_keyframe_nodes);
@@ -245,7 +247,8 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "frontend_affine_min_step_px: 0\n",
                            "frontend_thread: sometimes\n",
                            "vision_max_track_observations: 2\n",
-                           "vision_frontend_max_track_observations: 2\n"}) {
+                           "vision_frontend_max_track_observations: 2\n",
+                           "vision_landmarks: anchored\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

@@ -1,5 +1,5 @@
 // FG-VIK: the simulator's camera tracks, the reprojection model and the smoother together.
-// Seeds 7611–7614, 7862 and 7863 are used by no other test, training run or table.
+// Seeds 7611–7614, 7862–7864 are used by no other test, training run or table.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -115,6 +115,38 @@ TEST(FgVik, ExactTracksKeepTheWindowOnTheTruth) {
   const double vik = Ape(r.sequence, RunPreset(r.sequence, "FG-VIK"));
   EXPECT_LT(ik, 2e-4);
   EXPECT_LT(vik, 1e-3) << "FG-IK " << ik << " FG-VIK " << vik;
+}
+
+// Anchored inverse depth (vision_landmarks: inverse_depth): on exact tracks the anchor's bearing
+// is exact, so the window must stay on the truth as with world points; on noisy tracks every
+// landmark whose anchor leaves while the window still sees it is re-anchored (not lost), and
+// the estimate stays close to the truth.
+TEST(FgVik, InverseDepthLandmarksAreReanchoredAndKeepTheWindowOnTheTruth) {
+  EstimatorConfig c;
+  std::string why;
+  ASSERT_TRUE(MakePreset("FG-VIK", &c, &why)) << why;
+  c.vision.parametrization = VisionPluginOptions::Parametrization::kInverseDepth;
+  const sim::SimulationResult exact = Simulate(sim::Scenario::kFlat, 20.0, 7613, false);
+  const RunResult e = RunEstimator(exact.sequence, c);
+  EXPECT_LT(Ape(exact.sequence, e), 1e-3);
+  EXPECT_GT(e.statistics.Get("plugins/vision.landmarks_triangulated"), 300);
+
+  const sim::SimulationResult noisy = Simulate(sim::Scenario::kSlippery, 20.0, 7864, true);
+  const RunResult id = RunEstimator(noisy.sequence, c);
+  const RunResult wp = RunPreset(noisy.sequence, "FG-VIK");
+  const EstimatorStatistics& st = id.statistics;
+  std::printf(
+      "inverse depth: %.0f landmarks, %.0f re-anchored, %.0f marginalized; APE %.4f m "
+      "(world points %.4f m)\n",
+      st.Get("plugins/vision.landmarks_triangulated"),
+      st.Get("plugins/vision.landmarks_reanchored"),
+      st.Get("plugins/vision.landmarks_marginalized"), Ape(noisy.sequence, id),
+      Ape(noisy.sequence, wp));
+  EXPECT_GT(st.Get("plugins/vision.landmarks_reanchored"), 10);
+  EXPECT_GT(st.Get("plugins/vision.landmarks_marginalized"), 100);
+  EXPECT_EQ(wp.statistics.Get("plugins/vision.landmarks_reanchored"), 0);
+  for (const PoseSample& p : id.final_G) ASSERT_TRUE(p.p.allFinite());
+  EXPECT_LT(Ape(noisy.sequence, id), 0.03);
 }
 
 RunResult RunVik(const Sequence& seq, VisionPluginOptions::LeavingRule rule, double span_s) {

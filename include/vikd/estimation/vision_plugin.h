@@ -5,8 +5,9 @@
 //   1. observations are kept pending until `min_track_observations` nodes in the window saw it;
 //   2. the landmark is triangulated (midpoint of the rays through the current node estimates)
 //      and accepted only with enough parallax, a depth in [min_depth_m, max_depth_m] in every
-//      camera and every observation within `insertion_gate_px`; then it becomes a world-point
-//      block p_W[3] with one ReprojectionFactor (Huber loss) per observation;
+//      camera and every observation within `insertion_gate_px`; then it becomes a landmark
+//      block (world point or anchored inverse depth, `parametrization`) with one reprojection
+//      factor (Huber loss) per observation;
 //   3. later observations of a landmark are added when they reproject within
 //      `insertion_gate_px` at the node's (IMU-propagated) estimate;
 //   4. at every new node, before the solve, every observation is checked against the previous
@@ -83,6 +84,14 @@ struct VisionPluginOptions {
   enum class LeavingRule { kDrop, kFixPose, kMarginalize, kMarginalizeOrFixPose };
   LeavingRule leaving_rule = LeavingRule::kMarginalize;
   double marginalize_span_s = 2.0;
+  /// The landmark block: a world point p_W[3] (ReprojectionFactor), or the inverse depth ρ[1]
+  /// along the bearing of one observation, its anchor (InverseDepthReprojectionFactor; the
+  /// anchor's own observation defines the bearing and is not a factor). The anchor is the
+  /// newest observation at triangulation; when its node leaves the window and the landmark
+  /// stays, the landmark is re-anchored at its newest observation in the window
+  /// (docs/estimation.md "Landmarks in the window").
+  enum class Parametrization { kWorldPoint, kInverseDepth };
+  Parametrization parametrization = Parametrization::kWorldPoint;
   bool IsValid(std::string* why) const;
 };
 
@@ -109,11 +118,16 @@ class VisionPlugin : public FactorPlugin {
     Node* node = nullptr;    // null once the node left (the pose is a fixed copy)
     double* pose = nullptr;  // the pose block of the factor: node->pose or the copy
     Eigen::Vector2d uv = Eigen::Vector2d::Zero();
-    FactorId factor = -1;  // -1 while pending
+    FactorId factor = -1;  // -1 while pending, and for the anchor
+    bool anchor = false;   // kInverseDepth: defines the bearing; never a factor
   };
   struct Track {
     std::vector<Observation> obs;
-    double p_W[3] = {0, 0, 0};  // the landmark block (stable: tracks_ never moves its values)
+    // The landmark block, p_W or rho by the parametrization (stable: tracks_ never moves its
+    // values).
+    double p_W[3] = {0, 0, 0};
+    double rho = 0.0;
+    Eigen::Vector3d bearing_Ca = Eigen::Vector3d::Zero();  // kInverseDepth: the anchor's (x, y, 1)
     bool triangulated = false;
     bool culled = false;
     bool marginalized = false;  // its block is in this marginalization; erased afterwards
@@ -132,6 +146,19 @@ class VisionPlugin : public FactorPlugin {
   /// than two rays. `parallax_deg` (optional) receives the widest angle between two rays.
   bool Midpoint(const Track& track, Eigen::Vector3d* p_W, double* parallax_deg) const;
   void DropWorstObservation(Track& track, const Eigen::Vector3d& p_W);
+  double* LandmarkBlock(Track& track) const;
+  /// The landmark's world point at the current estimate (false: the inverse depth is not
+  /// positive).
+  bool PointOf(const Track& track, Eigen::Vector3d* p_W) const;
+  /// Sets the landmark block to represent p_W (kInverseDepth: depth along the anchor's bearing;
+  /// false when p_W is behind the anchor camera).
+  bool SetPoint(Track& track, const Eigen::Vector3d& p_W) const;
+  const Observation* Anchor(const Track& track) const;
+  /// kInverseDepth: moves the anchor off `leaving` to the newest observation in the window and
+  /// rebuilds the landmark's factors (the leaving node's observation becomes an
+  /// ordinary factor, for the leaving rule to keep or drop). False when that leaves the
+  /// landmark without an anchor and a factor.
+  bool Reanchor(Track& track, const Node& leaving, SmootherContext& context);
   bool ReprojectionError(const double* pose, const double* p_W, const Eigen::Vector2d& uv,
                          double* error_px) const;
   /// Observations whose node is still in the window.
@@ -168,7 +195,7 @@ class VisionPlugin : public FactorPlugin {
   int64_t rejected_insertion_ = 0, rejected_after_solve_ = 0, observations_dropped_leaving_ = 0;
   int64_t triangulation_parallax_ = 0, triangulation_depth_ = 0, triangulation_error_ = 0;
   int64_t cap_reached_ = 0, max_landmarks_seen_ = 0, observations_kept_leaving_ = 0;
-  int64_t landmarks_marginalized_ = 0, tracks_split_ = 0;
+  int64_t landmarks_marginalized_ = 0, tracks_split_ = 0, reanchored_ = 0;
 };
 
 }  // namespace vikd
