@@ -90,4 +90,72 @@ bool InverseDepthReprojectionFactor::Evaluate(double const* const* parameters, d
                    jacobians);
 }
 
+AnchoredPointReprojectionFactor::AnchoredPointReprojectionFactor(
+    std::shared_ptr<const ReprojectionModel> model, const Eigen::Vector2d& z, double pixel_sigma)
+    : model_(std::move(model)), z_(z), pixel_sigma_(pixel_sigma) {
+  CheckMeasurement(model_.get(), z_, pixel_sigma_);
+  behind_residual_ = BehindCameraPenaltyPx(model_->camera()) / (pixel_sigma_ * std::sqrt(2.0));
+}
+
+bool AnchoredPointReprojectionFactor::Evaluate(double const* const* parameters, double* residuals,
+                                               double** jacobians) const {
+  CHECK(parameters[0] != parameters[1]) << "the anchor's own observation is an AnchorBearingFactor";
+  const double* lambda = parameters[2];
+  const Eigen::Vector3d bearing(lambda[0], lambda[1], 1.0);
+  const double rho = lambda[2];
+  double* d_pose_a = jacobians != nullptr ? jacobians[0] : nullptr;
+  double* d_pose_o = jacobians != nullptr ? jacobians[1] : nullptr;
+  double d_rho[2];
+  Eigen::Vector2d uv;
+  const ReprojectionStatus status = model_->ProjectInverseDepth(
+      bearing, parameters[0], parameters[1], rho, &uv, d_pose_a, d_pose_o,
+      jacobians != nullptr && jacobians[2] != nullptr ? d_rho : nullptr);
+  if (status == ReprojectionStatus::kOk && jacobians != nullptr && jacobians[2] != nullptr) {
+    // d uv/d (α, β) through the world point: d uv/d p_W · R_W_Ca · e_{x,y} / ρ.
+    Eigen::Vector3d p_W;
+    Eigen::Vector2d uv_w;
+    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_p_W;
+    if (!model_->InverseDepthToWorld(bearing, parameters[0], rho, &p_W) ||
+        model_->ProjectWorldPoint(parameters[1], p_W.data(), &uv_w, nullptr, d_p_W.data()) !=
+            ReprojectionStatus::kOk) {
+      return false;
+    }
+    const Eigen::Quaterniond q_a(parameters[0][6], parameters[0][3], parameters[0][4],
+                                 parameters[0][5]);
+    const Eigen::Matrix3d R_W_Ca = q_a.normalized().toRotationMatrix() * model_->T_I_C().linear();
+    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[2]);
+    J.col(0) = d_p_W * R_W_Ca.col(0) / rho;
+    J.col(1) = d_p_W * R_W_Ca.col(1) / rho;
+    J.col(2) = Eigen::Vector2d(d_rho[0], d_rho[1]);
+  }
+  static constexpr int kSizes[3] = {7, 7, 3};
+  return Finish<3>(status, uv, z_, 1.0 / pixel_sigma_, behind_residual_, kSizes, residuals,
+                   jacobians);
+}
+
+AnchorBearingFactor::AnchorBearingFactor(std::shared_ptr<const ReprojectionModel> model,
+                                         const Eigen::Vector2d& z, double pixel_sigma)
+    : model_(std::move(model)), z_(z), pixel_sigma_(pixel_sigma) {
+  CheckMeasurement(model_.get(), z_, pixel_sigma_);
+}
+
+bool AnchorBearingFactor::Evaluate(double const* const* parameters, double* residuals,
+                                   double** jacobians) const {
+  const Eigen::Vector3d p_C(parameters[0][0], parameters[0][1], 1.0);
+  if (!p_C.allFinite()) return false;
+  Eigen::Vector2d uv;
+  Eigen::Matrix<double, 2, 3> d_uv;
+  CHECK(model_->camera().Project(p_C, &uv, &d_uv));  // z = 1 is always in front
+  if (!uv.allFinite()) return false;
+  const double inv_sigma = 1.0 / pixel_sigma_;
+  Eigen::Map<Eigen::Vector2d> r(residuals);
+  r = inv_sigma * (uv - z_);
+  if (jacobians != nullptr && jacobians[0] != nullptr) {
+    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[0]);
+    J.leftCols<2>() = inv_sigma * d_uv.leftCols<2>();
+    J.col(2).setZero();  // the pixel says nothing about the depth
+  }
+  return true;
+}
+
 }  // namespace vikd

@@ -168,12 +168,12 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
     DropWorstObservation(track, p_W);
     ++rejected_insertion_;
   }
-  if (options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth) {
+  if (options_.parametrization != VisionPluginOptions::Parametrization::kWorldPoint) {
     // The newest observation anchors: its node stays longest in the window.
     Eigen::Vector3d ray_C;
     if (!model_->camera().Unproject(track.obs.back().uv, &ray_C) || !(ray_C.z() > 0)) return;
     track.obs.back().anchor = true;
-    track.bearing_Ca = ray_C / ray_C.z();
+    track.bearing_Ca = ray_C / ray_C.z();  // kInverseDepth only: kAnchoredPoint takes p_W's
     if (!SetPoint(track, p_W)) {
       track.obs.back().anchor = false;
       ++triangulation_depth_;
@@ -190,14 +190,20 @@ void VisionPlugin::AddObservation(Track& track, Node& node, const Eigen::Vector2
       options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth;
   context.problem().AddBlock(LandmarkBlock(track), BlockSpec::Euclidean(inverse_depth ? 1 : 3));
   for (Observation& ob : track.obs) {
-    if (!ob.anchor) AddFactor(track, ob, context);
+    if (!ob.anchor || !inverse_depth) AddFactor(track, ob, context);
   }
 }
 
 double* VisionPlugin::LandmarkBlock(Track& track) const {
-  return options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth
-             ? &track.rho
-             : track.p_W;
+  switch (options_.parametrization) {
+    case VisionPluginOptions::Parametrization::kInverseDepth:
+      return &track.rho;
+    case VisionPluginOptions::Parametrization::kAnchoredPoint:
+      return track.lambda;
+    case VisionPluginOptions::Parametrization::kWorldPoint:
+      break;
+  }
+  return track.p_W;
 }
 
 const VisionPlugin::Observation* VisionPlugin::Anchor(const Track& track) const {
@@ -212,7 +218,12 @@ bool VisionPlugin::PointOf(const Track& track, Eigen::Vector3d* p_W) const {
     return true;
   }
   const Observation* a = Anchor(track);
-  return a != nullptr && model_->InverseDepthToWorld(track.bearing_Ca, a->pose, track.rho, p_W);
+  if (a == nullptr) return false;
+  if (options_.parametrization == VisionPluginOptions::Parametrization::kAnchoredPoint) {
+    const Eigen::Vector3d b(track.lambda[0], track.lambda[1], 1.0);
+    return model_->InverseDepthToWorld(b, a->pose, track.lambda[2], p_W);
+  }
+  return model_->InverseDepthToWorld(track.bearing_Ca, a->pose, track.rho, p_W);
 }
 
 bool VisionPlugin::SetPoint(Track& track, const Eigen::Vector3d& p_W) const {
@@ -222,8 +233,15 @@ bool VisionPlugin::SetPoint(Track& track, const Eigen::Vector3d& p_W) const {
   }
   const Observation* a = Anchor(track);
   if (a == nullptr) return false;
-  // The depth along the anchor's bearing of the point on that ray nearest to p_W.
   const Eigen::Vector3d p_C = (PoseOf(a->pose) * model_->T_I_C()).inverse() * p_W;
+  if (options_.parametrization == VisionPluginOptions::Parametrization::kAnchoredPoint) {
+    if (!(p_C.z() > model_->min_depth()) || !p_C.allFinite()) return false;
+    track.lambda[0] = p_C.x() / p_C.z();
+    track.lambda[1] = p_C.y() / p_C.z();
+    track.lambda[2] = 1.0 / p_C.z();
+    return true;
+  }
+  // The depth along the anchor's bearing of the point on that ray nearest to p_W.
   const Eigen::Vector3d& b = track.bearing_Ca;
   const double depth = b.dot(p_C) / b.squaredNorm();
   if (!(depth > model_->min_depth()) || !std::isfinite(depth)) return false;
@@ -252,8 +270,10 @@ bool VisionPlugin::Reanchor(Track& track, const Node& leaving, SmootherContext& 
   next->anchor = true;
   track.bearing_Ca = ray_C / ray_C.z();
   if (!SetPoint(track, p_W)) return false;
+  const bool bearing_factor =
+      options_.parametrization == VisionPluginOptions::Parametrization::kAnchoredPoint;
   for (Observation& o : track.obs) {
-    if (o.anchor) continue;
+    if (o.anchor && !bearing_factor) continue;
     AddFactor(track, o, context);
     --observations_added_;  // rebuilt, not added
   }
@@ -341,7 +361,19 @@ bool VisionPlugin::ReprojectionError(const double* pose, const double* p_W,
 void VisionPlugin::AddFactor(Track& track, Observation& o, SmootherContext& context) {
   ceres::LossFunction* loss =
       options_.huber_threshold > 0 ? new ceres::HuberLoss(options_.huber_threshold) : nullptr;
-  if (options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth) {
+  if (options_.parametrization == VisionPluginOptions::Parametrization::kAnchoredPoint) {
+    const Observation* a = Anchor(track);
+    CHECK(a != nullptr) << "an anchored point needs an anchor";
+    if (a == &o) {
+      o.factor = context.problem().AddFactor(
+          std::make_unique<AnchorBearingFactor>(model_, o.uv, pixel_sigma_), loss, {track.lambda},
+          "reprojection");
+    } else {
+      o.factor = context.problem().AddFactor(
+          std::make_unique<AnchoredPointReprojectionFactor>(model_, o.uv, pixel_sigma_), loss,
+          {a->pose, o.pose, track.lambda}, "reprojection");
+    }
+  } else if (options_.parametrization == VisionPluginOptions::Parametrization::kInverseDepth) {
     const Observation* a = Anchor(track);
     CHECK(a != nullptr && a != &o) << "an inverse-depth factor needs an anchor besides itself";
     o.factor = context.problem().AddFactor(std::make_unique<InverseDepthReprojectionFactor>(

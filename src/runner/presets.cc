@@ -363,7 +363,8 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   ApplyChoice<VisionPluginOptions::Parametrization>(
       m, path, "vision_landmarks",
       {{"world_point", VisionPluginOptions::Parametrization::kWorldPoint},
-       {"inverse_depth", VisionPluginOptions::Parametrization::kInverseDepth}},
+       {"inverse_depth", VisionPluginOptions::Parametrization::kInverseDepth},
+       {"anchored_point", VisionPluginOptions::Parametrization::kAnchoredPoint}},
       &v.parametrization);
   std::string vision_why;
   if (!v.IsValid(&vision_why)) throw InputError(path, 0, "vision_*", vision_why);

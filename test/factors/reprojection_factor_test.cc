@@ -168,6 +168,7 @@ TEST(ReprojectionFactor, GradientCheckerWithPoseManifold) {
   }
 }
 
+// Fixed-bearing inverse depth, and the anchored point (α, β, ρ) with its bearing factor.
 TEST(InverseDepthReprojectionFactor, GradientCheckerWithPoseManifold) {
   std::mt19937 rng(32);
   const auto model = MakeModel();
@@ -188,7 +189,39 @@ TEST(InverseDepthReprojectionFactor, GradientCheckerWithPoseManifold) {
     ExpectJacobiansMatchNumeric(factor, {&manifold, &manifold, nullptr},
                                 {xa.data(), xo.data(), &rho}, "trial " + std::to_string(trial),
                                 1e-5);
+    // The anchored point λ = (α, β, ρ) on the same geometry, and its anchor's bearing factor.
+    const Eigen::Vector3d lambda(bearing.x(), bearing.y(), rho);
+    ExpectJacobiansMatchNumeric(AnchoredPointReprojectionFactor(model, z, 0.8),
+                                {&manifold, &manifold, nullptr},
+                                {xa.data(), xo.data(), lambda.data()},
+                                "anchored point, trial " + std::to_string(trial), 1e-5);
+    ExpectJacobiansMatchNumeric(AnchorBearingFactor(model, z, 0.8), {nullptr}, {lambda.data()},
+                                "bearing, trial " + std::to_string(trial));
   }
+}
+
+// Known value and whitening of the bearing factor: (α, β) = (0, 0) is the principal point, so
+// r = ((cx, cy) − z)/σ; d uv/d (α, β) there is diag(fx, fy) (no distortion at the centre), and
+// the depth column is zero.
+TEST(AnchorBearingFactor, KnownValueAndWhitening) {
+  const auto model = MakeModel();
+  const AnchorBearingFactor factor(model, Eigen::Vector2d(355.5, 275.5), 2.0);
+  const Eigen::Vector3d lambda(0.0, 0.0, 0.25);
+  const double* params[1] = {lambda.data()};
+  Eigen::Vector2d r;
+  Jac23 J;
+  double* jac[1] = {J.data()};
+  ASSERT_TRUE(factor.Evaluate(params, r.data(), jac));
+  EXPECT_NEAR(r.x(), (359.5 - 355.5) / 2.0, 1e-12);
+  EXPECT_NEAR(r.y(), (269.5 - 275.5) / 2.0, 1e-12);
+  EXPECT_NEAR(J(0, 0), 430.0 / 2.0, 1e-9);
+  EXPECT_NEAR(J(1, 1), 431.5 / 2.0, 1e-9);
+  EXPECT_NEAR(J(0, 1), 0.0, 1e-9);
+  EXPECT_NEAR(J(1, 0), 0.0, 1e-9);
+  EXPECT_EQ(J.col(2).norm(), 0.0);
+  const Eigen::Vector3d bad(NAN, 0.0, 0.25);
+  const double* bad_params[1] = {bad.data()};
+  EXPECT_FALSE(factor.Evaluate(bad_params, r.data(), nullptr));
 }
 
 // The Jacobians are w.r.t. the stored coordinates as such (the rotation is the sandwich form,
@@ -261,6 +294,22 @@ TEST(InverseDepthReprojectionFactor, ZeroResidualAtGroundTruth) {
     Eigen::Vector2d r;
     ASSERT_TRUE(Evaluate(factor, xa, xo, 1.0 / p_Ca.z(), &r));
     EXPECT_LT(r.norm(), 1e-8) << trial;
+    // The anchored point of the same landmark: both of its factors vanish, and off the truth its
+    // observation factor is the world-point factor of the same point.
+    const Eigen::Vector3d lambda(p_Ca.x() / p_Ca.z(), p_Ca.y() / p_Ca.z(), 1.0 / p_Ca.z());
+    const double* lambda_only[1] = {lambda.data()};
+    ASSERT_TRUE(AnchorBearingFactor(model, uv_a, 0.8).Evaluate(lambda_only, r.data(), nullptr));
+    EXPECT_LT(r.norm(), 1e-9) << trial;
+    const double* anchored[3] = {xa.data(), xo.data(), lambda.data()};
+    ASSERT_TRUE(AnchoredPointReprojectionFactor(model, ProjectDirect(*model, xo, p_W), 0.8)
+                    .Evaluate(anchored, r.data(), nullptr));
+    EXPECT_LT(r.norm(), 1e-8) << trial;
+    Eigen::Vector2d r_w;
+    const Eigen::Vector2d z_off(350.0, 250.0);
+    ASSERT_TRUE(Evaluate(ReprojectionFactor(model, z_off, 0.8), xo, p_W, &r_w));
+    ASSERT_TRUE(
+        AnchoredPointReprojectionFactor(model, z_off, 0.8).Evaluate(anchored, r.data(), nullptr));
+    EXPECT_LT((r - r_w).norm(), 1e-8 * (1 + r_w.norm())) << trial;
     // The model's conversion gives the same landmark.
     Eigen::Vector3d bearing_conv;
     double rho = 0.0;

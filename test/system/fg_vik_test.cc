@@ -120,8 +120,9 @@ TEST(FgVik, ExactTracksKeepTheWindowOnTheTruth) {
 // Anchored inverse depth (vision_landmarks: inverse_depth): on exact tracks the anchor's bearing
 // is exact, so the window must stay on the truth as with world points; on noisy tracks every
 // landmark whose anchor leaves while the window still sees it is re-anchored (not lost), and
-// the estimate stays close to the truth.
-TEST(FgVik, InverseDepthLandmarksAreReanchoredAndKeepTheWindowOnTheTruth) {
+// the estimate stays close to the truth (it is 3x the world point's APE here: the anchor's
+// pixel noise is not modelled, docs/estimation.md "Landmarks in the window").
+TEST(FgVik, AnchoredLandmarksAreReanchoredAndKeepTheWindowOnTheTruth) {
   EstimatorConfig c;
   std::string why;
   ASSERT_TRUE(MakePreset("FG-VIK", &c, &why)) << why;
@@ -147,6 +148,17 @@ TEST(FgVik, InverseDepthLandmarksAreReanchoredAndKeepTheWindowOnTheTruth) {
   EXPECT_EQ(wp.statistics.Get("plugins/vision.landmarks_reanchored"), 0);
   for (const PoseSample& p : id.final_G) ASSERT_TRUE(p.p.allFinite());
   EXPECT_LT(Ape(noisy.sequence, id), 0.03);
+
+  // The anchored point (α, β, ρ) weighs the anchor's pixel like every other: it is the world
+  // point's model in other coordinates, so it must track it closely, on exact and noisy tracks.
+  c.vision.parametrization = VisionPluginOptions::Parametrization::kAnchoredPoint;
+  EXPECT_LT(Ape(exact.sequence, RunEstimator(exact.sequence, c)), 1e-3);
+  const RunResult ap = RunEstimator(noisy.sequence, c);
+  const double ape_ap = Ape(noisy.sequence, ap), ape_wp = Ape(noisy.sequence, wp);
+  std::printf("anchored point: %.0f re-anchored; APE %.4f m\n",
+              ap.statistics.Get("plugins/vision.landmarks_reanchored"), ape_ap);
+  EXPECT_GT(ap.statistics.Get("plugins/vision.landmarks_reanchored"), 10);
+  EXPECT_LT(std::abs(ape_ap - ape_wp), 0.2 * ape_wp + 5e-4);
 }
 
 RunResult RunVik(const Sequence& seq, VisionPluginOptions::LeavingRule rule, double span_s) {

@@ -90,7 +90,10 @@ struct VisionPluginOptions {
   /// newest observation at triangulation; when its node leaves the window and the landmark
   /// stays, the landmark is re-anchored at its newest observation in the window
   /// (docs/estimation.md "Landmarks in the window").
-  enum class Parametrization { kWorldPoint, kInverseDepth };
+  /// kAnchoredPoint: the bearing is part of the block, λ = (α, β, ρ) with the point
+  /// (α, β, 1)/ρ in the anchor camera (AnchoredPointReprojectionFactor), and the anchor's pixel
+  /// is a factor on it (AnchorBearingFactor): every pixel weighs alike, as with a world point.
+  enum class Parametrization { kWorldPoint, kInverseDepth, kAnchoredPoint };
   Parametrization parametrization = Parametrization::kWorldPoint;
   bool IsValid(std::string* why) const;
 };
@@ -119,7 +122,8 @@ class VisionPlugin : public FactorPlugin {
     double* pose = nullptr;  // the pose block of the factor: node->pose or the copy
     Eigen::Vector2d uv = Eigen::Vector2d::Zero();
     FactorId factor = -1;  // -1 while pending, and for the anchor
-    bool anchor = false;   // kInverseDepth: defines the bearing; never a factor
+    bool anchor = false;   // kInverseDepth: defines the bearing, not a factor (kAnchoredPoint:
+                           // the AnchorBearingFactor)
   };
   struct Track {
     std::vector<Observation> obs;
@@ -127,6 +131,7 @@ class VisionPlugin : public FactorPlugin {
     // values).
     double p_W[3] = {0, 0, 0};
     double rho = 0.0;
+    double lambda[3] = {0, 0, 0};                          // kAnchoredPoint: (α, β, ρ)
     Eigen::Vector3d bearing_Ca = Eigen::Vector3d::Zero();  // kInverseDepth: the anchor's (x, y, 1)
     bool triangulated = false;
     bool culled = false;

@@ -13,6 +13,17 @@
 // as a factor with anchor = observing block it would be independent of ρ and the pose (π(b) − z,
 // zero Jacobians). Ceres refuses a residual block with a duplicate block; Evaluate CHECKs it too.
 //
+// AnchoredPointReprojectionFactor, anchored inverse-depth point λ = (α, β, ρ). Parameter
+// blocks: pose_W_Ia[7] of the anchor node, pose_W_Io[7] of the observing node, λ[3]
+// (Euclidean):
+//   r = Σ^(−1/2) (π(T_C_I · T_Io_W · T_W_Ia · T_I_C · (α, β, 1)/ρ) − z)
+// The bearing is part of the block, so the anchor's own pixel is a factor too:
+// AnchorBearingFactor on λ[3] alone, r = Σ^(−1/2) (π_C(α, β, 1) − z_a), with π_C the camera's
+// projection of a point in the anchor camera frame (independent of ρ and of every pose). With
+// both, every pixel is an equally weighted measurement, as with a world point, while ρ keeps
+// the inverse depth's conditioning. Jacobians: d r/d pose_a, d r/d pose_o and d r/d ρ as
+// ProjectInverseDepth's; d r/d (α, β) = d uv/d p_W · R_W_Ia R_I_C e_{x,y} / ρ.
+//
 // z is the observed distorted pixel, π the PinholeRadtanCamera with the IMU-to-camera extrinsics
 // T_I_C = T_B_I⁻¹ T_B_C (ReprojectionModel), Σ = σ² I with σ the pixel noise [px] of
 // calibration.yaml (cameras[].pixel_noise), so ½‖r‖² is the negative log-likelihood up to a
@@ -97,6 +108,39 @@ class InverseDepthReprojectionFactor : public ceres::SizedCostFunction<2, 7, 7, 
   Eigen::Vector2d z_;
   double pixel_sigma_;
   double behind_residual_;
+};
+
+class AnchoredPointReprojectionFactor : public ceres::SizedCostFunction<2, 7, 7, 3> {
+ public:
+  /// `z` the pixel observed from the other node, `pixel_sigma` σ [px]. CHECKs a non-null
+  /// model, finite z and a positive finite σ.
+  AnchoredPointReprojectionFactor(std::shared_ptr<const ReprojectionModel> model,
+                                  const Eigen::Vector2d& z, double pixel_sigma);
+
+  /// CHECKs that the anchor and observing blocks differ.
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  std::shared_ptr<const ReprojectionModel> model_;
+  Eigen::Vector2d z_;
+  double pixel_sigma_;
+  double behind_residual_;
+};
+
+class AnchorBearingFactor : public ceres::SizedCostFunction<2, 3> {
+ public:
+  /// `z` the anchor's own pixel; CHECKs as AnchoredPointReprojectionFactor.
+  AnchorBearingFactor(std::shared_ptr<const ReprojectionModel> model, const Eigen::Vector2d& z,
+                      double pixel_sigma);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  std::shared_ptr<const ReprojectionModel> model_;
+  Eigen::Vector2d z_;
+  double pixel_sigma_;
 };
 
 }  // namespace vikd
