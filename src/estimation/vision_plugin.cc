@@ -47,6 +47,9 @@ bool VisionPluginOptions::IsValid(std::string* why) const {
   if (max_track_observations != 0 && max_track_observations < min_track_observations) {
     return Fail(why, "max_track_observations must be 0 or >= min_track_observations");
   }
+  if (!(max_track_span_s >= 0) || !std::isfinite(max_track_span_s)) {
+    return Fail(why, "max_track_span_s must be finite and >= 0");
+  }
   if (!(node_tolerance_s >= 0)) return Fail(why, "node_tolerance_s must be >= 0");
   if (!(marginalize_span_s >= 0) || !std::isfinite(marginalize_span_s)) {
     return Fail(why, "marginalize_span_s must be finite and >= 0");
@@ -92,7 +95,7 @@ void VisionPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
   }
   ++frames_used_;
   for (const FeatureObservation& f : frame->features) {
-    Track& track = tracks_[SegmentKey(f.track_id)];
+    Track& track = tracks_[SegmentKey(f.track_id, node.t_ns)];
     track.last_node_index = node.index;
     if (track.culled) continue;
     AddObservation(track, node, f.uv, context);
@@ -397,15 +400,19 @@ void VisionPlugin::RemoveLandmark(Track& track, SmootherContext& context) {
 
 // Tracks not seen at this node have ended (track ids are not reused): pending ones can no longer
 // reach a triangulation, culled ones need no marker.
-int64_t VisionPlugin::SegmentKey(int64_t track_id) {
-  if (options_.max_track_observations <= 0) return track_id;
+int64_t VisionPlugin::SegmentKey(int64_t track_id, Timestamp t_ns) {
+  const int max_obs = options_.max_track_observations;
+  const Timestamp max_span = FromSeconds(options_.max_track_span_s);
+  if (max_obs <= 0 && max_span <= 0) return track_id;
   // Later segments take keys far below any front-end track id (those are >= 0 in practice).
   constexpr int64_t kSegmentKeys = std::numeric_limits<int64_t>::min() / 2;
-  auto [it, inserted] = segments_.try_emplace(track_id, Segment{track_id, 0});
+  auto [it, inserted] = segments_.try_emplace(track_id, Segment{track_id, 0, t_ns});
   Segment& s = it->second;
-  if (s.observations >= options_.max_track_observations) {
+  if ((max_obs > 0 && s.observations >= max_obs) ||
+      (max_span > 0 && t_ns - s.start_ns > max_span)) {
     s.key = kSegmentKeys + next_segment_key_++;
     s.observations = 0;
+    s.start_ns = t_ns;
     ++tracks_split_;
   }
   ++s.observations;

@@ -199,6 +199,8 @@ void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
                                               "vision_keyframe_min_interval_s",
                                               "vision_frontend_noise_scale",
                                               "vision_frontend_max_track_observations",
+                                              "vision_max_track_span_s",
+                                              "vision_frontend_max_track_span_s",
                                               "frontend_features_per_cell",
                                               "frontend_min_distance_px",
                                               "frontend_quality_level",
@@ -352,6 +354,7 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                       {"vision_solve_gate_px", &v.solve_gate_px},
                       {"vision_max_landmarks", &v.max_landmarks},
                       {"vision_max_track_observations", &v.max_track_observations},
+                      {"vision_max_track_span_s", &v.max_track_span_s},
                       {"vision_marginalize_span_s", &v.marginalize_span_s}});
   ApplyChoice<VisionPluginOptions::LeavingRule>(
       m, path, "vision_leaving_rule",
@@ -371,20 +374,25 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   ApplyChoice<bool>(m, path, "vision_nodes", {{"frames", false}, {"keyframes", true}},
                     &config->vision_keyframe_nodes);
   KeyframeOptions& k = config->vision_keyframes;
-  ApplyScalarKeys(m, {{"vision_keyframe_parallax_px", &k.min_parallax_px},
-                      {"vision_keyframe_tracked_fraction", &k.min_tracked_fraction},
-                      {"vision_keyframe_max_interval_s", &k.max_interval_s},
-                      {"vision_keyframe_min_interval_s", &k.min_interval_s},
-                      {"vision_frontend_noise_scale", &config->vision_frontend_noise_scale},
-                      {"vision_frontend_max_track_observations",
-                       &config->vision_frontend_max_track_observations}});
+  ApplyScalarKeys(
+      m,
+      {{"vision_keyframe_parallax_px", &k.min_parallax_px},
+       {"vision_keyframe_tracked_fraction", &k.min_tracked_fraction},
+       {"vision_keyframe_max_interval_s", &k.max_interval_s},
+       {"vision_keyframe_min_interval_s", &k.min_interval_s},
+       {"vision_frontend_noise_scale", &config->vision_frontend_noise_scale},
+       {"vision_frontend_max_track_observations", &config->vision_frontend_max_track_observations},
+       {"vision_frontend_max_track_span_s", &config->vision_frontend_max_track_span_s}});
   if (!k.IsValid(&vision_why)) throw InputError(path, 0, "vision_keyframe_*", vision_why);
   if (!(config->vision_frontend_noise_scale > 0.0)) {
     throw InputError(path, 0, "vision_frontend_noise_scale", "expected a value > 0");
   }
   if (!config->FrontendVisionOptions().IsValid(&vision_why)) {
-    throw InputError(path, m.Line("vision_frontend_max_track_observations"),
-                     "vision_frontend_max_track_observations", vision_why);
+    const char* key = m.Has("vision_frontend_max_track_span_s") &&
+                              !m.Has("vision_frontend_max_track_observations")
+                          ? "vision_frontend_max_track_span_s"
+                          : "vision_frontend_max_track_observations";
+    throw InputError(path, m.Line(key), key, vision_why);
   }
   ApplyFrontendKeys(m, path, &config->frontend);
   ApplyScalarKeys(m, {{"frontend_thread", &config->frontend_thread}});

@@ -90,6 +90,8 @@ frontend_thread: false
 vision_max_track_observations: 40
 vision_frontend_max_track_observations: 25
 vision_landmarks: inverse_depth
+vision_max_track_span_s: 1.25
+vision_frontend_max_track_span_s: 2
 )");
   EstimatorConfig c;
   std::string why;
@@ -121,6 +123,9 @@ vision_landmarks: inverse_depth
   EXPECT_EQ(c.filter_leg_bias_random_walk, 0.003);
   EXPECT_EQ(c.vision.max_landmarks, 120);
   EXPECT_EQ(c.vision.parametrization, VisionPluginOptions::Parametrization::kInverseDepth);
+  EXPECT_EQ(c.vision.max_track_span_s, 1.25);
+  EXPECT_EQ(c.vision_frontend_max_track_span_s, 2);
+  EXPECT_EQ(c.FrontendVisionOptions().max_track_span_s, 2);
   EXPECT_FALSE(c.smoother.use_leg_odometry);
   EXPECT_EQ(c.vision.min_parallax_deg, 2.5);
   EXPECT_TRUE(c.vision_keyframe_nodes);
@@ -248,7 +253,9 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "frontend_thread: sometimes\n",
                            "vision_max_track_observations: 2\n",
                            "vision_frontend_max_track_observations: 2\n",
-                           "vision_landmarks: anchored\n"}) {
+                           "vision_landmarks: anchored\n",
+                           "vision_max_track_span_s: -1\n",
+                           "vision_frontend_max_track_span_s: -0.5\n"}) {
     EXPECT_THROW(ApplyConfigYaml(WriteYaml("bad.yaml", text), &c), InputError) << text;
   }
 }

@@ -154,6 +154,10 @@ TEST(FgVikRendered, TheFrontEndThreadChangesOnlyTheClock) {
   }
   EXPECT_EQ(a.statistics.Get("frontend_frames"), 81);
   EXPECT_LT(a.statistics.Get("vision_node_frames"), 81);  // keyframes only
+  // Keyframe nodes too get track segments, from the time limit (1.5 s) rather than the count.
+  EXPECT_GT(a.statistics.Get("plugins/vision.tracks_split"), 0);
+  EXPECT_EQ(a.statistics.Get("plugins/vision.tracks_split"),
+            b.statistics.Get("plugins/vision.tracks_split"));
   // A broken image half-way through.
   const std::string broken = seq.images[40].image_path;
   std::ofstream(broken, std::ios::trunc) << "not a png";

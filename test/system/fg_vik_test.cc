@@ -195,7 +195,8 @@ TEST(FgVik, LandmarksLeavingThroughThePriorBeatDroppingTheirObservations) {
   EXPECT_EQ(Ape(r.sequence, none), vik_drop);
 }
 
-// vision_max_track_observations: a track feeds one landmark for at most N nodes, then a new
+// vision_max_track_observations: a track feeds one landmark for at most N nodes (or
+// vision_max_track_span_s seconds), then a new
 // landmark is triangulated from its later observations (docs/estimation.md "Landmarks in the
 // window"). The simulated tracks run up to 100 frames, so with N = 10 many are split, and each
 // split adds a landmark; N = 0 splits none.
@@ -226,6 +227,17 @@ TEST(FgVik, LongTracksFeedLandmarksOfBoundedLength) {
       Ape(r.sequence, split), Ape(r.sequence, whole));
   for (const PoseSample& p : split.final_G) ASSERT_TRUE(p.p.allFinite());
   EXPECT_LT(Ape(r.sequence, split), 0.03);
+  // The same bound in time: 0.5 s at 20 Hz frames is at most 11 node observations.
+  c.vision.max_track_span_s = 0.5;
+  const RunResult timed = RunEstimator(r.sequence, c);
+  const EstimatorStatistics& t = timed.statistics;
+  EXPECT_GT(t.Get("plugins/vision.tracks_split"), 200);
+  EXPECT_LE(t.Get("plugins/vision.observations_added"),
+            11.0 * t.Get("plugins/vision.landmarks_triangulated"));
+  EXPECT_LT(Ape(r.sequence, timed), 0.03);
+  c.vision.max_track_span_s = -1.0;
+  EXPECT_FALSE(c.IsValid(&why));
+  c.vision.max_track_span_s = 0.0;
   c.vision.max_track_observations = 2;  // below min_track_observations (3)
   EXPECT_FALSE(c.IsValid(&why));
 }

@@ -74,6 +74,10 @@ struct VisionPluginOptions {
   /// slowly sliding patches) a long track's information does not grow with its length
   /// (docs/estimation.md "Landmarks in the window"). 0: no limit.
   int max_track_observations = 0;
+  /// The same limit in time [s] from a segment's first observation (either limit starts a new
+  /// segment). With keyframe nodes (4–8 per second) a count limit chosen for 20 Hz frames spans
+  /// many seconds; the errors it bounds are correlated over time. 0: no limit.
+  double max_track_span_s = 0.0;
   /// A frame attaches to a node within this time [s]; later frames wait, older ones are dropped.
   double node_tolerance_s = 0.002;
   /// What happens to a leaving node's observations of a landmark the window still sees (header
@@ -178,8 +182,9 @@ class VisionPlugin : public FactorPlugin {
   void AddFactor(Track& track, Observation& o, SmootherContext& context);
   void RemoveLandmark(Track& track, SmootherContext& context);
   void ForgetEndedPendingTracks(int64_t node_index);
-  /// The key in tracks_ of the front-end track's current segment (max_track_observations).
-  int64_t SegmentKey(int64_t track_id);
+  /// The key in tracks_ of the front-end track's current segment (max_track_observations,
+  /// max_track_span_s), for its observation at `t_ns`.
+  int64_t SegmentKey(int64_t track_id, Timestamp t_ns);
 
   std::shared_ptr<const ReprojectionModel> model_;
   double pixel_sigma_;
@@ -189,6 +194,7 @@ class VisionPlugin : public FactorPlugin {
   struct Segment {
     int64_t key = 0;
     int observations = 0;
+    Timestamp start_ns = 0;
   };
   std::unordered_map<int64_t, Segment> segments_;  // front-end track id → current segment
   int64_t next_segment_key_ = 0;

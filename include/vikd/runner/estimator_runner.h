@@ -80,11 +80,17 @@ struct EstimatorConfig {
   /// vision.max_track_observations (vision_frontend_max_track_observations; docs/estimation.md
   /// "Landmarks in the window").
   int vision_frontend_max_track_observations = 30;
+  /// VisionPluginOptions::max_track_span_s for the image front-end's tracks
+  /// (vision_frontend_max_track_span_s): 1.5 s, what 30 frames at 20 Hz span, so that keyframe
+  /// nodes get segments too (chosen with keyframes on the rendered validation seeds; with a node
+  /// at every frame the count ends segments first, docs/estimation.md "Landmarks in the window").
+  double vision_frontend_max_track_span_s = 1.5;
   /// The vision plugin's options for the image front-end's tracks: `vision` with
-  /// vision_frontend_max_track_observations.
+  /// vision_frontend_max_track_observations and vision_frontend_max_track_span_s.
   VisionPluginOptions FrontendVisionOptions() const {
     VisionPluginOptions v = vision;
     v.max_track_observations = vision_frontend_max_track_observations;
+    v.max_track_span_s = vision_frontend_max_track_span_s;
     return v;
   }
   /// The image front-end's options (config keys frontend_*; docs/vision.md "Options").
