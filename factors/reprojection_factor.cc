@@ -103,23 +103,22 @@ bool AnchoredPointReprojectionFactor::Evaluate(double const* const* parameters, 
   const double* lambda = parameters[2];
   const Eigen::Vector3d bearing(lambda[0], lambda[1], 1.0);
   const double rho = lambda[2];
+  const bool want_lambda = jacobians != nullptr && jacobians[2] != nullptr;
+  // d uv/d (α, β) needs d uv/d p_W, which is the position part of d uv/d pose_a (p_W depends on
+  // the anchor's stored position with the identity): take it even when pose_a is constant.
+  Eigen::Matrix<double, 2, 7, Eigen::RowMajor> d_pose_a_local;
   double* d_pose_a = jacobians != nullptr ? jacobians[0] : nullptr;
+  if (want_lambda && d_pose_a == nullptr) d_pose_a = d_pose_a_local.data();
   double* d_pose_o = jacobians != nullptr ? jacobians[1] : nullptr;
   double d_rho[2];
   Eigen::Vector2d uv;
-  const ReprojectionStatus status = model_->ProjectInverseDepth(
-      bearing, parameters[0], parameters[1], rho, &uv, d_pose_a, d_pose_o,
-      jacobians != nullptr && jacobians[2] != nullptr ? d_rho : nullptr);
-  if (status == ReprojectionStatus::kOk && jacobians != nullptr && jacobians[2] != nullptr) {
-    // d uv/d (α, β) through the world point: d uv/d p_W · R_W_Ca · e_{x,y} / ρ.
-    Eigen::Vector3d p_W;
-    Eigen::Vector2d uv_w;
-    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_p_W;
-    if (!model_->InverseDepthToWorld(bearing, parameters[0], rho, &p_W) ||
-        model_->ProjectWorldPoint(parameters[1], p_W.data(), &uv_w, nullptr, d_p_W.data()) !=
-            ReprojectionStatus::kOk) {
-      return false;
-    }
+  const ReprojectionStatus status =
+      model_->ProjectInverseDepth(bearing, parameters[0], parameters[1], rho, &uv, d_pose_a,
+                                  d_pose_o, want_lambda ? d_rho : nullptr);
+  if (status == ReprojectionStatus::kOk && want_lambda) {
+    // d uv/d (α, β) = d uv/d p_W · R_W_Ca · e_{x,y} / ρ.
+    const Eigen::Map<const Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J_a(d_pose_a);
+    const Eigen::Matrix<double, 2, 3> d_p_W = J_a.leftCols<3>();
     const Eigen::Quaterniond q_a(parameters[0][6], parameters[0][3], parameters[0][4],
                                  parameters[0][5]);
     const Eigen::Matrix3d R_W_Ca = q_a.normalized().toRotationMatrix() * model_->T_I_C().linear();

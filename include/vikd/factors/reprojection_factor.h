@@ -22,7 +22,8 @@
 // projection of a point in the anchor camera frame (independent of ρ and of every pose). With
 // both, every pixel is an equally weighted measurement, as with a world point, while ρ keeps
 // the inverse depth's conditioning. Jacobians: d r/d pose_a, d r/d pose_o and d r/d ρ as
-// ProjectInverseDepth's; d r/d (α, β) = d uv/d p_W · R_W_Ia R_I_C e_{x,y} / ρ.
+// ProjectInverseDepth's; d r/d (α, β) = d uv/d p_W · R_W_Ia R_I_C e_{x,y} / ρ, with d uv/d p_W
+// the position columns of d uv/d pose_a (one projection per evaluation).
 //
 // z is the observed distorted pixel, π the PinholeRadtanCamera with the IMU-to-camera extrinsics
 // T_I_C = T_B_I⁻¹ T_B_C (ReprojectionModel), Σ = σ² I with σ the pixel noise [px] of
