@@ -442,10 +442,13 @@ bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
   bool ok = false;
   // Blocks outside the nodes (landmarks) have factors that reach back to any node, so nothing
   // could stay frozen: those windows take the full re-solve.
-  const bool incremental = options_.solver.incremental && !HasBlocksOutsideNodes();
+  std::vector<std::vector<double*>> groups;
+  int freezable = 0;
+  const bool incremental =
+      options_.solver.incremental && NodeGroups(&groups, &freezable) == problem_->NumBlocks();
   if (incremental) {
     IncrementalSummary inc;
-    ok = SolveIncremental(&inc);
+    ok = SolveIncremental(groups, freezable, &inc);
     summary = inc.gauss_newton;
   } else {
     incremental_.Invalidate("full re-solve");
@@ -463,19 +466,13 @@ bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
   return ok;
 }
 
-bool FixedLagSmoother::HasBlocksOutsideNodes() const {
-  size_t node_blocks = 0;
-  for (int i = 0; i < nodes_.size(); ++i) {
-    for (const NodeBlock& b : nodes_.at(i).Blocks()) node_blocks += problem_->HasBlock(b.data);
-  }
-  return problem_->Blocks().size() != node_blocks;
-}
-
-bool FixedLagSmoother::SolveIncremental(IncrementalSummary* summary) {
-  // Node policy: the nodes older than the tail may be frozen.
-  std::vector<std::vector<double*>> groups;
-  groups.reserve(static_cast<size_t>(nodes_.size()));
-  int freezable = 0;
+// The blocks of each node that are in the window, oldest first, and how many nodes are older
+// than the incremental tail; returns the number of blocks grouped.
+int FixedLagSmoother::NodeGroups(std::vector<std::vector<double*>>* groups, int* freezable) const {
+  groups->clear();
+  groups->reserve(static_cast<size_t>(nodes_.size()));
+  *freezable = 0;
+  int grouped = 0;
   const Timestamp tail_ns = FromSeconds(options_.solver.incremental_tail_s);
   for (int i = 0; i < nodes_.size(); ++i) {
     const Node& n = nodes_.at(i);
@@ -483,9 +480,16 @@ bool FixedLagSmoother::SolveIncremental(IncrementalSummary* summary) {
     for (const NodeBlock& b : n.Blocks()) {
       if (problem_->HasBlock(b.data)) g.push_back(b.data);
     }
-    groups.push_back(std::move(g));
-    if (n.t_ns < nodes_.back().t_ns - tail_ns) freezable = i + 1;
+    grouped += static_cast<int>(g.size());
+    groups->push_back(std::move(g));
+    if (n.t_ns < nodes_.back().t_ns - tail_ns) *freezable = i + 1;
   }
+  return grouped;
+}
+
+bool FixedLagSmoother::SolveIncremental(const std::vector<std::vector<double*>>& groups,
+                                        int freezable, IncrementalSummary* summary) {
+  // Node policy: the nodes older than the tail may be frozen (NodeGroups).
   const bool ok = incremental_.Solve(*problem_, groups, freezable, summary);
   stats_.incremental_rebuilds = incremental_.rebuilds();
   stats_.gn_analyses = incremental_.analyses();

@@ -3,7 +3,9 @@
 #include <glog/logging.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -77,8 +79,9 @@ struct IncrementalWindowSolver::Impl {
   };
   // A frozen node: its columns of L and the rows below them.
   struct Record {
-    std::vector<double*> blocks;
-    std::vector<int> slots;  // of `blocks`
+    std::vector<double*> node_blocks;  // the node's blocks at the freeze, present or not
+    std::vector<double*> blocks;       // those in the window
+    std::vector<int> slots;            // of `blocks`
     std::vector<UnitKey> own, rest;
     std::vector<int> own_size, rest_size;
     int own_dim = 0;
@@ -86,10 +89,19 @@ struct IncrementalWindowSolver::Impl {
     Eigen::MatrixXd Lrt;  // rest × own
   };
   // Where a block's tangent coordinates live in the combined vector [F | T].
+  // Fixed storage: laid out every solve, so it must not allocate.
   struct VarBlock {
+    static constexpr int kMaxUnits = 11;  // tangent size ≤ 32 (ApplyStep)
     int slot = 0;
-    std::vector<std::pair<int, int>> units;  // (offset in block, combined index); size 3 or all
-    std::vector<int> unit_sizes;
+    int num_units = 0;
+    std::array<std::pair<int, int>, kMaxUnits> units;  // (offset in block, combined index)
+    std::array<int, kMaxUnits> unit_sizes;             // 3, or the whole block
+    void Add(int offset, int index, int size) {
+      CHECK_LT(num_units, kMaxUnits);
+      units[static_cast<size_t>(num_units)] = {offset, index};
+      unit_sizes[static_cast<size_t>(num_units)] = size;
+      ++num_units;
+    }
   };
   struct Ref {  // a used unit of a factor's block
     int block = 0;
@@ -117,15 +129,18 @@ struct IncrementalWindowSolver::Impl {
   std::vector<int> t_block_of_unit;  // var_blocks index per trailing unit
   std::vector<int> t_first_unit;     // per slot: base index of the block's first trailing unit
   std::vector<int> f_first;          // per slot: combined index of a frozen block's coordinate 0
-  std::vector<FactorId> live;
+  std::vector<const WindowFactor*> live;  // valid until the window changes (within one solve)
   std::vector<Ref> live_refs;
   std::vector<size_t> live_begin;
-  std::vector<FactorId> frozen_ids;
+  std::vector<const WindowFactor*> frozen_factors;
+  std::vector<const Frozen*> frozen_lin;
   std::vector<Ref> frozen_refs;
   std::vector<size_t> frozen_begin;
   std::vector<int> boundary_pos;
-  std::vector<std::vector<int>> rest_index;  // per record: combined scalar indices of its rest
-  std::vector<int> own_index;                // per record: first combined index of its own
+  // Per record k: the combined scalar indices of its rest, rest_index[rest_begin[k]...).
+  std::vector<int> rest_index;
+  std::vector<size_t> rest_begin;
+  std::vector<int> own_index;  // per record: first combined index of its own
   std::vector<VarBlock> var_blocks;
   Eigen::VectorXd g, rhs, delta;
   std::vector<double> backup;
@@ -178,6 +193,7 @@ struct IncrementalWindowSolver::Impl {
     return 0;
   }
   std::string Moved(const WindowProblem& window, const Frozen& fr) const;
+  bool ClearlyWithin(const BlockSlot& bs, const double* x_lin) const;
   std::string Validate(const WindowProblem& window, const std::vector<std::vector<double*>>& nodes,
                        int num_freezable) const;
   bool Prepare(const WindowProblem& window, const std::vector<std::vector<double*>>& nodes,
@@ -190,6 +206,7 @@ struct IncrementalWindowSolver::Impl {
               bool fill_reducing, GaussNewtonSummary* summary);
   void LayOutFrozen(const std::vector<BlockSlot>& slots);
   void LayOutTrailing(const WindowProblem& window, const std::vector<std::vector<double*>>& nodes);
+  void AddTrailingBlock(const std::vector<BlockSlot>& slots, int slot);
   bool CollectRefs(const WindowProblem& window);
   void AnalyzeTrailing(bool fill_reducing, GaussNewtonSummary* summary);
   bool ResolveIndices(const std::vector<BlockSlot>& slots);
@@ -218,6 +235,7 @@ std::string IncrementalWindowSolver::Impl::Moved(const WindowProblem& window,
   for (size_t k = 0; k < fr.slots.size(); ++k) {
     if (fr.x_lin[k].size() == 0) continue;
     const BlockSlot& bs = slots[static_cast<size_t>(fr.slots[k])];
+    if (ClearlyWithin(bs, fr.x_lin[k].data())) continue;
     double d[32];
     if (!bs.spec.Minus(bs.block, fr.x_lin[k].data(), d)) return "Minus failed";
     for (int c = 0; c < bs.spec.tangent_size; ++c) {
@@ -235,26 +253,62 @@ std::string IncrementalWindowSolver::Impl::Moved(const WindowProblem& window,
   return "";
 }
 
+// A sufficient test that every tangent coordinate of block − x_lin is within the thresholds,
+// without the logarithm: |Log(q)_c| ≤ angle(q) = 2 atan2(|v|, w). False means "test exactly".
+bool IncrementalWindowSolver::Impl::ClearlyWithin(const BlockSlot& bs, const double* x_lin) const {
+  const double te = options.relinearize_threshold_euclidean;
+  if (bs.spec.manifold != BlockManifold::kPose) {
+    if (bs.spec.tangent_size != bs.spec.ambient_size) return false;
+    for (int c = 0; c < bs.spec.ambient_size; ++c) {
+      if (!(std::abs(bs.block[c] - x_lin[c]) <= te)) return false;
+    }
+    return true;
+  }
+  for (int c = 0; c < 3; ++c) {
+    if (!(std::abs(bs.block[c] - x_lin[c]) <= te)) return false;
+  }
+  const Eigen::Map<const Eigen::Quaterniond> qy(bs.block + 3), qx(x_lin + 3);
+  if (!(std::abs(qy.squaredNorm() - 1.0) < 1e-10 && std::abs(qx.squaredNorm() - 1.0) < 1e-10)) {
+    return false;
+  }
+  const Eigen::Quaterniond q = qx.conjugate() * qy;
+  const double s = std::sin(0.495 * options.relinearize_threshold);  // angle ≤ 0.99 threshold
+  const double v2 = q.vec().squaredNorm();
+  return q.w() > 0.0 && v2 <= s * s * (v2 + q.w() * q.w());
+}
+
 // Why the cache no longer describes the window (empty: it does).
 std::string IncrementalWindowSolver::Impl::Validate(const WindowProblem& window,
                                                     const std::vector<std::vector<double*>>& nodes,
                                                     int num_freezable) const {
   if (static_cast<int>(records.size()) > num_freezable) return "fewer freezable nodes";
+  const std::vector<BlockSlot>& slots = window.slots();
   for (size_t i = 0; i < records.size(); ++i) {
     const Record& rec = records[i];
-    size_t k = 0;
-    for (double* b : nodes[i]) {
-      if (!window.HasBlock(b)) continue;
-      if (k >= rec.blocks.size() || rec.blocks[k] != b) return "the frozen nodes changed";
-      ++k;
+    if (nodes[i] != rec.node_blocks) return "the frozen nodes changed";
+    // Slots before hashing: a block still in its slot is still in the window.
+    for (size_t k = 0; k < rec.blocks.size(); ++k) {
+      const size_t slot = static_cast<size_t>(rec.slots[k]);
+      if (slot >= slots.size() || slots[slot].block != rec.blocks[k]) {
+        return "the frozen nodes changed";
+      }
     }
-    if (k != rec.blocks.size()) return "the frozen nodes changed";
+    if (rec.blocks.size() == rec.node_blocks.size()) continue;
+    for (double* b : rec.node_blocks) {
+      if (std::find(rec.blocks.begin(), rec.blocks.end(), b) == rec.blocks.end() &&
+          window.HasBlock(b)) {
+        return "the frozen nodes changed";
+      }
+    }
   }
   const std::string moved = Moved(window);
   if (!moved.empty()) return moved;
+  // Both maps are ordered by id: walk them together.
   size_t frozen_present = 0;
+  auto it = frozen.begin();
   for (const auto& [id, f] : window.factors()) {
-    if (frozen.count(id) != 0) {
+    while (it != frozen.end() && it->first < id) ++it;
+    if (it != frozen.end() && it->first == id) {
       ++frozen_present;
       continue;
     }
@@ -340,6 +394,7 @@ bool IncrementalWindowSolver::Impl::AssembleFront(const WindowProblem& window,
 bool IncrementalWindowSolver::Impl::FreezeNode(const WindowProblem& window,
                                                const std::vector<double*>& node) {
   Record rec;
+  rec.node_blocks = node;
   for (double* b : node) {
     if (!window.HasBlock(b)) continue;
     rec.blocks.push_back(b);
@@ -481,57 +536,50 @@ void IncrementalWindowSolver::Impl::LayOutFrozen(const std::vector<BlockSlot>& s
     for (size_t u = 0; u < rec.own.size(); ++u) {
       const UnitKey& key = rec.own[u];
       if (u == 0 || key.block != rec.own[u - 1].block) {
-        var_blocks.push_back({key.slot, {}, {}});
+        var_blocks.emplace_back();
+        var_blocks.back().slot = key.slot;
         f_first[static_cast<size_t>(key.slot)] = nf - key.offset;
       }
-      var_blocks.back().units.emplace_back(key.offset, nf);
-      var_blocks.back().unit_sizes.push_back(rec.own_size[u]);
+      var_blocks.back().Add(key.offset, nf, rec.own_size[u]);
       nf += rec.own_size[u];
     }
   }
   n_frozen_coords = nf;
 }
 
-// The trailing units: blocks with factors of the unfrozen nodes in time order, then other
-// variable blocks in factor order.
+// The trailing units of the unfrozen nodes' blocks that have factors, in time order. The
+// other variable blocks follow in factor order (CollectRefs).
 void IncrementalWindowSolver::Impl::LayOutTrailing(const WindowProblem& window,
                                                    const std::vector<std::vector<double*>>& nodes) {
   const std::vector<BlockSlot>& slots = window.slots();
-  // Trailing units: blocks with factors of the unfrozen nodes in time order, then other
-  // variable blocks in factor order.
   t_units.clear();
   t_sizes.clear();
   t_first_unit.assign(slots.size(), -1);
-  std::vector<char> has_factor(slots.size(), 0);
-  for (const auto& [id, f] : window.factors()) {
-    for (int slot : f.block_slots) has_factor[static_cast<size_t>(slot)] = 1;
-  }
   t_block_of_unit.clear();
-  auto add_block = [&](int slot) {
-    const BlockSlot& bs = slots[static_cast<size_t>(slot)];
-    if (bs.constant || !has_factor[static_cast<size_t>(slot)] ||
-        t_first_unit[static_cast<size_t>(slot)] >= 0 || IsFrozen(slot)) {
-      return;
-    }
-    var_blocks.push_back({slot, {}, {}});
-    t_first_unit[static_cast<size_t>(slot)] = static_cast<int>(t_units.size());
-    ForEachUnit(bs.spec.tangent_size, 0xffffffffu, [&](int off, int size) {
-      t_units.push_back({bs.block, off, slot});
-      t_sizes.push_back(size);
-      t_block_of_unit.push_back(static_cast<int>(var_blocks.size()) - 1);
-    });
-  };
   for (size_t i = records.size(); i < nodes.size(); ++i) {
     for (double* b : nodes[i]) {
-      if (window.HasBlock(b)) add_block(window.SlotOf(b));
+      if (window.NumFactorsOf(b) > 0) AddTrailingBlock(slots, window.SlotOf(b));
     }
-  }
-  for (const auto& [id, f] : window.factors()) {
-    for (int slot : f.block_slots) add_block(slot);
   }
 }
 
-// The used units of every factor; false when one has no place in the layout.
+// Appends the units of a variable block that is neither frozen nor laid out yet.
+void IncrementalWindowSolver::Impl::AddTrailingBlock(const std::vector<BlockSlot>& slots,
+                                                     int slot) {
+  const BlockSlot& bs = slots[static_cast<size_t>(slot)];
+  if (bs.constant || t_first_unit[static_cast<size_t>(slot)] >= 0 || IsFrozen(slot)) return;
+  var_blocks.emplace_back();
+  var_blocks.back().slot = slot;
+  t_first_unit[static_cast<size_t>(slot)] = static_cast<int>(t_units.size());
+  ForEachUnit(bs.spec.tangent_size, 0xffffffffu, [&](int off, int size) {
+    t_units.push_back({bs.block, off, slot});
+    t_sizes.push_back(size);
+    t_block_of_unit.push_back(static_cast<int>(var_blocks.size()) - 1);
+  });
+}
+
+// The used units of every factor, laying out the variable blocks no node holds on the way;
+// false when a factor has no place in the layout.
 bool IncrementalWindowSolver::Impl::CollectRefs(const WindowProblem& window) {
   const std::vector<BlockSlot>& slots = window.slots();
   // Used units of every factor: live ones by trailing base index, frozen ones by combined
@@ -539,14 +587,23 @@ bool IncrementalWindowSolver::Impl::CollectRefs(const WindowProblem& window) {
   live.clear();
   live_refs.clear();
   live_begin.clear();
-  frozen_ids.clear();
+  frozen_factors.clear();
+  frozen_lin.clear();
   frozen_refs.clear();
   frozen_begin.clear();
+  auto it = frozen.begin();  // both maps are ordered by id
   for (const auto& [id, f] : window.factors()) {
-    const bool is_frozen = frozen.count(id) != 0;
+    for (int slot : f.block_slots) AddTrailingBlock(slots, slot);
+    while (it != frozen.end() && it->first < id) ++it;
+    const bool is_frozen = it != frozen.end() && it->first == id;
     std::vector<Ref>& refs = is_frozen ? frozen_refs : live_refs;
     (is_frozen ? frozen_begin : live_begin).push_back(refs.size());
-    (is_frozen ? frozen_ids : live).push_back(id);
+    if (is_frozen) {
+      frozen_factors.push_back(&f);
+      frozen_lin.push_back(&it->second);
+    } else {
+      live.push_back(&f);
+    }
     bool ok = true;
     for (size_t k = 0; k < f.blocks.size() && ok; ++k) {
       const int slot = f.block_slots[k];
@@ -631,11 +688,11 @@ bool IncrementalWindowSolver::Impl::ResolveIndices(const std::vector<BlockSlot>&
   for (int& p : boundary_pos) p = sys.Position(p);
   for (int u = 0; u < nu; ++u) {
     VarBlock& vb = var_blocks[static_cast<size_t>(t_block_of_unit[static_cast<size_t>(u)])];
-    vb.units.emplace_back(t_units[static_cast<size_t>(u)].offset,
-                          nf + sys.ColStart(sys.Position(u)));
-    vb.unit_sizes.push_back(t_sizes[static_cast<size_t>(u)]);
+    vb.Add(t_units[static_cast<size_t>(u)].offset, nf + sys.ColStart(sys.Position(u)),
+           t_sizes[static_cast<size_t>(u)]);
   }
-  rest_index.assign(records.size(), {});
+  rest_index.clear();
+  rest_begin.assign(1, 0);
   for (size_t r = 0; r < records.size(); ++r) {
     const Record& rec = records[r];
     for (size_t u = 0; u < rec.rest.size(); ++u) {
@@ -647,8 +704,9 @@ bool IncrementalWindowSolver::Impl::ResolveIndices(const std::vector<BlockSlot>&
         if (t < 0) return false;
         first = nf + sys.ColStart(sys.Position(t));
       }
-      for (int c = 0; c < rec.rest_size[u]; ++c) rest_index[r].push_back(first + c);
+      for (int c = 0; c < rec.rest_size[u]; ++c) rest_index.push_back(first + c);
     }
+    rest_begin.push_back(rest_index.size());
   }
   return true;
 }
@@ -662,7 +720,7 @@ bool IncrementalWindowSolver::Impl::Assemble(const WindowProblem& window, double
   g.setZero(nf + sys.dimension());
   double c = 0.0;
   for (size_t i = 0; i < live.size(); ++i) {
-    const WindowFactor& f = window.factor(live[i]);
+    const WindowFactor& f = *live[i];
     if (!window.Linearize(f, &lin)) {
       *message = "factor '" + f.type + "' failed to evaluate or is not finite";
       return false;
@@ -686,9 +744,9 @@ bool IncrementalWindowSolver::Impl::Assemble(const WindowProblem& window, double
   }
   if (!boundary_pos.empty()) sys.AddDense(D, boundary_pos);
   Eigen::VectorXd r;
-  for (size_t i = 0; i < frozen_ids.size(); ++i) {
-    const WindowFactor& f = window.factor(frozen_ids[i]);
-    const Frozen& fr = frozen.at(frozen_ids[i]);
+  for (size_t i = 0; i < frozen_factors.size(); ++i) {
+    const WindowFactor& f = *frozen_factors[i];
+    const Frozen& fr = *frozen_lin[i];
     double fc = 0.0, scale = 1.0;
     if (!FrozenResidual(fr, f, &r, &fc, &scale)) {
       *message = "factor '" + f.type + "' failed to evaluate or is not finite";
@@ -717,8 +775,8 @@ void IncrementalWindowSolver::Impl::SolveLinear() {
     auto y = delta.segment(own_index[k], rec.own_dim);
     rec.Ltt.triangularView<Eigen::Lower>().solveInPlace(y);
     tmp.noalias() = rec.Lrt * y;
-    const std::vector<int>& idx = rest_index[k];
-    for (size_t i = 0; i < idx.size(); ++i) delta[idx[i]] -= tmp[static_cast<Eigen::Index>(i)];
+    const int* idx = rest_index.data() + rest_begin[k];
+    for (Eigen::Index i = 0; i < tmp.size(); ++i) delta[idx[i]] -= tmp[i];
   }
   const Eigen::VectorXd b_t = delta.tail(delta.size() - nf);
   Eigen::VectorXd x_t;
@@ -727,9 +785,9 @@ void IncrementalWindowSolver::Impl::SolveLinear() {
   for (size_t k = records.size(); k-- > 0;) {
     const Record& rec = records[k];
     if (rec.own_dim == 0) continue;
-    const std::vector<int>& idx = rest_index[k];
-    tmp.resize(static_cast<Eigen::Index>(idx.size()));
-    for (size_t i = 0; i < idx.size(); ++i) tmp[static_cast<Eigen::Index>(i)] = delta[idx[i]];
+    const int* idx = rest_index.data() + rest_begin[k];
+    tmp.resize(static_cast<Eigen::Index>(rest_begin[k + 1] - rest_begin[k]));
+    for (Eigen::Index i = 0; i < tmp.size(); ++i) tmp[i] = delta[idx[i]];
     auto y = delta.segment(own_index[k], rec.own_dim);
     y.noalias() -= rec.Lrt.transpose() * tmp;
     rec.Ltt.transpose().triangularView<Eigen::Upper>().solveInPlace(y);
@@ -746,7 +804,7 @@ bool IncrementalWindowSolver::Impl::ApplyStep(const WindowProblem& window) {
     backup.insert(backup.end(), bs.block, bs.block + bs.spec.ambient_size);
     if (!ok) continue;
     double d[32] = {0.0};
-    for (size_t u = 0; u < vb.units.size(); ++u) {
+    for (size_t u = 0; u < static_cast<size_t>(vb.num_units); ++u) {
       const double* src = delta.data() + vb.units[u].second;
       std::copy(src, src + vb.unit_sizes[u], d + vb.units[u].first);
     }

@@ -147,6 +147,11 @@ std::vector<FactorId> WindowProblem::FactorsOf(const double* block) const {
   return blocks_.at(block).factors;
 }
 
+int WindowProblem::NumFactorsOf(const double* block) const {
+  const auto it = blocks_.find(block);
+  return it == blocks_.end() ? 0 : static_cast<int>(it->second.factors.size());
+}
+
 const WindowFactor& WindowProblem::factor(FactorId id) const { return factors_.at(id); }
 
 int WindowProblem::NumFactorsOfType(const std::string& type) const {

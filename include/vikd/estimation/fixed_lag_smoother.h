@@ -159,8 +159,9 @@ class FixedLagSmoother : public Estimator, public SmootherContext {
   std::vector<double*> NodeBlockOrder() const;
   bool SolveWithCeres(std::string* why);
   bool SolveWithGaussNewton(std::string* why);
-  bool SolveIncremental(IncrementalSummary* summary);
-  bool HasBlocksOutsideNodes() const;
+  bool SolveIncremental(const std::vector<std::vector<double*>>& groups, int freezable,
+                        IncrementalSummary* summary);
+  int NodeGroups(std::vector<std::vector<double*>>* groups, int* freezable) const;
   void TrimBuffers();
 
   SmootherOptions options_;

@@ -122,11 +122,14 @@ class WindowProblem {
 
   /// Ids of the factors on a block.
   std::vector<FactorId> FactorsOf(const double* block) const;
+  /// Number of factors on a block; 0 when the block is not in the window.
+  int NumFactorsOf(const double* block) const;
   const WindowFactor& factor(FactorId id) const;
   int NumFactors() const { return static_cast<int>(factors_.size()); }
   int NumFactorsOfType(const std::string& type) const;
   /// Σ ½‖r‖² (after robust losses) per factor type at the current estimate, for diagnostics.
   std::map<std::string, double> CostByType() const;
+  int NumBlocks() const { return static_cast<int>(blocks_.size()); }
   /// Every parameter block in the window (unordered).
   std::vector<double*> Blocks() const;
   /// All factors, in the order they were added (FactorId order).
