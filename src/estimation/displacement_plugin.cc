@@ -134,11 +134,11 @@ Node* DisplacementPlugin::FindStartNode(const Node& node, SmootherContext& conte
 // The network input aligned with the current estimate, and the network's output.
 bool DisplacementPlugin::Measure(const Node& start, Timestamp t_j, SmootherContext& context,
                                  DisplacementMeasurement* m) {
-  buffer_.UpdateOrientations(start.t_ns - FromSeconds(0.01), [&](Timestamp t) {
-    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-    context.OrientationAt(t, &q);
-    return q;
-  });
+  const Timestamp t_from = start.t_ns - FromSeconds(0.01);
+  const std::vector<Timestamp> times = buffer_.SampleTimesFrom(t_from);
+  std::vector<Eigen::Quaterniond> q(times.size(), Eigen::Quaterniond::Identity());
+  context.OrientationsAt(times, &q);
+  buffer_.SetOrientationsFrom(t_from, q);
   const NavState s_i = start.State();
   ImuWindow w;
   std::string why;

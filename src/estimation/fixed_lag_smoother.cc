@@ -732,6 +732,52 @@ bool FixedLagSmoother::OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) con
   return true;
 }
 
+// One pass over ascending times: the same products as OrientationAt for each time (the
+// running rotation is kept at the last sample boundary; the partial interval up to a time is
+// applied to a copy), so the values are identical.
+void FixedLagSmoother::OrientationsAt(const std::vector<Timestamp>& times,
+                                      std::vector<Eigen::Quaterniond>* q_W_I) const {
+  CHECK_EQ(times.size(), q_W_I->size());
+  if (nodes_.empty()) return;
+  int node = -1;  // the node the running rotation starts from
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d b_g = Eigen::Vector3d::Zero();
+  Timestamp t_prev = 0;
+  auto it = imu_.end();
+  for (size_t k = 0; k < times.size(); ++k) {
+    const Timestamp t = times[k];
+    CHECK(k == 0 || times[k - 1] <= t) << "times must ascend";
+    if (t < nodes_.at(0).t_ns) continue;
+    int i = std::max(node, 0);
+    while (i + 1 < nodes_.size() && nodes_.at(i + 1).t_ns <= t) ++i;
+    if (i != node) {  // restart from the latest node at or before t
+      node = i;
+      const NavState s = nodes_.at(i).State();
+      q = s.q_W_I;
+      b_g = s.b_g;
+      t_prev = s.t_ns;
+      it = std::upper_bound(imu_.begin(), imu_.end(), t_prev,
+                            [](Timestamp a, const ImuSample& b) { return a < b.t_ns; });
+      if (it != imu_.begin()) --it;
+    }
+    // Whole sample intervals up to t advance the running rotation.
+    for (; it != imu_.end() && t_prev < t; ++it) {
+      const auto next = std::next(it);
+      if (next == imu_.end() || next->t_ns > t) break;
+      const Timestamp t_next = next->t_ns;
+      if (t_next <= t_prev) continue;
+      q = q * so3::ExpQuat(Eigen::Vector3d((it->gyro - b_g) * DeltaSeconds(t_prev, t_next)));
+      t_prev = t_next;
+    }
+    Eigen::Quaterniond q_t = q;
+    if (t_prev < t) {  // the partial interval to t
+      if (it == imu_.end()) continue;
+      q_t = q * so3::ExpQuat(Eigen::Vector3d((it->gyro - b_g) * DeltaSeconds(t_prev, t)));
+    }
+    (*q_W_I)[k] = q_t.normalized();
+  }
+}
+
 EstimatorStatistics FixedLagSmoother::Statistics() const {
   EstimatorStatistics out;
   const SmootherStats& st = stats_;

@@ -1,5 +1,7 @@
 #include "vikd/learning/imu_window_buffer.h"
 
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -39,6 +41,25 @@ bool ImuWindowBuffer::AddSample(const ImuSample& sample, const Eigen::Quaternion
   const Timestamp keep_from = sample.t_ns - FromSeconds(options_.buffer_s);
   while (entries_.size() > 2 && entries_[1].sample.t_ns <= keep_from) entries_.pop_front();
   return true;
+}
+
+std::vector<Timestamp> ImuWindowBuffer::SampleTimesFrom(Timestamp t_from_ns) const {
+  std::vector<Timestamp> t;
+  for (const auto& e : entries_) {
+    if (e.sample.t_ns >= t_from_ns) t.push_back(e.sample.t_ns);
+  }
+  return t;
+}
+
+void ImuWindowBuffer::SetOrientationsFrom(Timestamp t_from_ns,
+                                          const std::vector<Eigen::Quaterniond>& q) {
+  size_t k = 0;
+  for (auto& e : entries_) {
+    if (e.sample.t_ns < t_from_ns) continue;
+    CHECK_LT(k, q.size()) << "fewer orientations than samples";
+    e.q_W_I = q[k++].normalized();
+  }
+  CHECK_EQ(k, q.size()) << "more orientations than samples";
 }
 
 bool ImuWindowBuffer::Covers(Timestamp t_end_ns) const {

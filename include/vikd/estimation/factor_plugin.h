@@ -9,6 +9,8 @@
 // marginalizes every factor on a leaving block, the plugin's included.
 #pragma once
 
+#include <glog/logging.h>
+
 #include <Eigen/Geometry>
 #include <deque>
 #include <string>
@@ -34,6 +36,14 @@ class SmootherContext {
   /// Orientation R_W_I at time t from the current window estimate: the latest node at or before
   /// t, propagated with the bias-corrected gyro. False when t is outside the window.
   virtual bool OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) const = 0;
+  /// OrientationAt for ascending `times` (q_W_I->size() == times.size()), leaving an entry
+  /// unchanged where OrientationAt returns false. The default calls OrientationAt per time; a
+  /// context may answer in one pass, with the same values.
+  virtual void OrientationsAt(const std::vector<Timestamp>& times,
+                              std::vector<Eigen::Quaterniond>* q_W_I) const {
+    CHECK_EQ(times.size(), q_W_I->size());
+    for (size_t k = 0; k < times.size(); ++k) OrientationAt(times[k], &(*q_W_I)[k]);
+  }
   virtual const ImuNoiseParams& imu_params() const = 0;
   /// True for the full-batch reference (SmootherOptions::batch): nothing is solved before
   /// Finish, so every estimate a plugin sees while the graph grows is an initial guess.

@@ -128,6 +128,8 @@ class FixedLagSmoother : public Estimator, public SmootherContext {
   NodeWindow& nodes() override { return nodes_; }
   const std::deque<ImuSample>& imu_history() const override { return imu_; }
   bool OrientationAt(Timestamp t, Eigen::Quaterniond* q_W_I) const override;
+  void OrientationsAt(const std::vector<Timestamp>& times,
+                      std::vector<Eigen::Quaterniond>* q_W_I) const override;
   const ImuNoiseParams& imu_params() const override { return imu_params_; }
   bool batch() const override { return options_.batch; }
 

@@ -81,6 +81,12 @@ class ImuWindowBuffer {
     }
   }
 
+  /// Times of the buffered samples at or after `t_from_ns`, oldest first.
+  std::vector<Timestamp> SampleTimesFrom(Timestamp t_from_ns) const;
+  /// Replaces the orientations of the samples at or after `t_from_ns`, in order, with `q`
+  /// (normalised; q.size() must be their number, as SampleTimesFrom returns them).
+  void SetOrientationsFrom(Timestamp t_from_ns, const std::vector<Eigen::Quaterniond>& q);
+
   /// Whether the buffer covers [t_end_ns − window_s, t_end_ns].
   bool Covers(Timestamp t_end_ns) const;
 
