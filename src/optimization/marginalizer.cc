@@ -91,47 +91,43 @@ Marginalizer::Marginalizer(const MarginalizationOptions& options) : options_(opt
   CHECK(options_.IsValid(&why)) << why;
 }
 
-bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& leaving,
-                           MarginalizationResult* result, const LinearizationSource* source) const {
-  CHECK(result != nullptr);
-  *result = MarginalizationResult();
+// The factors touching the leaving blocks, the kept blocks they reach (first-seen order), and
+// the tangent layout: leaving blocks first, then kept.
+void Marginalizer::Layout(const WindowProblem& window, const std::vector<double*>& leaving,
+                          MarginalizationLayout* L) {
   const std::set<double*> leaving_set(leaving.begin(), leaving.end());
-
-  // Factors touching the leaving blocks, and the kept blocks they reach (first-seen order).
   std::set<FactorId> factor_ids;
   for (double* b : leaving) {
     for (FactorId id : window.FactorsOf(b)) factor_ids.insert(id);
   }
-  std::vector<double*> kept;
-  for (FactorId id : factor_ids) {
+  L->factor_ids.assign(factor_ids.begin(), factor_ids.end());
+  for (FactorId id : L->factor_ids) {
     for (double* b : window.factor(id).blocks) {
-      if (!leaving_set.count(b) && std::find(kept.begin(), kept.end(), b) == kept.end()) {
-        kept.push_back(b);
+      if (!leaving_set.count(b) && std::find(L->kept.begin(), L->kept.end(), b) == L->kept.end()) {
+        L->kept.push_back(b);
       }
     }
   }
-  // Tangent layout: leaving blocks first, then kept.
-  std::unordered_map<const double*, int> offset;
-  int n_m = 0;
   for (double* b : leaving) {
-    offset[b] = n_m;
-    n_m += window.Spec(b).tangent_size;
+    L->offset[b] = L->n_m;
+    L->n_m += window.Spec(b).tangent_size;
   }
-  int n_k = 0;
-  for (double* b : kept) {
-    offset[b] = n_m + n_k;
-    n_k += window.Spec(b).tangent_size;
+  for (double* b : L->kept) {
+    L->offset[b] = L->n_m + L->n_k;
+    L->n_k += window.Spec(b).tangent_size;
   }
-  result->removed_factors.assign(factor_ids.begin(), factor_ids.end());
-  result->kept_blocks = kept;
-  if (n_k == 0) return true;
+}
 
-  const int n = n_m + n_k;
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
-  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-  // Accumulates one factor: residual r and tangent Jacobians J(k) of its blocks. The columns
-  // that are not identically zero (a prior's J0 has many zero ones) are gathered into one dense
-  // matrix, so that JᵀJ is a single product instead of one per block pair.
+// H = Σ JᵀJ and g = Σ Jᵀr over the layout's factors, each from `source` when given, else
+// linearized at the current estimate. The columns that are not identically zero (a prior's J0
+// has many zero ones) are gathered into one dense matrix, so that JᵀJ is a single product
+// instead of one per block pair.
+bool Marginalizer::NormalEquations(const WindowProblem& window, const MarginalizationLayout& L,
+                                   const LinearizationSource* source, Eigen::MatrixXd* H,
+                                   Eigen::VectorXd* g) {
+  const int n = L.n_m + L.n_k;
+  *H = Eigen::MatrixXd::Zero(n, n);
+  *g = Eigen::VectorXd::Zero(n);
   Eigen::MatrixXd Jc;
   std::vector<int> cols;                        // H coordinate of each gathered column
   std::vector<std::pair<size_t, int>> sources;  // (block, column) it came from
@@ -140,7 +136,7 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     sources.clear();
     for (size_t a = 0; a < f.blocks.size(); ++a) {
       const auto Ja = J(a);
-      const int oa = offset.at(f.blocks[a]);
+      const int oa = L.offset.at(f.blocks[a]);
       for (int c = 0; c < Ja.cols(); ++c) {
         if (Ja.col(c).isZero(0.0)) continue;
         cols.push_back(oa + c);
@@ -156,14 +152,14 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     const Eigen::MatrixXd JtJ = Jc.transpose() * Jc;
     const Eigen::VectorXd Jtr = Jc.transpose() * r;
     for (int j = 0; j < m; ++j) {
-      g[cols[static_cast<size_t>(j)]] += Jtr[j];
+      (*g)[cols[static_cast<size_t>(j)]] += Jtr[j];
       for (int i = 0; i < m; ++i)
-        H(cols[static_cast<size_t>(i)], cols[static_cast<size_t>(j)]) += JtJ(i, j);
+        (*H)(cols[static_cast<size_t>(i)], cols[static_cast<size_t>(j)]) += JtJ(i, j);
     }
   };
   FactorLinearization lin;
   DenseLinearization dense;
-  for (FactorId id : factor_ids) {
+  for (FactorId id : L.factor_ids) {
     const WindowFactor& f = window.factor(id);
     if (source != nullptr) {
       if (!(*source)(id, f, &dense)) return false;
@@ -173,23 +169,36 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
       accumulate(f, lin.r(), [&](size_t k) { return lin.J(k); });
     }
   }
-  if (!H.allFinite()) return false;
+  return H->allFinite();
+}
 
-  Eigen::MatrixXd H_star;
-  Eigen::VectorXd g_star;
+// H* = H_kk − H_km H_mm⁻¹ H_mk and g* = g_k − H_km H_mm⁻¹ g_m: by Cholesky when allowed and
+// H_mm is positive definite, by the eigenvalue pseudo-inverse otherwise.
+void Marginalizer::Schur(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, int n_m, int n_k,
+                         Eigen::MatrixXd* H_star, Eigen::VectorXd* g_star) const {
   if (n_m > 0 && options_.cholesky_without_rank_check &&
-      SchurByCholesky(H, g, n_m, n_k, &H_star, &g_star)) {
-    // done: H_mm was positive definite
-  } else if (n_m > 0) {
+      SchurByCholesky(H, g, n_m, n_k, H_star, g_star)) {
+    return;  // H_mm was positive definite
+  }
+  if (n_m > 0) {
     const Eigen::MatrixXd Hmm_inv =
         PseudoInverse(H.topLeftCorner(n_m, n_m), options_.relative_eigenvalue_threshold);
     const Eigen::MatrixXd Hkm = H.bottomLeftCorner(n_k, n_m);
-    H_star = H.bottomRightCorner(n_k, n_k) - Hkm * Hmm_inv * Hkm.transpose();
-    g_star = g.tail(n_k) - Hkm * Hmm_inv * g.head(n_m);
+    *H_star = H.bottomRightCorner(n_k, n_k) - Hkm * Hmm_inv * Hkm.transpose();
+    *g_star = g.tail(n_k) - Hkm * Hmm_inv * g.head(n_m);
   } else {
-    H_star = H.bottomRightCorner(n_k, n_k);
-    g_star = g.tail(n_k);
+    *H_star = H.bottomRightCorner(n_k, n_k);
+    *g_star = g.tail(n_k);
   }
+}
+
+// A square root J0ᵀ J0 = H*, J0ᵀ r = g* of the prior on its active coordinates: Cholesky when
+// H* is well conditioned (or the rank check is off), else the eigendecomposition, with
+// directions below the floor dropped or kept at the floor. False when no direction is kept.
+bool Marginalizer::SquareRoot(const Eigen::MatrixXd& H_star, const Eigen::VectorXd& g_star,
+                              Eigen::MatrixXd* J0, Eigen::VectorXd* r_cur,
+                              MarginalizationResult* result) const {
+  const int n_k = static_cast<int>(H_star.rows());
   // Coordinates no marginalized factor reached have exactly zero rows in H* (and b*): leave
   // them out of the eigendecomposition so that J0 keeps exact zero columns there. The solver
   // then drops them from the window's sparsity (TangentSparsity), and the decomposition is
@@ -199,8 +208,7 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     if (!H_star.row(i).isZero(0.0) || g_star[i] != 0.0) active.push_back(i);
   }
   const int n_a = static_cast<int>(active.size());
-  result->dimension = n_k;
-  if (n_a == 0) return true;  // nothing is known about the kept blocks: no prior
+  if (n_a == 0) return false;  // nothing is known about the kept blocks: no prior
   Eigen::MatrixXd H_a(n_a, n_a);
   Eigen::VectorXd g_a(n_a);
   for (int i = 0; i < n_a; ++i) {
@@ -208,50 +216,66 @@ bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& le
     for (int j = 0; j < n_a; ++j) H_a(i, j) = H_star(active[i], active[j]);
   }
   const Eigen::MatrixXd H_sym = 0.5 * (H_a + H_a.transpose());
-  Eigen::MatrixXd J0;
-  Eigen::VectorXd r_cur;
-  result->cholesky_square_root = CholeskySquareRoot(H_sym, g_a, active, n_k, &J0, &r_cur);
-  if (!result->cholesky_square_root) {
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H_sym);
-    const Eigen::VectorXd& lambda = es.eigenvalues();
-    const double lmax = std::max(lambda.maxCoeff(), 0.0);
-    const double floor = std::max(options_.relative_eigenvalue_threshold * lmax,
-                                  options_.absolute_eigenvalue_threshold);
-    std::vector<int> keep;
-    for (int i = 0; i < lambda.size(); ++i) {
-      if (lambda[i] > floor || options_.floor_unresolved_directions) keep.push_back(i);
-    }
-    if (keep.empty()) {
-      result->rank = 0;
-      return true;
-    }
-    const auto n_keep = static_cast<Eigen::Index>(keep.size());
-    J0 = Eigen::MatrixXd::Zero(n_keep, n_k);
-    r_cur.resize(n_keep);
-    for (Eigen::Index i = 0; i < n_keep; ++i) {
-      const double l = lambda[keep[static_cast<size_t>(i)]];
-      const Eigen::VectorXd v = es.eigenvectors().col(keep[static_cast<size_t>(i)]);
-      // An unresolved direction keeps only the floor's curvature, anchored where it is: its
-      // eigenvalue and gradient are round-off, which 1/√λ would amplify.
-      const bool resolved = l > floor;
-      const double w = std::sqrt(resolved ? l : floor);
-      for (int a = 0; a < n_a; ++a) J0(i, active[a]) = w * v[a];
-      r_cur[i] = resolved ? v.dot(g_a) / w : 0.0;
-      result->floored_directions += resolved ? 0 : 1;
-    }
+  result->cholesky_square_root = CholeskySquareRoot(H_sym, g_a, active, n_k, J0, r_cur);
+  if (result->cholesky_square_root) return true;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H_sym);
+  const Eigen::VectorXd& lambda = es.eigenvalues();
+  const double lmax = std::max(lambda.maxCoeff(), 0.0);
+  const double floor = std::max(options_.relative_eigenvalue_threshold * lmax,
+                                options_.absolute_eigenvalue_threshold);
+  std::vector<int> keep;
+  for (int i = 0; i < lambda.size(); ++i) {
+    if (lambda[i] > floor || options_.floor_unresolved_directions) keep.push_back(i);
+  }
+  if (keep.empty()) return false;
+  const auto n_keep = static_cast<Eigen::Index>(keep.size());
+  *J0 = Eigen::MatrixXd::Zero(n_keep, n_k);
+  r_cur->resize(n_keep);
+  for (Eigen::Index i = 0; i < n_keep; ++i) {
+    const double l = lambda[keep[static_cast<size_t>(i)]];
+    const Eigen::VectorXd v = es.eigenvectors().col(keep[static_cast<size_t>(i)]);
+    // An unresolved direction keeps only the floor's curvature, anchored where it is: its
+    // eigenvalue and gradient are round-off, which 1/√λ would amplify.
+    const bool resolved = l > floor;
+    const double w = std::sqrt(resolved ? l : floor);
+    for (int a = 0; a < n_a; ++a) (*J0)(i, active[a]) = w * v[a];
+    (*r_cur)[i] = resolved ? v.dot(g_a) / w : 0.0;
+    result->floored_directions += resolved ? 0 : 1;
+  }
+  return true;
+}
+
+bool Marginalizer::Compute(WindowProblem& window, const std::vector<double*>& leaving,
+                           MarginalizationResult* result, const LinearizationSource* source) const {
+  CHECK(result != nullptr);
+  *result = MarginalizationResult();
+  MarginalizationLayout L;
+  Layout(window, leaving, &L);
+  result->removed_factors = L.factor_ids;
+  result->kept_blocks = L.kept;
+  if (L.n_k == 0) return true;
+
+  Eigen::MatrixXd H, H_star, J0;
+  Eigen::VectorXd g, g_star, r_cur;
+  if (!NormalEquations(window, L, source, &H, &g)) return false;
+  Schur(H, g, L.n_m, L.n_k, &H_star, &g_star);
+  result->dimension = L.n_k;
+  if (!SquareRoot(H_star, g_star, &J0, &r_cur, result)) {
+    result->rank = 0;
+    return true;  // nothing is known about the kept blocks: no prior
   }
   result->rank = static_cast<int>(J0.rows()) - result->floored_directions;
 
   // Anchor at the first estimates x0 (FEJ); freeze them now for blocks that have none yet.
   std::vector<PriorBlock> blocks;
-  Eigen::VectorXd delta_cur(n_k);
-  for (double* b : kept) {
+  Eigen::VectorXd delta_cur(L.n_k);
+  for (double* b : L.kept) {
     window.FreezeLinearizationPoint(b);
     PriorBlock pb;
     pb.spec = window.Spec(b);
     const Eigen::VectorXd* x_lin = window.LinearizationPoint(b);
     pb.x0 = x_lin != nullptr ? *x_lin : Eigen::Map<const Eigen::VectorXd>(b, pb.spec.ambient_size);
-    if (!MarginalizationPriorFactor::BlockMinus(pb, b, delta_cur.data() + offset.at(b) - n_m,
+    if (!MarginalizationPriorFactor::BlockMinus(pb, b, delta_cur.data() + L.offset.at(b) - L.n_m,
                                                 nullptr)) {
       return false;
     }

@@ -15,6 +15,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "vikd/factors/marginalization_prior_factor.h"
@@ -98,6 +99,21 @@ class Marginalizer {
                              FactorId* prior_id = nullptr) const;
 
  private:
+  struct MarginalizationLayout {
+    std::vector<FactorId> factor_ids;               // the factors on the leaving blocks, ascending
+    std::vector<double*> kept;                      // the other blocks they reach, first-seen order
+    std::unordered_map<const double*, int> offset;  // tangent offset: leaving, then kept
+    int n_m = 0, n_k = 0;                           // leaving and kept tangent dimensions
+  };
+  static void Layout(const WindowProblem& window, const std::vector<double*>& leaving,
+                     MarginalizationLayout* layout);
+  static bool NormalEquations(const WindowProblem& window, const MarginalizationLayout& layout,
+                              const LinearizationSource* source, Eigen::MatrixXd* H,
+                              Eigen::VectorXd* g);
+  void Schur(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, int n_m, int n_k,
+             Eigen::MatrixXd* H_star, Eigen::VectorXd* g_star) const;
+  bool SquareRoot(const Eigen::MatrixXd& H_star, const Eigen::VectorXd& g_star, Eigen::MatrixXd* J0,
+                  Eigen::VectorXd* r_cur, MarginalizationResult* result) const;
   bool CholeskySquareRoot(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
                           const std::vector<int>& active, int n_k, Eigen::MatrixXd* J0,
                           Eigen::VectorXd* r) const;
