@@ -53,6 +53,31 @@ void ForEachUnit(int n, uint32_t used_mask, Visit&& visit) {
   }
 }
 
+// g[0, size) += scale · J(:, col : col + size)ᵀ r for a row-major J of `rows` × `stride`. The
+// units are 3 columns wide (or a small whole block), where a library gemv costs more in
+// dispatch than in arithmetic.
+void AddTransposedProduct(const double* J, int stride, int rows, int col, int size, const double* r,
+                          double scale, double* g) {
+  if (size == 3) {
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+    for (int i = 0; i < rows; ++i) {
+      const double* row = J + static_cast<ptrdiff_t>(i) * stride + col;
+      s0 += row[0] * r[i];
+      s1 += row[1] * r[i];
+      s2 += row[2] * r[i];
+    }
+    g[0] += scale * s0;
+    g[1] += scale * s1;
+    g[2] += scale * s2;
+    return;
+  }
+  for (int c = 0; c < size; ++c) {
+    double sum = 0.0;
+    for (int i = 0; i < rows; ++i) sum += J[static_cast<ptrdiff_t>(i) * stride + col + c] * r[i];
+    g[c] += scale * sum;
+  }
+}
+
 }  // namespace
 
 bool IncrementalSolverOptions::IsValid(std::string* why) const {
@@ -730,8 +755,9 @@ bool IncrementalWindowSolver::Impl::Assemble(const WindowProblem& window, double
     const auto r = lin.r();
     for (size_t a = live_begin[i]; a < live_begin[i + 1]; ++a) {
       const Ref& ua = live_refs[a];
-      g.segment(nf + sys.ColStart(ua.index), ua.size).noalias() +=
-          lin.J(static_cast<size_t>(ua.block)).middleCols(ua.column, ua.size).transpose() * r;
+      AddTransposedProduct(lin.data(static_cast<size_t>(ua.block)),
+                           lin.cols(static_cast<size_t>(ua.block)), nr, ua.column, ua.size,
+                           r.data(), 1.0, g.data() + nf + sys.ColStart(ua.index));
       for (size_t b = live_begin[i]; b < live_begin[i + 1]; ++b) {
         const Ref& ub = live_refs[b];
         if (ub.index < ua.index) continue;  // upper triangle
@@ -755,8 +781,9 @@ bool IncrementalWindowSolver::Impl::Assemble(const WindowProblem& window, double
     c += fc;
     for (size_t a = frozen_begin[i]; a < frozen_begin[i + 1]; ++a) {
       const Ref& u = frozen_refs[a];
-      g.segment(u.index, u.size).noalias() +=
-          scale * (fr.J[static_cast<size_t>(u.block)].middleCols(u.column, u.size).transpose() * r);
+      const RowMatrix& J = fr.J[static_cast<size_t>(u.block)];
+      AddTransposedProduct(J.data(), static_cast<int>(J.cols()), static_cast<int>(J.rows()),
+                           u.column, u.size, r.data(), scale, g.data() + u.index);
     }
   }
   *cost = c;
