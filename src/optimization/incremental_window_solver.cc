@@ -86,8 +86,8 @@ bool IncrementalSolverOptions::IsValid(std::string* why) const {
     if (why != nullptr) *why = "relinearization thresholds must be >= 0";
     return false;
   }
-  if (max_newly_frozen_per_solve < 2) {
-    if (why != nullptr) *why = "max_newly_frozen_per_solve must be >= 2";
+  if (max_newly_frozen_per_solve < 0 || max_newly_frozen_per_solve == 1) {
+    if (why != nullptr) *why = "max_newly_frozen_per_solve must be 0 (no limit) or >= 2";
     return false;
   }
   return true;
@@ -965,7 +965,7 @@ bool IncrementalWindowSolver::Impl::Prepare(const WindowProblem& window,
   }
   int newly = 0;
   while (static_cast<int>(records.size()) < num_freezable &&
-         newly < options.max_newly_frozen_per_solve) {
+         (options.max_newly_frozen_per_solve == 0 || newly < options.max_newly_frozen_per_solve)) {
     if (!FreezeNode(window, nodes[records.size()])) {
       // Not positive definite on its own or unexpected structure: solve with nothing frozen.
       Clear();

@@ -86,8 +86,10 @@ struct Copy {
 
 class Sliding {
  public:
-  Sliding(bool nonlinear, double threshold, int iterations = 3) : nonlinear_(nonlinear), rng_(7) {
+  Sliding(bool nonlinear, double threshold, int iterations = 3, int max_newly_frozen = 0)
+      : nonlinear_(nonlinear), rng_(7) {
     IncrementalSolverOptions o;
+    o.max_newly_frozen_per_solve = max_newly_frozen;
     o.relinearize_threshold = threshold;
     o.relinearize_threshold_euclidean = threshold;  // the test's blocks are all Euclidean
     o.gauss_newton.max_iterations = nonlinear ? iterations : 1;
@@ -287,7 +289,8 @@ TEST(IncrementalWindowSolver, MovedFrozenNodeIsRelinearizedAndReachesTheLatestNo
   EXPECT_TRUE(summary.rebuilt);
   EXPECT_NE(summary.rebuild_reason.find("moved"), std::string::npos) << summary.rebuild_reason;
   EXPECT_EQ(s.solver().rebuilds(), rebuilds + 1);
-  EXPECT_GT(summary.frozen_nodes, 0);
+  // Without a limit the rebuilding solve freezes every freezable node again.
+  EXPECT_EQ(summary.frozen_nodes, static_cast<int>(groups.size()) - kTail);
   double d = 0.0;
   for (size_t i = 0; i < c.nodes.size(); ++i) {
     for (int k = 0; k < 6; ++k) d = std::max(d, std::abs(c.nodes[i].a[k] - reference[i][k]));
@@ -295,6 +298,29 @@ TEST(IncrementalWindowSolver, MovedFrozenNodeIsRelinearizedAndReachesTheLatestNo
   }
   EXPECT_LT(d, 1e-9);
   EXPECT_GT(std::abs(c.nodes.back().a[0] - latest_before), 1e-3);
+}
+
+// A limit spreads the regrowth after a rebuild over several solves, at most that many nodes each.
+TEST(IncrementalWindowSolver, RegrowthLimitFreezesAtMostThatManyNodesPerSolve) {
+  Sliding s(/*nonlinear=*/true, /*threshold=*/0.3, /*iterations=*/1, /*max_newly_frozen=*/2);
+  IncrementalSummary summary;
+  for (int i = 0; i < 40; ++i) s.Step(&summary);
+  const int frozen = s.solver().frozen_nodes();
+  ASSERT_GT(frozen, 4);
+  s.solver().Invalidate("test");
+  std::vector<int> grown;
+  for (int i = 0; i < 6; ++i) {
+    s.Step(&summary);
+    EXPECT_LE(summary.newly_frozen_nodes, 2);
+    grown.push_back(summary.frozen_nodes);
+  }
+  EXPECT_EQ(grown.front(), 2);
+  EXPECT_GT(grown.back(), grown.front());
+  IncrementalSolverOptions bad;
+  bad.max_newly_frozen_per_solve = 1;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("max_newly_frozen_per_solve"), std::string::npos);
 }
 
 }  // namespace

@@ -19,11 +19,12 @@
 // provided the marginalization prior is computed from the same linearizations
 // (FrozenLinearization) — the smoother passes them to the Marginalizer.
 //
-// The cache is dropped, and grows back by `max_newly_frozen_per_solve` nodes per update, when it
-// no longer describes the window: a frozen block moved by more than `relinearize_threshold` in
-// a tangent coordinate since it was frozen (two thresholds: rotations, everything else), a factor
-// on a frozen node was added or removed other than by marginalizing the oldest node, the nodes
-// changed, or a block belongs to no node (landmarks: the solve then runs with nothing frozen). With
+// The cache is dropped, and rebuilt in the next solve (`max_newly_frozen_per_solve` can spread
+// that over several), when it no longer describes the window: a frozen block moved by more than
+// `relinearize_threshold` in a tangent coordinate since it was frozen (two thresholds: rotations,
+// everything else), a factor on a frozen node was added or removed other than by marginalizing
+// the oldest node, the nodes changed, or a block belongs to no node (landmarks: the solve then
+// runs with nothing frozen). With
 // `relinearize_threshold` = 0 nothing is ever frozen and every update is the full re-solve.
 // docs/estimation.md "Incremental solve" has the cost model and measurements.
 #pragma once
@@ -51,10 +52,12 @@ struct IncrementalSolverOptions {
   /// biases to first order, positions and velocities enter through rotated differences), so
   /// their Jacobians tolerate larger moves. 0: never freeze.
   double relinearize_threshold_euclidean = 1e-2;
-  /// At most this many nodes are frozen per solve. After a rebuild the cache then grows back
-  /// over the next updates instead of in one full elimination, so no single update costs more
-  /// than a full re-solve; it must be ≥ 2 to catch up (one node leaves the tail per update).
-  int max_newly_frozen_per_solve = 12;
+  /// At most this many nodes are frozen per solve; 0: no limit (the default). A limit spreads
+  /// the regrowth of the cache after a rebuild over several updates, but each of them then
+  /// solves a large tail, so the slow updates multiply: on the validation runs a limit of 12
+  /// gave p99 / median up to 4.4 against 2.5 without (docs/estimation.md). A limit must be ≥ 2
+  /// to catch up (one node leaves the tail per update).
+  int max_newly_frozen_per_solve = 0;
   bool IsValid(std::string* why) const;
 };
 
