@@ -321,13 +321,11 @@ std::vector<std::unique_ptr<FactorPlugin>> MakePlugins(const EstimatorConfig& co
   return plugins;
 }
 
-void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
-  const YAML::Node root = LoadYamlFile(path);
-  const YamlMap m(root, path);
-  RejectUnknownConfigKeys(m, path);
-  // Keys are read in this fixed order (not the file's): the first bad value reported depends
-  // on it.
-  SmootherOptions& s = config->smoother;
+namespace {
+
+// The smoother's scalar keys.
+void ApplySmootherKeys(const YamlMap& m, SmootherOptions* smoother) {
+  SmootherOptions& s = *smoother;
   ApplyScalarKeys(m, {{"lag_s", &s.lag_s},
                       {"marginalize_batch_s", &s.marginalize_batch_s},
                       {"marginalization_relative_eigenvalue_threshold",
@@ -342,7 +340,10 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                       {"num_threads", &s.solver.num_threads},
                       {"first_estimate_jacobians", &s.window.first_estimate_jacobians},
                       {"use_leg_odometry", &s.use_leg_odometry}});
-  ApplyDisplacementKeys(m, path, config);
+}
+
+// The vision plugin's, keyframe selection's and front-end's keys, validated together.
+void ApplyVisionKeys(const YamlMap& m, const std::string& path, EstimatorConfig* config) {
   VisionPluginOptions& v = config->vision;
   ApplyScalarKeys(m, {{"vision_camera_id", &v.camera_id},
                       {"vision_huber_threshold", &v.huber_threshold},
@@ -396,7 +397,11 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
   }
   ApplyFrontendKeys(m, path, &config->frontend);
   ApplyScalarKeys(m, {{"frontend_thread", &config->frontend_thread}});
-  ApplyLinearSolver(m, path, &s.solver);
+}
+
+// The leg odometry's, the IMU noise scales', the initialization sigmas' and the filter's keys.
+void ApplyLegAndFilterKeys(const YamlMap& m, const std::string& path, EstimatorConfig* config) {
+  SmootherOptions& s = config->smoother;
   LegOdometryOptions& lo = config->leg_odometry;
   ApplyScalarKeys(
       m, {{"imu_gyro_noise_scale", &config->imu_gyro_noise_scale},
@@ -424,6 +429,11 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
       m, path, "leg_velocity_integration",
       {{"linear", LegVelocityIntegration::kLinear}, {"hold", LegVelocityIntegration::kHold}},
       &s.leg_velocity_integration);
+}
+
+// The solver's and the initialization mode's keys.
+void ApplySolverKeys(const YamlMap& m, const std::string& path, SmootherOptions* smoother) {
+  SmootherOptions& s = *smoother;
   ApplySparseLibrary(m, path, &s.solver);
   ApplyChoice<SolverBackend>(
       m, path, "solver_backend",
@@ -448,6 +458,22 @@ void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
                                  {{"stationary", InitOptions::Mode::kStationary},
                                   {"groundtruth", InitOptions::Mode::kGroundTruth}},
                                  &s.init.mode);
+}
+
+}  // namespace
+
+void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
+  const YAML::Node root = LoadYamlFile(path);
+  const YamlMap m(root, path);
+  RejectUnknownConfigKeys(m, path);
+  // Keys are read in this fixed order (not the file's): the first bad value reported depends
+  // on it.
+  ApplySmootherKeys(m, &config->smoother);
+  ApplyDisplacementKeys(m, path, config);
+  ApplyVisionKeys(m, path, config);
+  ApplyLinearSolver(m, path, &config->smoother.solver);
+  ApplyLegAndFilterKeys(m, path, config);
+  ApplySolverKeys(m, path, &config->smoother);
   ValidateConfig(m, path, *config);
 }
 
