@@ -136,6 +136,8 @@ struct IncrementalWindowSolver::Impl {
   };
 
   IncrementalSolverOptions options;
+  // sin²(0.495 · relinearize_threshold): ClearlyWithin's bound, an angle ≤ 0.99 threshold.
+  double within_sin2 = 0.0;
   // The cache.
   int64_t rebuilds = 0;
   std::string pending_reason;  // an Invalidate since the last solve
@@ -297,9 +299,8 @@ bool IncrementalWindowSolver::Impl::ClearlyWithin(const BlockSlot& bs, const dou
     return false;
   }
   const Eigen::Quaterniond q = qx.conjugate() * qy;
-  const double s = std::sin(0.495 * options.relinearize_threshold);  // angle ≤ 0.99 threshold
   const double v2 = q.vec().squaredNorm();
-  return q.w() > 0.0 && v2 <= s * s * (v2 + q.w() * q.w());
+  return q.w() > 0.0 && v2 <= within_sin2 * (v2 + q.w() * q.w());
 }
 
 // Why the cache no longer describes the window (empty: it does).
@@ -858,6 +859,8 @@ IncrementalWindowSolver::IncrementalWindowSolver(const IncrementalSolverOptions&
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
   impl_->options = options_;
+  const double sin_half = std::sin(0.495 * options_.relinearize_threshold);
+  impl_->within_sin2 = sin_half * sin_half;
   impl_->sys.SetSupernodal(options_.gauss_newton.factorization ==
                            GaussNewtonOptions::Factorization::kSupernodal);
 }
