@@ -8,6 +8,9 @@
 # Every run is repeated VIKD_BENCH_REPEATS times (default 3), interleaved, and the table shows
 # the run with the median real-time factor of each configuration (this machine is noisy).
 # Per-run metrics stay in $OUT; VIKD_BENCH_TABLE_ONLY=1 prints the table of the last runs.
+# VIKD_BENCH_BASELINE=PATH/vikd_run (scripts/build_baseline.sh builds one) adds rows *_base:
+# that binary's FG-IK 20 Hz and FG-IKD 20 and 40 Hz, interleaved in the same repetitions, and
+# the ratios of its median update to this code's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/sim_cache.sh
@@ -28,11 +31,16 @@ sed 's/^solver_incremental: true/solver_incremental: false/; s/^marginalize_batc
 sed 's/^marginalize_batch_s: .*/marginalize_batch_s: 0/' data/config/fg_ikd_40hz.yaml \
   >"$OUT/fg_ikd_40hz_nobatch.yaml"
 cat data/config/fg_ik_40hz.yaml "$OUT/full.yaml" >"$OUT/fg_ik_40hz_full.yaml"
-run() {  # name preset [config]
-  local name=$1 preset=$2 cfg=${3:-}
+# An older binary may not know the solver keys: it gets the rate and lag keys only.
+grep -E '^(node_rate_hz|displacement_rate_hz|lag_s):' data/config/fg_ikd_40hz.yaml \
+  >"$OUT/fg_ikd_40hz_base.yaml"
+BASELINE=${VIKD_BENCH_BASELINE:-}
+[ -z "$BASELINE" ] || [ -x "$BASELINE" ] || { echo "VIKD_BENCH_BASELINE=$BASELINE is not executable" >&2; exit 1; }
+run() {  # name preset [config] [binary]
+  local name=$1 preset=$2 cfg=${3:-} bin=${4:-"$BUILD_DIR"/apps/vikd_run}
   local args=(--sequence="$SEQ" --estimators="$preset" --out="$OUT/$name" --plots=false)
   [ -n "$cfg" ] && args+=(--config="$cfg")
-  /usr/bin/time -v "$BUILD_DIR"/apps/vikd_run "${args[@]}" >/dev/null 2>"$OUT/$name.time"
+  /usr/bin/time -v "$bin" "${args[@]}" >/dev/null 2>"$OUT/$name.time"
 }
 for r in $(seq 1 "$REPEATS"); do
   [ "${VIKD_BENCH_TABLE_ONLY:-0}" = 1 ] && break
@@ -47,13 +55,20 @@ for r in $(seq 1 "$REPEATS"); do
   run "fg_ikd_40hz_full.$r" FG-IKD "$OUT/fg_ikd_40hz_full.yaml"
   run "fg_ik_20hz_ceres.$r" FG-IK "$OUT/ceres_backend.yaml"
   run "fg_ikd_20hz_ceres.$r" FG-IKD "$OUT/ceres_backend.yaml"
+  if [ -n "$BASELINE" ]; then
+    run "fg_ik_20hz_base.$r" FG-IK "" "$BASELINE"
+    run "fg_ikd_20hz_base.$r" FG-IKD "" "$BASELINE"
+    run "fg_ikd_40hz_base.$r" FG-IKD "$OUT/fg_ikd_40hz_base.yaml" "$BASELINE"
+  fi
 done
-/usr/bin/python3 - "$OUT" "$REPEATS" <<'PY'
+/usr/bin/python3 - "$OUT" "$REPEATS" "$BASELINE" <<'PY'
 import glob, json, re, statistics, sys
-out, repeats = sys.argv[1], int(sys.argv[2])
+out, repeats, baseline = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 names = ["fg_ik_20hz", "fg_ik_20hz_full", "fg_ik_40hz", "fg_ik_40hz_full", "fg_ikd_20hz",
          "fg_ikd_20hz_full", "fg_ikd_40hz", "fg_ikd_40hz_nobatch", "fg_ikd_40hz_full",
          "fg_ik_20hz_ceres", "fg_ikd_20hz_ceres"]
+if baseline:
+    names += ["fg_ik_20hz_base", "fg_ikd_20hz_base", "fg_ikd_40hz_base"]
 print(f"median of {repeats} interleaved runs (by real-time factor); RTF range in brackets")
 print("| run | nodes | update ms p50 / p90 / p99 / max | solve ms p50 | marg. ms p50 | RTF | peak RSS [MB] | APE [m] |")
 print("|---|---|---|---|---|---|---|---|")
@@ -75,9 +90,14 @@ for name in names:
                      ["update_ms"]["median"] for r in range(1, repeats + 1)]
 # Same-run ratios of the median update time: full re-solve / incremental, per repetition.
 print()
-for fast, slow in [("fg_ik_20hz", "fg_ik_20hz_full"), ("fg_ik_40hz", "fg_ik_40hz_full"),
-                   ("fg_ikd_20hz", "fg_ikd_20hz_full"), ("fg_ikd_40hz_nobatch", "fg_ikd_40hz_full"),
-                   ("fg_ikd_40hz", "fg_ikd_40hz_full")]:
+pairs = [("fg_ik_20hz", "fg_ik_20hz_full"), ("fg_ik_40hz", "fg_ik_40hz_full"),
+         ("fg_ikd_20hz", "fg_ikd_20hz_full"), ("fg_ikd_40hz_nobatch", "fg_ikd_40hz_full"),
+         ("fg_ikd_40hz", "fg_ikd_40hz_full")]
+if baseline:
+    print(f"*_base: {baseline}")
+    pairs += [("fg_ik_20hz", "fg_ik_20hz_base"), ("fg_ikd_20hz", "fg_ikd_20hz_base"),
+              ("fg_ikd_40hz", "fg_ikd_40hz_base")]
+for fast, slow in pairs:
     ratios = [b / a for a, b in zip(medians[fast], medians[slow])]
     print(f"median update {slow} / {fast}: {statistics.median(ratios):.2f} "
           f"(per repetition {', '.join(f'{x:.2f}' for x in ratios)})")

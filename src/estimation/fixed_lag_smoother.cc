@@ -442,7 +442,7 @@ bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
   bool ok = false;
   // Blocks outside the nodes (landmarks) have factors that reach back to any node, so nothing
   // could stay frozen: those windows take the full re-solve.
-  std::vector<std::vector<double*>> groups;
+  std::vector<std::vector<double*>>& groups = node_groups_;
   int freezable = 0;
   const bool incremental =
       options_.solver.incremental && NodeGroups(&groups, &freezable) == problem_->NumBlocks();
@@ -467,21 +467,23 @@ bool FixedLagSmoother::SolveWithGaussNewton(std::string* why) {
 }
 
 // The blocks of each node that are in the window, oldest first, and how many nodes are older
-// than the incremental tail; returns the number of blocks grouped.
+// than the incremental tail; returns the number of blocks grouped. Runs every update, so it
+// reuses the groups' storage.
 int FixedLagSmoother::NodeGroups(std::vector<std::vector<double*>>* groups, int* freezable) const {
-  groups->clear();
-  groups->reserve(static_cast<size_t>(nodes_.size()));
+  groups->resize(static_cast<size_t>(nodes_.size()));
   *freezable = 0;
   int grouped = 0;
   const Timestamp tail_ns = FromSeconds(options_.solver.incremental_tail_s);
   for (int i = 0; i < nodes_.size(); ++i) {
     const Node& n = nodes_.at(i);
-    std::vector<double*> g;
-    for (const NodeBlock& b : n.Blocks()) {
-      if (problem_->HasBlock(b.data)) g.push_back(b.data);
+    std::vector<double*>& g = (*groups)[static_cast<size_t>(i)];
+    g.clear();
+    double* data[Node::kMaxBlocks];
+    const int count = n.BlockData(data);
+    for (int k = 0; k < count; ++k) {
+      if (problem_->HasBlock(data[k])) g.push_back(data[k]);
     }
     grouped += static_cast<int>(g.size());
-    groups->push_back(std::move(g));
     if (n.t_ns < nodes_.back().t_ns - tail_ns) *freezable = i + 1;
   }
   return grouped;

@@ -8,12 +8,23 @@
 namespace vikd {
 
 std::vector<NodeBlock> Node::Blocks() const {
-  Node& self = const_cast<Node&>(*this);
-  std::vector<NodeBlock> blocks{{self.pose, BlockSpec::Pose()},
-                                {self.velocity, BlockSpec::Euclidean(3)},
-                                {self.imu_bias, BlockSpec::Euclidean(6)}};
-  if (has_leg_bias) blocks.push_back({self.leg_bias, BlockSpec::Euclidean(3)});
+  double* data[kMaxBlocks];
+  const int count = BlockData(data);
+  const BlockSpec specs[kMaxBlocks] = {BlockSpec::Pose(), BlockSpec::Euclidean(3),
+                                       BlockSpec::Euclidean(6), BlockSpec::Euclidean(3)};
+  std::vector<NodeBlock> blocks;
+  blocks.reserve(static_cast<size_t>(count));
+  for (int k = 0; k < count; ++k) blocks.push_back({data[k], specs[k]});
   return blocks;
+}
+
+int Node::BlockData(double* out[kMaxBlocks]) const {
+  Node& self = const_cast<Node&>(*this);
+  out[0] = self.pose;
+  out[1] = self.velocity;
+  out[2] = self.imu_bias;
+  out[3] = self.leg_bias;
+  return has_leg_bias ? 4 : 3;
 }
 
 NavState Node::State() const {

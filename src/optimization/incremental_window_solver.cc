@@ -135,9 +135,25 @@ struct IncrementalWindowSolver::Impl {
     int index = 0;  // trailing: base unit index, then position; frozen: combined index
   };
 
+  // A reference value per window slot, so that the relinearization test of an update takes one
+  // distance per block instead of one per (frozen factor, block): the distance of a factor's
+  // x_lin to the reference is stored when the factor is frozen, and the triangle inequality
+  // bounds its distance to the current value (ClearlyWithin's bound, so never looser).
+  struct SlotRef {
+    static constexpr int kMaxAmbient = 8;
+    const double* block = nullptr;
+    std::array<double, kMaxAmbient> x{};
+    int pairs = 0;        // (frozen factor, block) pairs on the slot
+    bool usable = false;  // false: the pairs take the per-factor test
+    double c_eu = 0.0;    // max over the pairs of the reference's distance to their x_lin
+    double c_ang = 0.0;
+  };
+
   IncrementalSolverOptions options;
   // sin²(0.495 · relinearize_threshold): ClearlyWithin's bound, an angle ≤ 0.99 threshold.
   double within_sin2 = 0.0;
+  std::vector<SlotRef> slot_refs;
+  mutable std::vector<char> slot_within;  // per slot, this test: every pair on it is within
   // The cache.
   int64_t rebuilds = 0;
   std::string pending_reason;  // an Invalidate since the last solve
@@ -195,6 +211,7 @@ struct IncrementalWindowSolver::Impl {
   void Clear() {
     records.clear();
     frozen.clear();
+    slot_refs.clear();
     std::fill(frozen_slot.begin(), frozen_slot.end(), 0);
     boundary.clear();
     boundary_size.clear();
@@ -219,8 +236,14 @@ struct IncrementalWindowSolver::Impl {
     }
     return 0;
   }
-  std::string Moved(const WindowProblem& window, const Frozen& fr) const;
+  std::string Moved(const WindowProblem& window, const Frozen& fr,
+                    const std::vector<char>* within = nullptr) const;
   bool ClearlyWithin(const BlockSlot& bs, const double* x_lin) const;
+  static bool Distance(const BlockSpec& spec, const double* a, const double* b, double* eu,
+                       double* ang);
+  void AddPairs(const WindowProblem& window, const Frozen& fr);
+  void RemovePairs(const Frozen& fr);
+  bool AllSlotsWithin(const WindowProblem& window) const;
   std::string Validate(const WindowProblem& window, const std::vector<std::vector<double*>>& nodes,
                        int num_freezable) const;
   bool Prepare(const WindowProblem& window, const std::vector<std::vector<double*>>& nodes,
@@ -249,19 +272,23 @@ struct IncrementalWindowSolver::Impl {
 // Which block of a frozen factor moved by more than the threshold since the factor was frozen
 // (empty: none). Both ends count: a frozen factor's Jacobians are stale when either moves.
 std::string IncrementalWindowSolver::Impl::Moved(const WindowProblem& window) const {
+  if (AllSlotsWithin(window)) return "";
   for (const auto& [id, fr] : frozen) {
-    const std::string why = Moved(window, fr);
+    const std::string why = Moved(window, fr, &slot_within);
     if (!why.empty()) return why + " (factor " + std::to_string(id) + ")";
   }
   return "";
 }
 
-std::string IncrementalWindowSolver::Impl::Moved(const WindowProblem& window,
-                                                 const Frozen& fr) const {
+// `within` (optional): per slot, every pair on it is known to be within the thresholds.
+std::string IncrementalWindowSolver::Impl::Moved(const WindowProblem& window, const Frozen& fr,
+                                                 const std::vector<char>* within) const {
   const std::vector<BlockSlot>& slots = window.slots();
   for (size_t k = 0; k < fr.slots.size(); ++k) {
     if (fr.x_lin[k].size() == 0) continue;
-    const BlockSlot& bs = slots[static_cast<size_t>(fr.slots[k])];
+    const size_t slot = static_cast<size_t>(fr.slots[k]);
+    if (within != nullptr && slot < within->size() && (*within)[slot]) continue;
+    const BlockSlot& bs = slots[slot];
     if (ClearlyWithin(bs, fr.x_lin[k].data())) continue;
     double d[32];
     if (!bs.spec.Minus(bs.block, fr.x_lin[k].data(), d)) return "Minus failed";
@@ -278,6 +305,89 @@ std::string IncrementalWindowSolver::Impl::Moved(const WindowProblem& window,
     }
   }
   return "";
+}
+
+// Upper bounds of the distance between two values of a block: `eu` the largest difference of
+// a Euclidean coordinate (a pose's position), `ang` (poses) a bound of the rotation angle of
+// q_b⁻¹ q_a, 2·atan(|v| / w) ≤ 2|v| / w. False where no such bound is used: other manifolds,
+// large blocks, quaternions that are not unit or whose relative rotation has w ≤ 0 (the
+// per-factor test then decides, as ClearlyWithin does).
+bool IncrementalWindowSolver::Impl::Distance(const BlockSpec& spec, const double* a,
+                                             const double* b, double* eu, double* ang) {
+  *eu = 0.0;
+  *ang = 0.0;
+  if (spec.ambient_size > SlotRef::kMaxAmbient) return false;
+  if (spec.manifold != BlockManifold::kPose) {
+    if (spec.tangent_size != spec.ambient_size) return false;
+    for (int c = 0; c < spec.ambient_size; ++c) *eu = std::max(*eu, std::abs(a[c] - b[c]));
+    return std::isfinite(*eu);
+  }
+  for (int c = 0; c < 3; ++c) *eu = std::max(*eu, std::abs(a[c] - b[c]));
+  const Eigen::Map<const Eigen::Quaterniond> qa(a + 3), qb(b + 3);
+  if (!(std::abs(qa.squaredNorm() - 1.0) < 1e-10 && std::abs(qb.squaredNorm() - 1.0) < 1e-10)) {
+    return false;
+  }
+  const Eigen::Quaterniond q = qb.conjugate() * qa;
+  if (!(q.w() > 0.0)) return false;
+  *ang = 2.0 * q.vec().norm() / q.w();
+  return std::isfinite(*eu) && std::isfinite(*ang);
+}
+
+// Registers the blocks of a newly frozen factor with their slots' references.
+void IncrementalWindowSolver::Impl::AddPairs(const WindowProblem& window, const Frozen& fr) {
+  const std::vector<BlockSlot>& slots = window.slots();
+  for (size_t k = 0; k < fr.slots.size(); ++k) {
+    if (fr.x_lin[k].size() == 0) continue;
+    const size_t slot = static_cast<size_t>(fr.slots[k]);
+    const BlockSlot& bs = slots[slot];
+    if (slot_refs.size() <= slot) slot_refs.resize(slot + 1);
+    SlotRef& ref = slot_refs[slot];
+    if (ref.pairs == 0) {  // a fresh reference: the factor's own linearization point
+      ref.block = bs.block;
+      ref.usable = bs.spec.ambient_size <= SlotRef::kMaxAmbient;
+      ref.c_eu = ref.c_ang = 0.0;
+      if (ref.usable) std::copy(bs.block, bs.block + bs.spec.ambient_size, ref.x.begin());
+    }
+    ++ref.pairs;
+    double eu = 0.0, ang = 0.0;
+    if (!ref.usable || ref.block != bs.block ||
+        !Distance(bs.spec, fr.x_lin[k].data(), ref.x.data(), &eu, &ang)) {
+      ref.usable = false;
+      continue;
+    }
+    ref.c_eu = std::max(ref.c_eu, eu);
+    ref.c_ang = std::max(ref.c_ang, ang);
+  }
+}
+
+void IncrementalWindowSolver::Impl::RemovePairs(const Frozen& fr) {
+  for (size_t k = 0; k < fr.slots.size(); ++k) {
+    const size_t slot = static_cast<size_t>(fr.slots[k]);
+    if (fr.x_lin[k].size() == 0 || slot >= slot_refs.size()) continue;
+    if (slot_refs[slot].pairs > 0) --slot_refs[slot].pairs;
+  }
+}
+
+// Fills slot_within: a slot is within when the current value's distance to its reference plus
+// the largest distance of a pair's x_lin to it is within the thresholds (0.99 of the rotation
+// threshold, as ClearlyWithin). True when every slot with pairs is.
+bool IncrementalWindowSolver::Impl::AllSlotsWithin(const WindowProblem& window) const {
+  const std::vector<BlockSlot>& slots = window.slots();
+  const double te = options.relinearize_threshold_euclidean * (1.0 - 1e-12);
+  const double tr = 0.99 * options.relinearize_threshold;
+  slot_within.assign(slot_refs.size(), 0);
+  bool all = true;
+  for (size_t slot = 0; slot < slot_refs.size(); ++slot) {
+    const SlotRef& ref = slot_refs[slot];
+    if (ref.pairs == 0) continue;
+    double eu = 0.0, ang = 0.0;
+    const bool within = ref.usable && slot < slots.size() && slots[slot].block == ref.block &&
+                        Distance(slots[slot].spec, slots[slot].block, ref.x.data(), &eu, &ang) &&
+                        eu + ref.c_eu <= te && ang + ref.c_ang <= tr;
+    slot_within[slot] = within ? 1 : 0;
+    all = all && within;
+  }
+  return all;
 }
 
 // A sufficient test that every tangent coordinate of block − x_lin is within the thresholds,
@@ -368,6 +478,8 @@ bool IncrementalWindowSolver::Impl::FreezeFactor(const WindowProblem& window, Fa
     f.loss->Evaluate(r.squaredNorm(), rho);
     fr.weight = std::sqrt(std::max(rho[1], 0.0));
   }
+  if (const auto it = frozen.find(id); it != frozen.end()) RemovePairs(it->second);
+  AddPairs(window, fr);
   frozen[id] = std::move(fr);
   return true;
 }
@@ -928,10 +1040,13 @@ void IncrementalWindowSolver::AbsorbMarginalization(const WindowProblem& window,
   Impl& s = *impl_;
   CHECK(num_nodes >= 1 && num_nodes <= static_cast<int>(s.records.size()));
   for (FactorId id : removed) {
-    if (s.frozen.erase(id) == 0) {
+    const auto it = s.frozen.find(id);
+    if (it == s.frozen.end()) {
       s.Clear();
       return;
     }
+    s.RemovePairs(it->second);
+    s.frozen.erase(it);
   }
   for (int k = 0; k < num_nodes; ++k) {
     for (int slot : s.records.front().slots) s.SetFrozen(slot, false);

@@ -300,6 +300,31 @@ TEST(IncrementalWindowSolver, MovedFrozenNodeIsRelinearizedAndReachesTheLatestNo
   EXPECT_GT(std::abs(c.nodes.back().a[0] - latest_before), 1e-3);
 }
 
+// The relinearization test around its threshold: a frozen block moved by half of it keeps the
+// cache, one moved by 1.5 times it drops the cache (the per-slot bound must not pass it).
+TEST(IncrementalWindowSolver, FrozenBlockMovedPastTheThresholdRebuildsAndWithinItDoesNot) {
+  constexpr double kThreshold = 0.3;
+  Sliding s(/*nonlinear=*/false, kThreshold);
+  IncrementalSummary summary;
+  for (int i = 0; i < 40; ++i) s.Step(&summary);
+  ASSERT_GT(s.solver().frozen_nodes(), 3);
+  ASSERT_FALSE(summary.rebuilt);
+  Copy& c = s.inc();
+  auto groups = c.Groups();
+  const int freezable = static_cast<int>(groups.size()) - kTail;
+  const int64_t rebuilds = s.solver().rebuilds();
+  c.nodes[2].b[1] += 0.5 * kThreshold;
+  ASSERT_TRUE(s.solver().Solve(c.window, groups, freezable, &summary));
+  EXPECT_FALSE(summary.rebuilt) << summary.rebuild_reason;
+  EXPECT_EQ(s.solver().rebuilds(), rebuilds);
+  // The solve moved the block back to the optimum; now past the threshold.
+  c.nodes[2].b[1] += 1.5 * kThreshold;
+  ASSERT_TRUE(s.solver().Solve(c.window, groups, freezable, &summary));
+  EXPECT_TRUE(summary.rebuilt);
+  EXPECT_NE(summary.rebuild_reason.find("moved"), std::string::npos) << summary.rebuild_reason;
+  EXPECT_EQ(s.solver().rebuilds(), rebuilds + 1);
+}
+
 // A limit spreads the regrowth after a rebuild over several solves, at most that many nodes each.
 TEST(IncrementalWindowSolver, RegrowthLimitFreezesAtMostThatManyNodesPerSolve) {
   Sliding s(/*nonlinear=*/true, /*threshold=*/0.3, /*iterations=*/1, /*max_newly_frozen=*/2);

@@ -173,6 +173,7 @@ class FixedLagSmoother : public Estimator, public SmootherContext {
   Marginalizer incremental_marginalizer_;  // priors taken from the incremental solver's cache
   GaussNewtonWindowSolver gauss_newton_;
   IncrementalWindowSolver incremental_;
+  std::vector<std::vector<double*>> node_groups_;  // NodeGroups' storage, reused per update
   NodeWindow nodes_;
   std::vector<std::unique_ptr<FactorPlugin>> plugins_;
   std::deque<ImuSample> imu_;

@@ -34,6 +34,10 @@ struct Node {
   /// that adding, priors, ordering, divergence checks and marginalization all use. The pointers
   /// are mutable even from a const Node because the problem changes the values through them.
   std::vector<NodeBlock> Blocks() const;
+  /// The storage of the same blocks in the same order, without allocating (the solver asks for
+  /// it every update); returns how many.
+  static constexpr int kMaxBlocks = 4;
+  int BlockData(double* out[kMaxBlocks]) const;
   NavState State() const;
   void SetState(const NavState& s);
 };
