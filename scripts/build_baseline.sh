@@ -12,6 +12,7 @@ if [ ! -d "$DIR/.git" ]; then
   git clone -q --no-checkout . "$DIR"
 fi
 git -C "$DIR" checkout -q --detach "$COMMIT"
-cmake -S "$DIR" -B "$DIR/build" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF >/dev/null
+cmake -S "$DIR" -B "$DIR/build" -DCMAKE_BUILD_TYPE=Release \
+  -DVIKD_BUILD_TESTS=OFF -DVIKD_BUILD_BENCH=OFF >/dev/null
 cmake --build "$DIR/build" -j"$(nproc)" --target vikd_run >/dev/null
 echo "$DIR/build/apps/vikd_run"
