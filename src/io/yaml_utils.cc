@@ -210,6 +210,7 @@ std::string YamlMap::Field(const std::string& key) const {
 }
 
 bool YamlMap::Has(const std::string& key) const {
+  if (queried_ != nullptr) queried_->push_back(key);
   const YAML::Node& self = node_;
   return self[key].IsDefined();
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <sstream>
 #include <string>
 #include <type_traits>
@@ -118,113 +119,6 @@ void ApplyFrontendKeys(const YamlMap& m, const std::string& path, FeatureTracker
 }
 
 // Rejects keys that are not configuration keys (a misspelt key would silently do nothing).
-void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
-  static const std::vector<std::string> kKeys{"lag_s",
-                                              "marginalize_batch_s",
-                                              "marginalization_relative_eigenvalue_threshold",
-                                              "marginalization_floor_unresolved",
-                                              "node_rate_hz",
-                                              "leg_bias_random_walk",
-                                              "leg_velocity_sigma_floor",
-                                              "leg_huber_threshold",
-                                              "max_iterations",
-                                              "initial_trust_region_radius",
-                                              "max_time_s",
-                                              "num_threads",
-                                              "init",
-                                              "first_estimate_jacobians",
-                                              "displacement_rate_hz",
-                                              "displacement_huber",
-                                              "displacement_overlap_inflation",
-                                              "displacement_overlap_inflation_xyz",
-                                              "displacement_correlation_inflation_factor",
-                                              "displacement_heading",
-                                              "displacement_axes",
-                                              "displacement_gate_probability",
-                                              "displacement_gate_prediction_sigma_m",
-                                              "displacement_oracle",
-                                              "displacement_oracle_white_sigma_m",
-                                              "displacement_oracle_correlated_sigma_m",
-                                              "displacement_oracle_correlation_s",
-                                              "displacement_oracle_bias_m",
-                                              "displacement_oracle_seed",
-                                              "displacement_oracle_sigma_m",
-                                              "linear_solver",
-                                              "sparse_library",
-                                              "time_ordering",
-                                              "jacobi_scaling",
-                                              "function_tolerance",
-                                              "imu_gyro_noise_scale",
-                                              "imu_accel_noise_scale",
-                                              "leg_velocity_source",
-                                              "leg_velocity_integration",
-                                              "leg_model_noise_mps",
-                                              "leg_impact_noise_mps",
-                                              "init_leg_bias_sigma",
-                                              "init_gyro_bias_sigma",
-                                              "init_stationary_gyro_bias_sigma_factor",
-                                              "init_accel_bias_sigma",
-                                              "init_stationary_window_s",
-                                              "solver_backend",
-                                              "solver_incremental",
-                                              "solver_incremental_tail_s",
-                                              "solver_relinearize_threshold",
-                                              "solver_relinearize_threshold_euclidean",
-                                              "fill_reducing_ordering",
-                                              "min_relative_decrease",
-                                              "factorization",
-                                              "filter_gate_probability",
-                                              "filter_gate_recovery_s",
-                                              "filter_displacement_inflation",
-                                              "filter_leg_bias",
-                                              "filter_leg_bias_random_walk",
-                                              "use_leg_odometry",
-                                              "vision_camera_id",
-                                              "vision_huber_threshold",
-                                              "vision_min_track_observations",
-                                              "vision_min_parallax_deg",
-                                              "vision_min_depth_m",
-                                              "vision_max_depth_m",
-                                              "vision_insertion_gate_px",
-                                              "vision_solve_gate_px",
-                                              "vision_max_landmarks",
-                                              "vision_max_track_observations",
-                                              "vision_leaving_rule",
-                                              "vision_landmarks",
-                                              "vision_marginalize_span_s",
-                                              "vision_nodes",
-                                              "vision_keyframe_parallax_px",
-                                              "vision_keyframe_tracked_fraction",
-                                              "vision_keyframe_max_interval_s",
-                                              "vision_keyframe_min_interval_s",
-                                              "vision_frontend_noise_scale",
-                                              "vision_frontend_max_track_observations",
-                                              "vision_max_track_span_s",
-                                              "vision_frontend_max_track_span_s",
-                                              "frontend_features_per_cell",
-                                              "frontend_min_distance_px",
-                                              "frontend_quality_level",
-                                              "frontend_klt_window_px",
-                                              "frontend_klt_pyramid_levels",
-                                              "frontend_fb_threshold_px",
-                                              "frontend_ransac_threshold_px",
-                                              "frontend_normalize_exposure",
-                                              "frontend_affine_refinement",
-                                              "frontend_affine_patch_half_px",
-                                              "frontend_affine_max_iterations",
-                                              "frontend_affine_min_step_px",
-                                              "frontend_affine_prior_weight",
-                                              "frontend_affine_max_rms",
-                                              "frontend_affine_max_shift_px",
-                                              "frontend_affine_unconverged",
-                                              "frontend_thread"};
-  for (const std::string& key : m.Keys()) {
-    if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end()) {
-      throw InputError(path, m.Line(key), key, "unknown configuration key");
-    }
-  }
-}
-
 // linear_solver: a Ceres linear solver name.
 void ApplyLinearSolver(const YamlMap& m, const std::string& path, SolverOptions* solver) {
   if (!m.Has("linear_solver")) return;
@@ -460,20 +354,46 @@ void ApplySolverKeys(const YamlMap& m, const std::string& path, SmootherOptions*
                                  &s.init.mode);
 }
 
-}  // namespace
-
-void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
-  const YAML::Node root = LoadYamlFile(path);
-  const YamlMap m(root, path);
-  RejectUnknownConfigKeys(m, path);
-  // Keys are read in this fixed order (not the file's): the first bad value reported depends
-  // on it.
+// Keys are read in this fixed order (not the file's): the first bad value reported depends on
+// it.
+void ApplyKeys(const YamlMap& m, const std::string& path, EstimatorConfig* config) {
   ApplySmootherKeys(m, &config->smoother);
   ApplyDisplacementKeys(m, path, config);
   ApplyVisionKeys(m, path, config);
   ApplyLinearSolver(m, path, &config->smoother.solver);
   ApplyLegAndFilterKeys(m, path, config);
   ApplySolverKeys(m, path, &config->smoother);
+}
+
+void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
+  for (const std::string& key : m.Keys()) {
+    if (KnownConfigKeys().count(key) == 0) {
+      throw InputError(path, m.Line(key), key, "unknown configuration key");
+    }
+  }
+}
+
+}  // namespace
+
+// Collected once by running the readers on an empty map.
+const std::set<std::string>& KnownConfigKeys() {
+  static const std::set<std::string> keys = [] {
+    const YAML::Node empty(YAML::NodeType::Map);
+    const YamlMap m(empty, "");
+    std::vector<std::string> asked;
+    m.RecordQueriedKeys(&asked);
+    EstimatorConfig unused;
+    ApplyKeys(m, "", &unused);
+    return std::set<std::string>(asked.begin(), asked.end());
+  }();
+  return keys;
+}
+
+void ApplyConfigYaml(const std::string& path, EstimatorConfig* config) {
+  const YAML::Node root = LoadYamlFile(path);
+  const YamlMap m(root, path);
+  RejectUnknownConfigKeys(m, path);
+  ApplyKeys(m, path, config);
   ValidateConfig(m, path, *config);
 }
 

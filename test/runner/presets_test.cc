@@ -4,6 +4,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <set>
+#include <string>
 
 #include "test_paths.h"
 #include "vikd/core/error.h"
@@ -204,6 +207,121 @@ init_stationary_gyro_bias_sigma_factor: 3
   EXPECT_EQ(c.smoother.init.accel_bias_sigma, 0.3);
   EXPECT_EQ(c.smoother.init.stationary_window_s, 1.0);
   EXPECT_EQ(c.smoother.init.stationary_gyro_bias_sigma_factor, 3.0);
+}
+
+// The configuration keys come from the readers themselves (KnownConfigKeys); this is the list
+// they must give, so that a key cannot appear or vanish unnoticed, and each is documented.
+TEST(Presets, ConfigKeysAreTheReadersKeysAndAreDocumented) {
+  const std::set<std::string> expected{"displacement_axes",
+                                       "displacement_correlation_inflation_factor",
+                                       "displacement_gate_prediction_sigma_m",
+                                       "displacement_gate_probability",
+                                       "displacement_heading",
+                                       "displacement_huber",
+                                       "displacement_oracle",
+                                       "displacement_oracle_bias_m",
+                                       "displacement_oracle_correlated_sigma_m",
+                                       "displacement_oracle_correlation_s",
+                                       "displacement_oracle_seed",
+                                       "displacement_oracle_sigma_m",
+                                       "displacement_oracle_white_sigma_m",
+                                       "displacement_overlap_inflation",
+                                       "displacement_overlap_inflation_xyz",
+                                       "displacement_rate_hz",
+                                       "factorization",
+                                       "fill_reducing_ordering",
+                                       "filter_displacement_inflation",
+                                       "filter_gate_probability",
+                                       "filter_gate_recovery_s",
+                                       "filter_leg_bias",
+                                       "filter_leg_bias_random_walk",
+                                       "first_estimate_jacobians",
+                                       "frontend_affine_max_iterations",
+                                       "frontend_affine_max_rms",
+                                       "frontend_affine_max_shift_px",
+                                       "frontend_affine_min_step_px",
+                                       "frontend_affine_patch_half_px",
+                                       "frontend_affine_prior_weight",
+                                       "frontend_affine_refinement",
+                                       "frontend_affine_unconverged",
+                                       "frontend_fb_threshold_px",
+                                       "frontend_features_per_cell",
+                                       "frontend_klt_pyramid_levels",
+                                       "frontend_klt_window_px",
+                                       "frontend_min_distance_px",
+                                       "frontend_normalize_exposure",
+                                       "frontend_quality_level",
+                                       "frontend_ransac_threshold_px",
+                                       "frontend_thread",
+                                       "function_tolerance",
+                                       "imu_accel_noise_scale",
+                                       "imu_gyro_noise_scale",
+                                       "init",
+                                       "init_accel_bias_sigma",
+                                       "init_gyro_bias_sigma",
+                                       "init_leg_bias_sigma",
+                                       "init_stationary_gyro_bias_sigma_factor",
+                                       "init_stationary_window_s",
+                                       "initial_trust_region_radius",
+                                       "jacobi_scaling",
+                                       "lag_s",
+                                       "leg_bias_random_walk",
+                                       "leg_huber_threshold",
+                                       "leg_impact_noise_mps",
+                                       "leg_model_noise_mps",
+                                       "leg_velocity_integration",
+                                       "leg_velocity_sigma_floor",
+                                       "leg_velocity_source",
+                                       "linear_solver",
+                                       "marginalization_floor_unresolved",
+                                       "marginalization_relative_eigenvalue_threshold",
+                                       "marginalize_batch_s",
+                                       "max_iterations",
+                                       "max_time_s",
+                                       "min_relative_decrease",
+                                       "node_rate_hz",
+                                       "num_threads",
+                                       "solver_backend",
+                                       "solver_incremental",
+                                       "solver_incremental_tail_s",
+                                       "solver_relinearize_threshold",
+                                       "solver_relinearize_threshold_euclidean",
+                                       "sparse_library",
+                                       "time_ordering",
+                                       "use_leg_odometry",
+                                       "vision_camera_id",
+                                       "vision_frontend_max_track_observations",
+                                       "vision_frontend_max_track_span_s",
+                                       "vision_frontend_noise_scale",
+                                       "vision_huber_threshold",
+                                       "vision_insertion_gate_px",
+                                       "vision_keyframe_max_interval_s",
+                                       "vision_keyframe_min_interval_s",
+                                       "vision_keyframe_parallax_px",
+                                       "vision_keyframe_tracked_fraction",
+                                       "vision_landmarks",
+                                       "vision_leaving_rule",
+                                       "vision_marginalize_span_s",
+                                       "vision_max_depth_m",
+                                       "vision_max_landmarks",
+                                       "vision_max_track_observations",
+                                       "vision_max_track_span_s",
+                                       "vision_min_depth_m",
+                                       "vision_min_parallax_deg",
+                                       "vision_min_track_observations",
+                                       "vision_nodes",
+                                       "vision_solve_gate_px"};
+  EXPECT_EQ(KnownConfigKeys(), expected);
+  std::ifstream in(vikd::testing::SourcePath("docs/estimation.md"));
+  ASSERT_TRUE(in.good());
+  const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t begin = doc.find("## Configuration file");
+  ASSERT_NE(begin, std::string::npos);
+  const std::string section = doc.substr(begin, doc.find("\n## ", begin + 1) - begin);
+  for (const std::string& key : KnownConfigKeys()) {
+    EXPECT_NE(section.find("`" + key + "`"), std::string::npos)
+        << key << " is not documented in docs/estimation.md \"Configuration file\"";
+  }
 }
 
 TEST(Presets, BadConfigValuesNameFileLineAndKey) {

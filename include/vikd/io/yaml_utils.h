@@ -92,6 +92,10 @@ class YamlMap {
   int Line(const std::string& key) const;
   /// Whether the key is present (with any value, including null).
   bool Has(const std::string& key) const;
+  /// Every key asked for through Has (and so through Required, Optional and the other typed
+  /// readers) is appended to `sink` from now on; nullptr stops. Lets a reader derive its schema
+  /// from the code that reads it: run it on an empty map and collect what it asked for.
+  void RecordQueriedKeys(std::vector<std::string>* sink) const { queried_ = sink; }
   /// Keys of the map in document order (non-scalar keys are rejected).
   std::vector<std::string> Keys() const;
 
@@ -182,6 +186,7 @@ class YamlMap {
   YAML::Node node_;
   std::string file_;
   std::string path_;
+  mutable std::vector<std::string>* queried_ = nullptr;
 };
 
 }  // namespace vikd

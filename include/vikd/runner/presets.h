@@ -2,6 +2,7 @@
 // configuration file.
 #pragma once
 
+#include <set>
 #include <string>
 #include <vector>
 
@@ -19,5 +20,8 @@ bool MakePreset(const std::string& name, EstimatorConfig* config, std::string* w
 /// Applies an estimator configuration YAML (keys mirror SmootherOptions; see
 /// docs/estimation.md) on top of `config`. Throws InputError naming file, line and field.
 void ApplyConfigYaml(const std::string& path, EstimatorConfig* config);
+/// Every key of the configuration file, as the readers of ApplyConfigYaml ask for them (the
+/// schema has one source: the code that reads it); any other key is rejected.
+const std::set<std::string>& KnownConfigKeys();
 
 }  // namespace vikd
