@@ -31,13 +31,15 @@ class TempDirRegistry {
     if (const char* keep = std::getenv("VIKD_KEEP_TEST_DIRS"); keep && *keep && *keep != '0') {
       return;
     }
-    std::error_code ec;  // best effort: a failed removal must not fail the test
+    if (::getpid() != owner_) return;  // a forked child (death test) leaves the parent's dirs
+    std::error_code ec;                // best effort: a failed removal must not fail the test
     for (const auto& dir : dirs_) std::filesystem::remove_all(dir, ec);
   }
   void Add(const std::filesystem::path& dir) { dirs_.push_back(dir); }
 
  private:
   std::vector<std::filesystem::path> dirs_;
+  pid_t owner_ = ::getpid();
 };
 
 inline TempDirRegistry& TempDirs() {
