@@ -150,8 +150,6 @@ struct IncrementalWindowSolver::Impl {
   };
 
   IncrementalSolverOptions options;
-  // sin²(0.495 · relinearize_threshold): ClearlyWithin's bound, an angle ≤ 0.99 threshold.
-  double within_sin2 = 0.0;
   std::vector<SlotRef> slot_refs;
   mutable std::vector<char> slot_within;  // per slot, this test: every pair on it is within
   // The cache.
@@ -308,15 +306,14 @@ std::string IncrementalWindowSolver::Impl::Moved(const WindowProblem& window, co
 }
 
 // Upper bounds of the distance between two values of a block: `eu` the largest difference of
-// a Euclidean coordinate (a pose's position), `ang` (poses) a bound of the rotation angle of
-// q_b⁻¹ q_a, 2·atan(|v| / w) ≤ 2|v| / w. False where no such bound is used: other manifolds,
-// large blocks, quaternions that are not unit or whose relative rotation has w ≤ 0 (the
-// per-factor test then decides, as ClearlyWithin does).
+// a Euclidean coordinate (a pose's position; every tangent coordinate of Minus is at most it),
+// `ang` (poses) a bound of the rotation angle of q_b⁻¹ q_a, 2·atan(|v| / w) ≤ 2|v| / w, which
+// bounds every coordinate of its Log. False where no such bound is used: other manifolds,
+// quaternions that are not unit or whose relative rotation has w ≤ 0 (the exact test decides).
 bool IncrementalWindowSolver::Impl::Distance(const BlockSpec& spec, const double* a,
                                              const double* b, double* eu, double* ang) {
   *eu = 0.0;
   *ang = 0.0;
-  if (spec.ambient_size > SlotRef::kMaxAmbient) return false;
   if (spec.manifold != BlockManifold::kPose) {
     if (spec.tangent_size != spec.ambient_size) return false;
     for (int c = 0; c < spec.ambient_size; ++c) *eu = std::max(*eu, std::abs(a[c] - b[c]));
@@ -391,26 +388,12 @@ bool IncrementalWindowSolver::Impl::AllSlotsWithin(const WindowProblem& window) 
 }
 
 // A sufficient test that every tangent coordinate of block − x_lin is within the thresholds,
-// without the logarithm: |Log(q)_c| ≤ angle(q) = 2 atan2(|v|, w). False means "test exactly".
+// without the logarithm (Distance's bounds). False means "test exactly".
 bool IncrementalWindowSolver::Impl::ClearlyWithin(const BlockSlot& bs, const double* x_lin) const {
-  const double te = options.relinearize_threshold_euclidean;
-  if (bs.spec.manifold != BlockManifold::kPose) {
-    if (bs.spec.tangent_size != bs.spec.ambient_size) return false;
-    for (int c = 0; c < bs.spec.ambient_size; ++c) {
-      if (!(std::abs(bs.block[c] - x_lin[c]) <= te)) return false;
-    }
-    return true;
-  }
-  for (int c = 0; c < 3; ++c) {
-    if (!(std::abs(bs.block[c] - x_lin[c]) <= te)) return false;
-  }
-  const Eigen::Map<const Eigen::Quaterniond> qy(bs.block + 3), qx(x_lin + 3);
-  if (!(std::abs(qy.squaredNorm() - 1.0) < 1e-10 && std::abs(qx.squaredNorm() - 1.0) < 1e-10)) {
-    return false;
-  }
-  const Eigen::Quaterniond q = qx.conjugate() * qy;
-  const double v2 = q.vec().squaredNorm();
-  return q.w() > 0.0 && v2 <= within_sin2 * (v2 + q.w() * q.w());
+  double eu = 0.0, ang = 0.0;
+  return Distance(bs.spec, bs.block, x_lin, &eu, &ang) &&
+         eu <= options.relinearize_threshold_euclidean &&
+         ang <= 0.99 * options.relinearize_threshold;
 }
 
 // Why the cache no longer describes the window (empty: it does).
@@ -971,8 +954,6 @@ IncrementalWindowSolver::IncrementalWindowSolver(const IncrementalSolverOptions&
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
   impl_->options = options_;
-  const double sin_half = std::sin(0.495 * options_.relinearize_threshold);
-  impl_->within_sin2 = sin_half * sin_half;
   impl_->sys.SetSupernodal(options_.gauss_newton.factorization ==
                            GaussNewtonOptions::Factorization::kSupernodal);
 }

@@ -118,7 +118,6 @@ void ApplyFrontendKeys(const YamlMap& m, const std::string& path, FeatureTracker
   if (!f->IsValid(&why)) throw InputError(path, 0, "frontend_*", why);
 }
 
-// Rejects keys that are not configuration keys (a misspelt key would silently do nothing).
 // linear_solver: a Ceres linear solver name.
 void ApplyLinearSolver(const YamlMap& m, const std::string& path, SolverOptions* solver) {
   if (!m.Has("linear_solver")) return;
@@ -365,6 +364,7 @@ void ApplyKeys(const YamlMap& m, const std::string& path, EstimatorConfig* confi
   ApplySolverKeys(m, path, &config->smoother);
 }
 
+// Rejects keys that are not configuration keys (a misspelt key would silently do nothing).
 void RejectUnknownConfigKeys(const YamlMap& m, const std::string& path) {
   for (const std::string& key : m.Keys()) {
     if (KnownConfigKeys().count(key) == 0) {
