@@ -3,6 +3,9 @@
     imu           [N, 6, samples] float32   input (dynamic batch N)
     displacement  [N, 3] float32            d_hat in the heading frame H_i [m]
     log_sigma     [N, 3] float32            u_hat [log m], unclamped (clamp range in model.yaml)
+With K = model.modes > 1 (a mixture, docs/learning.md §3): displacement and log_sigma are
+[N, 3K] (mode k in columns 3k..3k+2) and a third output mode_logit [N, K] gives the modes'
+weights (softmax); model.yaml then says `modes: K`.
 
 Exported in eval mode: BatchNorm uses its running statistics and torch folds it into the
 preceding convolutions. Opset 11 with the native 1D operators (Conv, MaxPool,
@@ -29,12 +32,16 @@ LOG_SIGMA_CLAMP = [-6.0, 1.0]
 def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", extra=None):
     """The model.yaml dict; `extra` (training record, metrics) is appended."""
     rate_hz = samples / window_s
+    k = getattr(model, "modes", 1)
+    outputs = {"displacement": ["N", 3 * k], "log_sigma": ["N", 3 * k]}
+    if k > 1:
+        outputs["mode_logit"] = ["N", k]
     doc = {
         "format": "vikd-displacement-model",
         "version": 1,
         "onnx": onnx_name,
         "input": {"name": "imu", "shape": ["N", 6, samples], "dtype": "float32"},
-        "outputs": {"displacement": ["N", 3], "log_sigma": ["N", 3]},
+        "outputs": outputs,
         "window_s": float(window_s),
         "rate_hz": float(rate_hz),
         "samples": int(samples),
@@ -50,10 +57,13 @@ def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", 
                          "blocks": list(model.blocks),
                          "channels": [model.width * 2 ** k for k in range(len(model.blocks))],
                          "stem": "conv k7 s2 + BN + ReLU + maxpool k3 s2",
-                         "heads": "global average pool -> Linear(3) displacement, Linear(3) "
-                                  "log_sigma",
+                         "heads": ("global average pool -> Linear(3) displacement, Linear(3) "
+                                   "log_sigma") if k == 1 else
+                                  (f"global average pool -> Linear({3 * k}) displacement, "
+                                   f"Linear({3 * k}) log_sigma, Linear({k}) mode_logit"),
                          "parameters": int(count_parameters(model))},
         "onnx_opset": OPSET,
+        **({"modes": int(k)} if k > 1 else {}),
         "torch_version": str(torch.__version__),
     }
     if extra:
@@ -66,11 +76,11 @@ def export_onnx(model, onnx_path, samples=400, window_s=1.0, extra=None, yaml_pa
     model = model.cpu().eval()
     dummy = torch.zeros(1, 6, samples)
     os.makedirs(os.path.dirname(os.path.abspath(onnx_path)), exist_ok=True)
+    names = ["displacement", "log_sigma"] + (["mode_logit"] if getattr(model, "modes", 1) > 1
+                                             else [])
     with torch.no_grad():
-        torch.onnx.export(model, dummy, onnx_path, input_names=["imu"],
-                          output_names=["displacement", "log_sigma"],
-                          dynamic_axes={"imu": {0: "N"}, "displacement": {0: "N"},
-                                        "log_sigma": {0: "N"}},
+        torch.onnx.export(model, dummy, onnx_path, input_names=["imu"], output_names=names,
+                          dynamic_axes={"imu": {0: "N"}, **{n: {0: "N"} for n in names}},
                           opset_version=OPSET, do_constant_folding=True)
     if yaml_path is None:
         yaml_path = os.path.join(os.path.dirname(os.path.abspath(onnx_path)), "model.yaml")
@@ -89,7 +99,7 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="output .onnx path (model.yaml beside it)")
     args = ap.parse_args(argv)
     ckpt = torch.load(args.checkpoint, map_location="cpu")
-    model = ResNet1D(width=ckpt["width"], blocks=ckpt["blocks"])
+    model = ResNet1D(width=ckpt["width"], blocks=ckpt["blocks"], modes=ckpt.get("modes", 1))
     model.load_state_dict(ckpt["state_dict"])
     path = export_onnx(model, args.out, ckpt["samples"], ckpt["window_s"], ckpt.get("record"))
     print(f"wrote {args.out} and {path}")

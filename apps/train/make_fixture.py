@@ -11,6 +11,9 @@ expected_log_sigma.bin       float32 [3, 3]
 wrong_input.onnx + .yaml     same network exported with input [N, 6, 200] (yaml says 400)
 wrong_output.onnx + .yaml    displacement output [N, 2]
 wrong_name.onnx + .yaml      input named 'x' instead of 'imu'
+tiny_modes.onnx + .yaml      width-4, two modes (a mixture, docs/learning.md §3), seed 4321
+expected_modes_*.bin,        float32 [3, 6], [3, 6] and [3, 2]: its PyTorch outputs on inputs.bin
+  expected_mode_logit.bin
 
 The C++ test (test/learning/displacement_network_test.cc) requires OpenCV to reproduce the
 PyTorch outputs to 1e-4.
@@ -32,9 +35,9 @@ from model import ResNet1D  # noqa: E402
 WIDTH = 4
 
 
-def random_model(seed, width=WIDTH):
+def random_model(seed, width=WIDTH, modes=1):
     torch.manual_seed(seed)
-    model = ResNet1D(width=width)
+    model = ResNet1D(width=width, modes=modes)
     with torch.no_grad():
         for m in model.modules():
             if isinstance(m, nn.BatchNorm1d):
@@ -63,7 +66,7 @@ class DropAxis(nn.Module):
     def __init__(self, inner):
         super().__init__()
         self.inner = inner
-        self.width, self.blocks = inner.width, inner.blocks
+        self.width, self.blocks, self.modes = inner.width, inner.blocks, inner.modes
 
     def forward(self, imu):
         d, u = self.inner(imu)
@@ -71,11 +74,11 @@ class DropAxis(nn.Module):
 
 
 def export_raw(model, path, samples, input_name="imu"):
+    names = ["displacement", "log_sigma"] + (["mode_logit"] if model.modes > 1 else [])
     with torch.no_grad():
         torch.onnx.export(model, torch.zeros(1, 6, samples), path, input_names=[input_name],
-                          output_names=["displacement", "log_sigma"],
-                          dynamic_axes={input_name: {0: "N"}, "displacement": {0: "N"},
-                                        "log_sigma": {0: "N"}},
+                          output_names=names,
+                          dynamic_axes={input_name: {0: "N"}, **{n: {0: "N"} for n in names}},
                           opset_version=export.OPSET, do_constant_folding=True)
 
 
@@ -113,6 +116,16 @@ def main(argv=None):
     write_yaml(model, out("wrong_output.yaml"), "wrong_output.onnx")
     export_raw(model, out("wrong_name.onnx"), 400, input_name="x")
     write_yaml(model, out("wrong_name.yaml"), "wrong_name.onnx")
+
+    # A two-mode mixture (docs/learning.md §3 "Modes"), with its reference outputs.
+    mixture = random_model(4321, modes=2)
+    with torch.no_grad():
+        dm, um, lm = mixture(torch.from_numpy(x))
+    export_raw(mixture, out("tiny_modes.onnx"), 400)
+    write_yaml(mixture, out("tiny_modes.yaml"), "tiny_modes.onnx")
+    dm.numpy().astype("<f4").tofile(out("expected_modes_displacement.bin"))
+    um.numpy().astype("<f4").tofile(out("expected_modes_log_sigma.bin"))
+    lm.numpy().astype("<f4").tofile(out("expected_mode_logit.bin"))
     print(f"wrote fixtures to {args.out}; displacement[0] = {d[0].tolist()}")
 
 

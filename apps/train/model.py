@@ -10,6 +10,8 @@ Layout follows TLIO's ResNet1D (Liu et al. 2020), itself ResNet-18 (He et al. 20
     layer4 2 x BasicBlock1D(8w)           stride 2      (-> 13)
     global average pool over time -> [N, 8w]
     heads  Linear(8w, 3) -> displacement [m];  Linear(8w, 3) -> log_sigma [log m]
+           with modes K > 1: Linear(8w, 3K) displacement, Linear(8w, 3K) log_sigma and
+           Linear(8w, K) mode_logit, a K-component mixture (docs/learning.md §3 "Modes")
 
 BasicBlock1D: conv3-BN-ReLU-conv3-BN, identity (or 1x1 conv + BN when the shape changes)
 added, ReLU. `width` w = 64 gives the full ResNet-18 channels 64/128/256/512; smaller widths
@@ -49,13 +51,18 @@ class BasicBlock1D(nn.Module):
 
 
 class ResNet1D(nn.Module):
-    """ResNet-18 in 1D with a displacement head and a log-sigma head."""
+    """ResNet-18 in 1D with a displacement head and a log-sigma head (and, with modes > 1, a
+    mode-logit head: forward then returns (displacement [N, 3K], log_sigma [N, 3K],
+    mode_logit [N, K]), mode k in columns 3k..3k+2)."""
 
-    def __init__(self, width=64, blocks=BLOCKS, in_channels=INPUT_CHANNELS):
+    def __init__(self, width=64, blocks=BLOCKS, in_channels=INPUT_CHANNELS, modes=1):
         super().__init__()
         if width < 1:
             raise ValueError("width must be >= 1")
+        if modes < 1:
+            raise ValueError("modes must be >= 1")
         self.width = width
+        self.modes = modes
         self.blocks = tuple(blocks)
         self.stem = nn.Sequential(
             nn.Conv1d(in_channels, width, 7, 2, 3, bias=False),
@@ -72,8 +79,9 @@ class ResNet1D(nn.Module):
                 channels = out
         self.layers = nn.Sequential(*layers)
         self.pool = nn.AdaptiveAvgPool1d(1)
-        self.displacement_head = nn.Linear(channels, 3)
-        self.log_sigma_head = nn.Linear(channels, 3)
+        self.displacement_head = nn.Linear(channels, 3 * modes)
+        self.log_sigma_head = nn.Linear(channels, 3 * modes)
+        self.mode_head = nn.Linear(channels, modes) if modes > 1 else None
         self._init_weights()
 
     def _init_weights(self):
@@ -91,11 +99,18 @@ class ResNet1D(nn.Module):
         # Start the uncertainty head at sigma ~ 0.1-0.4 m, not at an arbitrary value.
         nn.init.normal_(self.log_sigma_head.weight, std=1e-3)
         nn.init.constant_(self.log_sigma_head.bias, -1.5)
+        if self.mode_head is not None:
+            # Equal mode weights at the start; the modes' means start apart (random head
+            # weights), and the winner-takes-all MSE phase separates them.
+            nn.init.normal_(self.mode_head.weight, std=1e-3)
+            nn.init.zeros_(self.mode_head.bias)
 
     def forward(self, imu):
         x = self.layers(self.stem(imu))
         x = torch.flatten(self.pool(x), 1)
-        return self.displacement_head(x), self.log_sigma_head(x)
+        if self.mode_head is None:
+            return self.displacement_head(x), self.log_sigma_head(x)
+        return self.displacement_head(x), self.log_sigma_head(x), self.mode_head(x)
 
 
 def count_parameters(model):

@@ -64,6 +64,9 @@ def parse_args(argv):
                     help="epochs of MSE before the robust NLL (paper: 10)")
     ap.add_argument("--width", type=int, default=64,
                     help="channels of the first stage (64 = ResNet-18 64/128/256/512)")
+    ap.add_argument("--modes", type=int, default=1,
+                    help="mixture components of the output (1: one Gaussian, the paper's head; "
+                         "docs/learning.md §3 \"Modes\")")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate")
@@ -191,19 +194,51 @@ class NoLog:
         pass
 
 
-def predict(model, windows, batch=256):
+def predict_modes(model, windows, batch=256):
+    """All modes: d_hat, log_sigma [M, K, 3] and log weights [M, K] (K = 1: zeros)."""
     model.eval()
     device = next(model.parameters()).device
-    d_hat, u = [], []
+    parts = [[], [], []]
     with torch.no_grad():
         for s in range(0, len(windows), batch):
             x, _ = windows.batch(np.arange(s, min(s + batch, len(windows))))
-            a, b = model(torch.from_numpy(x).to(device))
-            d_hat.append(a.cpu().numpy())
-            u.append(b.cpu().numpy())
-    if not d_hat:
-        return np.zeros((0, 3)), np.zeros((0, 3))
-    return np.concatenate(d_hat).astype(np.float64), np.concatenate(u).astype(np.float64)
+            for part, v in zip(parts, losses.split_modes(model(torch.from_numpy(x).to(device)))):
+                part.append(v.cpu().numpy())
+    k = getattr(model, "modes", 1)
+    if not parts[0]:
+        return np.zeros((0, k, 3)), np.zeros((0, k, 3)), np.zeros((0, k))
+    return tuple(np.concatenate(p).astype(np.float64) for p in parts)
+
+
+# Prior σ of the reference a mode is selected against: the estimator selects with its own
+# prediction of the displacement, which is this close to the truth (the gate's
+# displacement_gate_prediction_sigma_m, docs/estimation.md).
+SELECTION_REFERENCE_SIGMA_M = 0.05
+
+
+def select_modes(d_hat, u, log_w, reference, reference_sigma=SELECTION_REFERENCE_SIGMA_M):
+    """Index per window of the mode most likely to have produced `reference` [M, 3]:
+    argmax_k log w_k + log N(reference; d_k, diag(sigma_k^2 + reference_sigma^2)); the same
+    rule as the C++ SelectDisplacementMode."""
+    var = np.exp(2 * u) + reference_sigma ** 2
+    score = log_w - 0.5 * np.sum(np.log(var) + (reference[:, None, :] - d_hat) ** 2 / var,
+                                 axis=2)
+    return np.argmax(score, axis=1)
+
+
+def predict(model, windows, batch=256, reference=None):
+    """d_hat, log_sigma [M, 3] of one mode per window: the only one, or the mode selected
+    against `reference` (the true displacements by default), or with reference=False the most
+    probable one (what the network alone would say)."""
+    d_hat, u, log_w = predict_modes(model, windows, batch)
+    if d_hat.shape[1] == 1:
+        return d_hat[:, 0], u[:, 0]
+    if reference is False:
+        k = np.argmax(log_w, axis=1)
+    else:
+        k = select_modes(d_hat, u, log_w, windows.targets() if reference is None else reference)
+    rows = np.arange(len(k))
+    return d_hat[rows, k], u[rows, k]
 
 
 def rmse(e):
@@ -245,12 +280,21 @@ def metrics(d, d_hat, u, train_mean, delta, clamp, sigma_scale=None):
 
 
 def evaluate_loss(model, windows, phase, delta, batch=256):
-    d_hat, u = predict(model, windows, batch)
+    """Validation loss; d_hat, log_sigma of the selected mode (predict)."""
+    d_hat_k, u_k, log_w = predict_modes(model, windows, batch)
     d = torch.from_numpy(windows.targets())
-    dh, uu = torch.from_numpy(d_hat), torch.from_numpy(u)
-    if phase == "mse":
-        return float(losses.mse_loss(dh, d)), d_hat, u
-    return float(losses.robust_gaussian_nll(dh, uu, d, delta)), d_hat, u
+    if d_hat_k.shape[1] == 1:
+        d_hat, u = d_hat_k[:, 0], u_k[:, 0]
+        dh, uu = torch.from_numpy(d_hat), torch.from_numpy(u)
+        if phase == "mse":
+            return float(losses.mse_loss(dh, d)), d_hat, u
+        return float(losses.robust_gaussian_nll(dh, uu, d, delta)), d_hat, u
+    dh, uu, lw = (torch.from_numpy(v) for v in (d_hat_k, u_k, log_w))
+    value = losses.mixture_mse_loss(dh, d) if phase == "mse" else \
+        losses.mixture_robust_nll(dh, uu, lw, d, delta)
+    k = select_modes(d_hat_k, u_k, log_w, windows.targets())
+    rows = np.arange(len(k))
+    return float(value), d_hat_k[rows, k], u_k[rows, k]
 
 
 def load_all(paths, args):
@@ -358,9 +402,7 @@ class EpochRunner:
             x, d = self.train_w.batch(which, self.aug, self.rng)
             x = torch.from_numpy(x).to(self.dist.device)
             d = torch.from_numpy(d).to(self.dist.device)
-            d_hat, u = self.model(x)
-            loss = losses.mse_loss(d_hat, d) if phase == "mse" else \
-                losses.robust_gaussian_nll(d_hat, u, d, args.huber_delta)
+            loss = losses.loss(phase, self.model(x), d, args.huber_delta)
             self.opt.zero_grad()
             loss.backward()
             self.opt.step()
@@ -402,9 +444,12 @@ def main(argv=None):
         load_splits(args, log)
     train_mean = train_w.targets().mean(axis=0)
 
-    model = ResNet1D(width=args.width).to(dist.device)
+    if args.modes < 1:
+        raise SystemExit("--modes must be >= 1")
+    model = ResNet1D(width=args.width, modes=args.modes).to(dist.device)
     n_params = count_parameters(model)
-    log(f"model: resnet18_1d width {args.width}, {n_params:,d} parameters; torch "
+    log(f"model: resnet18_1d width {args.width}"
+        + (f", {args.modes} modes" if args.modes > 1 else "") + f", {n_params:,d} parameters; torch "
         f"{torch.__version__}, {torch.get_num_threads()} thread(s), seed {args.seed}"
         + (f", {dist.world} processes" if dist.enabled else ""))
     trained = model
@@ -479,13 +524,18 @@ def main(argv=None):
                                    sigma_scale)
         evaluation[name]["within_1sigma_uncalibrated"] = metrics(
             w.targets(), d_hat, u, train_mean, args.huber_delta, clamp).get("within_1sigma")
+        if args.modes > 1 and len(w):
+            # What the network alone would say: its most probable mode.
+            d_top, u_top = predict(model, w, reference=False)
+            evaluation[name]["most_probable_mode"] = metrics(
+                w.targets(), d_top, u_top, train_mean, args.huber_delta, clamp, sigma_scale)
     duration = time.time() - t_start
     record = {
         "training": {
             "command": "apps/train/train.py " + " ".join(argv if argv is not None
                                                          else sys.argv[1:]),
             "seed": args.seed, "epochs_run": len(history), "epochs": args.epochs,
-            "mse_epochs": args.mse_epochs, "best_epoch": best["epoch"],
+            "mse_epochs": args.mse_epochs, "modes": args.modes, "best_epoch": best["epoch"],
             "best_phase": best["phase"], "best_val_loss": float(best["loss"]),
             "optimizer": f"Adam lr {args.lr}", "batch": args.batch,
             "windows_per_epoch": per_epoch, "stride_hz": args.stride_hz,
@@ -509,6 +559,7 @@ def main(argv=None):
         record["training"]["backward_oversample"] = args.backward_oversample
         record["training"]["backward_threshold_m"] = args.backward_threshold_m
     torch.save({"state_dict": model.state_dict(), "width": args.width, "blocks": model.blocks,
+                "modes": args.modes,
                 "samples": args.samples, "window_s": args.window_s, "record": record},
                os.path.join(args.out, "best.pt"))
     with open(os.path.join(args.out, "history.json"), "w") as f:

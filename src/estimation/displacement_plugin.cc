@@ -184,13 +184,30 @@ void DisplacementPlugin::ApplyOracle(DisplacementRecord* r, DisplacementMeasurem
   if (o.sigma_m > 0) m->log_sigma.setConstant(std::log(o.sigma_m));
 }
 
-// The window's own prediction of the displacement and the chi-square test against it.
-void DisplacementPlugin::Gate(const Node& start, const Node& node, DisplacementRecord* r) const {
+// The window's own prediction of the displacement (node is then the IMU prediction).
+Eigen::Vector3d DisplacementPlugin::Predicted(const Node& start, const Node& node,
+                                              double measured_yaw) const {
   const Eigen::Vector3d e(node.pose[0] - start.pose[0], node.pose[1] - start.pose[1],
                           node.pose[2] - start.pose[2]);
-  double yaw = r->yaw;  // kept when the live heading is undefined (pitch guard)
+  double yaw = measured_yaw;  // kept when the live heading is undefined (pitch guard)
   if (!options_.fixed_heading) HeadingOfQuaternion(start.pose + 3, &yaw);
-  r->predicted = InHeadingFrame(yaw, e);
+  return InHeadingFrame(yaw, e);
+}
+
+// A mixture model's hypotheses (e.g. walking forwards or backwards) are told apart by the
+// window's prediction, which the legs make unambiguous (docs/learning.md §3 "Modes").
+void DisplacementPlugin::SelectMode(const Node& start, const Node& node,
+                                    DisplacementMeasurement* m) {
+  if (m->modes.empty()) return;
+  const int top = m->mode;
+  UseDisplacementMode(m, SelectDisplacementMode(*m, Predicted(start, node, m->yaw),
+                                                options_.gate_prediction_sigma_m));
+  if (m->mode != top) ++modes_overridden_;
+}
+
+// The chi-square test of the measurement against the window's prediction.
+void DisplacementPlugin::Gate(const Node& start, const Node& node, DisplacementRecord* r) const {
+  r->predicted = Predicted(start, node, r->yaw);
   const double s2 = options_.gate_prediction_sigma_m * options_.gate_prediction_sigma_m;
   r->chi2 = 0.0;
   for (int k = 0; k < 3; ++k) {
@@ -211,6 +228,7 @@ void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
   }
   DisplacementMeasurement m;
   if (!Measure(*start, t_j, context, &m)) return;
+  SelectMode(*start, node, &m);
   DisplacementRecord r;
   r.t_start_ns = start->t_ns;
   r.t_end_ns = t_j;
@@ -255,6 +273,7 @@ std::vector<std::pair<std::string, double>> DisplacementPlugin::Counters() const
           {"skipped_imu_window", static_cast<double>(skipped_window_)},
           {"skipped_inference", static_cast<double>(skipped_inference_)},
           {"skipped_no_truth", static_cast<double>(skipped_no_truth_)},
+          {"modes_overridden", static_cast<double>(modes_overridden_)},
           {"inference_ms_mean", inferred > 0 ? inference_ms_total_ / inferred : 0.0},
           {"inflation_x", inflation_.x()},
           {"inflation_y", inflation_.y()},

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <utility>
 
 #include "vikd/filter/ekf_models.h"
 
@@ -26,6 +27,10 @@ bool EkfDisplacementOptions::IsValid(std::string* why) const {
   }
   if (!inflation.allFinite() || (inflation.array() <= 0).any()) {
     if (why) *why = "filter displacement inflation must be finite and > 0 on every axis";
+    return false;
+  }
+  if (!(mode_prediction_sigma_m >= 0 && std::isfinite(mode_prediction_sigma_m))) {
+    if (why) *why = "filter displacement mode_prediction_sigma_m must be finite and >= 0";
     return false;
   }
   return true;
@@ -56,7 +61,7 @@ void EkfDisplacementUpdater::OnImu(const ImuSample& sample, ErrorStateEkf& filte
     ++no_clone_;  // the first window after the start, or after a gap
   } else {
     DisplacementMeasurement m;
-    if (Measure(filter, t_j, &m)) UpdateFromClone(clone, m, filter);
+    if (Measure(filter, t_j, &m)) UpdateFromClone(clone, std::move(m), filter);
   }
   filter.AddClone();
   filter.RetireClonesBefore(t_j + period_ns_ - window_ns - period_ns_ / 2);
@@ -76,7 +81,7 @@ bool EkfDisplacementUpdater::Measure(const ErrorStateEkf& filter, Timestamp t_j,
   return ok;
 }
 
-void EkfDisplacementUpdater::UpdateFromClone(int k, const DisplacementMeasurement& m,
+void EkfDisplacementUpdater::UpdateFromClone(int k, DisplacementMeasurement m,
                                              ErrorStateEkf& filter) {
   const auto t0 = std::chrono::steady_clock::now();
   const EkfClone& c = filter.clones()[k];
@@ -86,6 +91,11 @@ void EkfDisplacementUpdater::UpdateFromClone(int k, const DisplacementMeasuremen
   if (!PredictCloneDisplacement(c.q_W_I, c.p_W_I, filter.state().p_W_I, &h, &H_clone, &H_pj)) {
     ++heading_undefined_;
     return;
+  }
+  if (!m.modes.empty()) {  // a mixture: the hypothesis the filter's prediction supports
+    const int top = m.mode;
+    UseDisplacementMode(&m, SelectDisplacementMode(m, h, options_.mode_prediction_sigma_m));
+    if (m.mode != top) ++modes_overridden_;
   }
   DisplacementRecord r;
   r.t_start_ns = c.t_ns;
@@ -114,6 +124,7 @@ std::vector<std::pair<std::string, double>> EkfDisplacementUpdater::Counters() c
           {"skipped_imu_window", static_cast<double>(skipped_window_)},
           {"skipped_inference", static_cast<double>(skipped_inference_)},
           {"heading_undefined", static_cast<double>(heading_undefined_)},
+          {"modes_overridden", static_cast<double>(modes_overridden_)},
           {"inference_ms_mean", inferred > 0 ? 1e3 * inference_s_ / inferred : 0.0},
           {"update_ms_mean", updates > 0 ? 1e3 * update_s_ / updates : 0.0},
           {"inflation_x", options_.inflation.x()},

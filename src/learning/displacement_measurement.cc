@@ -1,8 +1,39 @@
 #include "vikd/learning/displacement_measurement.h"
 
+#include <glog/logging.h>
+
 #include <cmath>
+#include <limits>
 
 namespace vikd {
+
+int SelectDisplacementMode(const DisplacementMeasurement& m, const Eigen::Vector3d& prediction,
+                           double prediction_sigma_m) {
+  int best = 0;
+  double best_score = -std::numeric_limits<double>::infinity();
+  const double prior_var = prediction_sigma_m * prediction_sigma_m;
+  for (size_t k = 0; k < m.modes.size(); ++k) {
+    const DisplacementMode& mode = m.modes[k];
+    const Eigen::Array3d var = (2.0 * mode.log_sigma).array().exp() + prior_var;
+    const double score =
+        mode.log_weight - 0.5 * (var.log() + (prediction - mode.d).array().square() / var).sum();
+    if (score > best_score) {  // a NaN score never wins; mode 0 is the fallback
+      best_score = score;
+      best = static_cast<int>(k);
+    }
+  }
+  return best;
+}
+
+void UseDisplacementMode(DisplacementMeasurement* m, int k) {
+  CHECK_GE(k, 0);
+  CHECK_LT(k, static_cast<int>(m->modes.size()));
+  const DisplacementMode& mode = m->modes[k];
+  m->d = mode.d;
+  m->log_sigma = mode.log_sigma;
+  m->raw_log_sigma = mode.raw_log_sigma;
+  m->mode = k;
+}
 
 bool HeadingOfQuaternion(const double* q, double* yaw, double* d_yaw_d_q, double min_cos_pitch) {
   const double x = q[0], y = q[1], z = q[2], w = q[3];

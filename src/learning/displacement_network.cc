@@ -19,6 +19,7 @@ namespace {
 constexpr char kInputName[] = "imu";
 constexpr char kDisplacementName[] = "displacement";
 constexpr char kLogSigmaName[] = "log_sigma";
+constexpr char kModeLogitName[] = "mode_logit";
 constexpr int kOnnxFloat = 1;
 const std::vector<std::string>& ExpectedChannels() {
   static const std::vector<std::string> channels = {"wx", "wy", "wz", "ax", "ay", "az"};
@@ -157,6 +158,12 @@ DisplacementModelInfo ReadDisplacementModelYaml(const std::string& path) {
     }
     info.error_correlation_s = Eigen::Vector3d(v[0], v[1], v[2]);
   }
+  if (const YAML::Node modes = root["modes"]; modes) {
+    info.modes = As<int>(modes, path, "modes", "an integer");
+    if (info.modes < 1 || info.modes > 16) {
+      throw InputError(path, LineOf(modes), "modes", "expected an integer in [1, 16]");
+    }
+  }
   if (const YAML::Node arch = root["architecture"]; arch && arch.IsMap()) {
     if (arch["width"]) info.width = As<int>(arch["width"], path, "architecture.width", "an int");
     if (arch["parameters"]) {
@@ -173,7 +180,16 @@ struct DisplacementNetwork::Impl {
   double log_sigma_max = 1.0;
   cv::dnn::Net net;
   std::vector<std::string> output_names = {kDisplacementName, kLogSigmaName};
+  std::vector<int> output_columns;  // 3K, 3K (and K)
   std::vector<cv::Mat> outputs;
+
+  void SetModes(int modes) {
+    output_columns = {3 * modes, 3 * modes};
+    if (modes > 1) {
+      output_names.push_back(kModeLogitName);
+      output_columns.push_back(modes);
+    }
+  }
 
   // Runs the net; returns an empty string on success, else what is wrong with the outputs.
   std::string Run(const float* input, int batch) {
@@ -181,14 +197,17 @@ struct DisplacementNetwork::Impl {
     const cv::Mat blob(3, dims, CV_32F, const_cast<float*>(input));
     net.setInput(blob, kInputName);
     net.forward(outputs, output_names);
-    if (outputs.size() != 2) return "expected 2 outputs";
-    for (size_t k = 0; k < 2; ++k) {
+    if (outputs.size() != output_names.size()) {
+      return "expected " + std::to_string(output_names.size()) + " outputs";
+    }
+    for (size_t k = 0; k < outputs.size(); ++k) {
       const cv::Mat& o = outputs[k];
-      if (o.type() != CV_32F || o.dims != 2 || o.size[0] != batch || o.size[1] != 3) {
+      const int columns = output_columns[k];
+      if (o.type() != CV_32F || o.dims != 2 || o.size[0] != batch || o.size[1] != columns) {
         std::string shape = "[";
         for (int d = 0; d < o.dims; ++d) shape += (d ? "," : "") + std::to_string(o.size[d]);
         return "output '" + output_names[k] + "' has shape " + shape + "], expected [" +
-               std::to_string(batch) + ",3]";
+               std::to_string(batch) + "," + std::to_string(columns) + "]";
       }
     }
     return "";
@@ -231,8 +250,15 @@ DisplacementNetwork::DisplacementNetwork(const DisplacementNetworkOptions& optio
                      "expected exactly one input ('imu'), the model has " +
                          std::to_string(signature.inputs.size()));
   }
-  CheckTensor(model, signature.FindOutput(kDisplacementName), "output", kDisplacementName, {-1, 3});
-  CheckTensor(model, signature.FindOutput(kLogSigmaName), "output", kLogSigmaName, {-1, 3});
+  const int columns = 3 * m.info.modes;
+  CheckTensor(model, signature.FindOutput(kDisplacementName), "output", kDisplacementName,
+              {-1, columns});
+  CheckTensor(model, signature.FindOutput(kLogSigmaName), "output", kLogSigmaName, {-1, columns});
+  if (m.info.modes > 1) {
+    CheckTensor(model, signature.FindOutput(kModeLogitName), "output", kModeLogitName,
+                {-1, m.info.modes});
+  }
+  m.SetModes(m.info.modes);
 
   if (options.num_threads > 0) cv::setNumThreads(options.num_threads);
   try {
@@ -272,18 +298,28 @@ ImuWindowOptions DisplacementNetwork::WindowOptions() const {
 }
 
 bool DisplacementNetwork::Forward(const float* input, int batch, std::vector<float>* displacement,
-                                  std::vector<float>* log_sigma) {
+                                  std::vector<float>* log_sigma, std::vector<float>* mode_logit) {
   CHECK_GT(batch, 0);
   Impl& m = *impl_;
   const std::string problem = m.Run(input, batch);
   CHECK(problem.empty()) << problem;  // shapes were validated at load
+  const int columns = 3 * m.info.modes;
   const auto* d = m.outputs[0].ptr<float>();
   const auto* u = m.outputs[1].ptr<float>();
-  displacement->assign(d, d + 3 * batch);
-  log_sigma->assign(u, u + 3 * batch);
+  displacement->assign(d, d + columns * batch);
+  log_sigma->assign(u, u + columns * batch);
   auto finite = [](float v) { return std::isfinite(v); };
-  return std::all_of(displacement->begin(), displacement->end(), finite) &&
-         std::all_of(log_sigma->begin(), log_sigma->end(), finite);
+  bool ok = std::all_of(displacement->begin(), displacement->end(), finite) &&
+            std::all_of(log_sigma->begin(), log_sigma->end(), finite);
+  if (mode_logit != nullptr) {
+    mode_logit->clear();
+    if (m.info.modes > 1) {
+      const auto* w = m.outputs[2].ptr<float>();
+      mode_logit->assign(w, w + m.info.modes * batch);
+      ok = ok && std::all_of(mode_logit->begin(), mode_logit->end(), finite);
+    }
+  }
+  return ok;
 }
 
 bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement* out,
@@ -296,20 +332,44 @@ bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement
     }
     return false;
   }
-  std::vector<float> d, u;
-  if (!Forward(window.data.data(), 1, &d, &u)) {
+  std::vector<float> d, u, logit;
+  if (!Forward(window.data.data(), 1, &d, &u, &logit)) {
     if (why != nullptr) *why = "network output is not finite";
     return false;
   }
   out->t_start_ns = window.t_start_ns;
   out->t_end_ns = window.t_end_ns;
   out->yaw = window.yaw;
+  const int modes = impl_->info.modes;
+  out->modes.assign(modes > 1 ? modes : 0, DisplacementMode());
   for (int k = 0; k < 3; ++k) {
     out->d[k] = d[k];
     out->raw_log_sigma[k] = u[k];
     out->log_sigma[k] = std::clamp<double>(u[k] + std::log(impl_->info.sigma_scale[k]),
                                            impl_->log_sigma_min, impl_->log_sigma_max);
   }
+  out->mode = 0;
+  if (modes == 1) return true;
+  // Mixture: log softmax of the logits, each mode calibrated and clamped as above.
+  const float top = *std::max_element(logit.begin(), logit.end());
+  double sum = 0.0;
+  for (float l : logit) sum += std::exp(static_cast<double>(l - top));
+  for (int j = 0; j < modes; ++j) {
+    DisplacementMode& mode = out->modes[j];
+    mode.log_weight = static_cast<double>(logit[j] - top) - std::log(sum);
+    for (int k = 0; k < 3; ++k) {
+      mode.d[k] = d[3 * j + k];
+      mode.raw_log_sigma[k] = u[3 * j + k];
+      mode.log_sigma[k] = std::clamp<double>(u[3 * j + k] + std::log(impl_->info.sigma_scale[k]),
+                                             impl_->log_sigma_min, impl_->log_sigma_max);
+    }
+  }
+  const auto most_probable =
+      std::max_element(out->modes.begin(), out->modes.end(),
+                       [](const DisplacementMode& a, const DisplacementMode& b) {
+                         return a.log_weight < b.log_weight;
+                       });
+  UseDisplacementMode(out, static_cast<int>(most_probable - out->modes.begin()));
   return true;
 }
 

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <deque>
 #include <memory>
+#include <string>
 
 #include "test_paths.h"
 #include "vikd/core/chi_square.h"
@@ -50,9 +51,10 @@ struct PluginRun {
 };
 
 // 3 s of straight walking: IMU at 400 Hz, nodes at 20 Hz on the true poses.
-void Walk(DisplacementPluginOptions options, PluginRun* run) {
+void Walk(DisplacementPluginOptions options, PluginRun* run,
+          const std::string& model = "test/learning/fixtures/tiny.onnx") {
   DisplacementNetworkOptions no;
-  no.model_path = testing::SourcePath("test/learning/fixtures/tiny.onnx");
+  no.model_path = testing::SourcePath(model);
   run->plugin =
       std::make_unique<DisplacementPlugin>(std::make_unique<DisplacementNetwork>(no), options);
   run->plugin->SetGroundTruth([](Timestamp t, Eigen::Vector3d* p, Eigen::Quaterniond* q) {
@@ -102,6 +104,40 @@ TEST(DisplacementPlugin, OracleWithoutErrorPassesTheGateWithZeroChiSquare) {
   }
   EXPECT_EQ(run.plugin->factors_added(), 41);
   EXPECT_EQ(run.plugin->gated(), 0);
+  EXPECT_EQ(run.context.problem_.NumFactorsOfType("displacement"), 41);
+}
+
+// A mixture model: each measurement is the mode SelectDisplacementMode picks with the window's
+// prediction. Every window of the walk holds the same IMU data, so the network's modes are
+// those of one window built here, and the plugin's choice can be checked against the rule.
+TEST(DisplacementPlugin, MixtureModelUsesTheModeThePredictionSelects) {
+  DisplacementNetworkOptions no;
+  no.model_path = testing::SourcePath("test/learning/fixtures/tiny_modes.onnx");
+  DisplacementNetwork net(no);
+  ImuWindow w;
+  w.samples = 400;
+  w.data.assign(6 * 400, 0.0f);
+  for (int k = 0; k < 400; ++k) w.data[5 * 400 + k] = 9.81f;
+  DisplacementMeasurement m;
+  ASSERT_TRUE(net.Infer(w, &m));
+  ASSERT_EQ(m.modes.size(), 2u);
+  DisplacementPluginOptions o;
+  o.gate_probability = 0.0;  // every measurement becomes a factor
+  const int expected =
+      SelectDisplacementMode(m, Eigen::Vector3d(kSpeed, 0, 0), o.gate_prediction_sigma_m);
+  PluginRun run;
+  Walk(o, &run, "test/learning/fixtures/tiny_modes.onnx");
+  ASSERT_EQ(run.plugin->records().size(), 41u);
+  for (const DisplacementRecord& r : run.plugin->records()) {
+    EXPECT_LT((r.predicted - Eigen::Vector3d(kSpeed, 0, 0)).norm(), 1e-9);
+    EXPECT_LT((r.d_network - m.modes[expected].d).norm(), 1e-5);
+    EXPECT_LT((r.sigma - m.modes[expected].log_sigma.array().exp().matrix()).norm(), 1e-5);
+  }
+  double overridden = -1.0;
+  for (const auto& [key, value] : run.plugin->Counters()) {
+    if (key == "modes_overridden") overridden = value;
+  }
+  EXPECT_EQ(overridden, expected == m.mode ? 0.0 : 41.0);
   EXPECT_EQ(run.context.problem_.NumFactorsOfType("displacement"), 41);
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "vikd/core/so3.h"
@@ -79,6 +80,65 @@ TEST(DisplacementMeasurement, CovarianceIsExpTwoU) {
   EXPECT_NEAR(m.Covariance()(2, 2), 0.0025, 1e-15);
   EXPECT_EQ(m.Covariance()(0, 1), 0.0);
   EXPECT_NEAR(m.Sigma()[1], 0.2, 1e-15);
+}
+
+}  // namespace
+}  // namespace vikd
+
+namespace vikd {
+namespace {
+
+DisplacementMeasurement TwoModes(double w_forward) {
+  DisplacementMeasurement m;
+  m.modes.resize(2);
+  m.modes[0].d = Eigen::Vector3d(0.30, 0.0, 0.0);   // walking forwards
+  m.modes[1].d = Eigen::Vector3d(-0.28, 0.0, 0.0);  // the same gait, backwards
+  for (auto& mode : m.modes) mode.log_sigma.setConstant(std::log(0.05));
+  m.modes[0].log_weight = std::log(w_forward);
+  m.modes[1].log_weight = std::log(1.0 - w_forward);
+  UseDisplacementMode(&m, w_forward >= 0.5 ? 0 : 1);
+  return m;
+}
+
+// The prediction decides between well separated hypotheses whatever their weights; where it
+// cannot (it sits halfway, or it is far less certain than the modes) the weights decide.
+TEST(SelectDisplacementMode, ThePredictionPicksTheHypothesisAndTheWeightsBreakTies) {
+  const DisplacementMeasurement m = TwoModes(0.8);
+  EXPECT_EQ(m.mode, 0);
+  EXPECT_EQ(SelectDisplacementMode(m, Eigen::Vector3d(-0.25, 0.01, 0.0), 0.05), 1);
+  EXPECT_EQ(SelectDisplacementMode(m, Eigen::Vector3d(0.27, 0.0, 0.0), 0.05), 0);
+  EXPECT_EQ(SelectDisplacementMode(m, Eigen::Vector3d(0.01, 0.0, 0.0), 0.05), 0);
+  EXPECT_EQ(SelectDisplacementMode(TwoModes(0.2), Eigen::Vector3d(0.01, 0.0, 0.0), 0.05), 1);
+  EXPECT_EQ(SelectDisplacementMode(m, Eigen::Vector3d(-0.25, 0.0, 0.0), 100.0), 0);
+  // Known value of the rule: equal weights, the score difference is the Mahalanobis one.
+  DisplacementMeasurement eq = TwoModes(0.5);
+  eq.modes[1].log_sigma.setConstant(std::log(0.5));  // a vague second mode
+  // At x = 0.30 + 0.2: mode 0 scores −½(3 log s0² + 0.04/s0²), mode 1 −½(3 log s1² + 0.6084/s1²).
+  const double s0 = 0.05 * 0.05 + 0.01, s1 = 0.25 + 0.01;
+  const double score0 = -0.5 * (3 * std::log(s0) + 0.04 / s0);
+  const double score1 = -0.5 * (3 * std::log(s1) + 0.6084 / s1);
+  EXPECT_EQ(SelectDisplacementMode(eq, Eigen::Vector3d(0.5, 0.0, 0.0), 0.1),
+            score0 > score1 ? 0 : 1);
+  EXPECT_EQ(score0 > score1 ? 0 : 1, 0);  // the rule prefers the tight mode here
+}
+
+TEST(SelectDisplacementMode, OneModeAndNonFiniteInputFallBackToModeZero) {
+  DisplacementMeasurement single;
+  EXPECT_EQ(SelectDisplacementMode(single, Eigen::Vector3d(1.0, 2.0, 3.0), 0.05), 0);
+  const DisplacementMeasurement m = TwoModes(0.3);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(SelectDisplacementMode(m, Eigen::Vector3d(nan, 0.0, 0.0), 0.05), 0);
+}
+
+TEST(UseDisplacementMode, CopiesTheModeIntoTheMeasurement) {
+  DisplacementMeasurement m = TwoModes(0.9);
+  m.modes[1].raw_log_sigma.setConstant(-2.5);
+  UseDisplacementMode(&m, 1);
+  EXPECT_EQ(m.mode, 1);
+  EXPECT_EQ(m.d, m.modes[1].d);
+  EXPECT_EQ(m.log_sigma, m.modes[1].log_sigma);
+  EXPECT_EQ(m.raw_log_sigma, m.modes[1].raw_log_sigma);
+  EXPECT_DEATH(UseDisplacementMode(&m, 2), "");
 }
 
 }  // namespace

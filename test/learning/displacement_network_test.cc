@@ -65,20 +65,26 @@ void ExpectLoadError(const DisplacementNetworkOptions& o, const std::vector<std:
 }
 
 // Compares the network on a [batch, 6, 400] input with reference outputs.
+// A mixture model's mode logits are compared too when `l_ref` is given.
 void ExpectMatchesReference(DisplacementNetwork* net, const std::vector<float>& input,
                             const std::vector<float>& d_ref, const std::vector<float>& u_ref,
-                            double tolerance) {
-  const int batch = static_cast<int>(d_ref.size() / 3);
+                            double tolerance, const std::vector<float>& l_ref = {}) {
+  const int batch = static_cast<int>(d_ref.size() / (3 * net->info().modes));
   ASSERT_EQ(input.size(), static_cast<size_t>(batch) * 6 * net->info().samples);
-  std::vector<float> d, u;
-  ASSERT_TRUE(net->Forward(input.data(), batch, &d, &u));
+  std::vector<float> d, u, l;
+  ASSERT_TRUE(net->Forward(input.data(), batch, &d, &u, &l));
   ASSERT_EQ(d.size(), d_ref.size());
   ASSERT_EQ(u.size(), u_ref.size());
+  ASSERT_EQ(l.size(), l_ref.size());
   double max_diff = 0.0;
   for (size_t i = 0; i < d.size(); ++i) {
     EXPECT_NEAR(d[i], d_ref[i], tolerance) << "displacement " << i;
     EXPECT_NEAR(u[i], u_ref[i], tolerance) << "log_sigma " << i;
     max_diff = std::max<double>({max_diff, std::abs(d[i] - d_ref[i]), std::abs(u[i] - u_ref[i])});
+  }
+  for (size_t i = 0; i < l.size(); ++i) {
+    EXPECT_NEAR(l[i], l_ref[i], tolerance) << "mode_logit " << i;
+    max_diff = std::max<double>(max_diff, std::abs(l[i] - l_ref[i]));
   }
   std::printf("max |OpenCV - PyTorch| over %d windows: %.3g\n", batch, max_diff);
 }
@@ -143,6 +149,64 @@ TEST(DisplacementNetwork, MatchesPyTorchOnFixture) {
       EXPECT_NEAR(m.Covariance()(k, k), std::exp(2.0 * m.log_sigma[k]), 1e-12);
     }
   }
+}
+
+// A two-mode mixture (model.yaml `modes: 2`): OpenCV reproduces PyTorch on all three outputs,
+// Infer keeps every mode with its log softmax weight and reports the most probable one.
+TEST(DisplacementNetwork, MixtureModelMatchesPyTorchAndKeepsEveryMode) {
+  DisplacementNetwork net(Options(Fixture("tiny_modes.onnx")));
+  EXPECT_EQ(net.info().modes, 2);
+  const auto input = ReadFloats(Fixture("inputs.bin"));
+  const auto d_ref = ReadFloats(Fixture("expected_modes_displacement.bin"));
+  const auto u_ref = ReadFloats(Fixture("expected_modes_log_sigma.bin"));
+  const auto l_ref = ReadFloats(Fixture("expected_mode_logit.bin"));
+  ASSERT_EQ(d_ref.size(), 18u);
+  ASSERT_EQ(l_ref.size(), 6u);
+  std::vector<float> d, u, logit;
+  ASSERT_TRUE(net.Forward(input.data(), 3, &d, &u, &logit));
+  ASSERT_EQ(d.size(), 18u);
+  ASSERT_EQ(u.size(), 18u);
+  ASSERT_EQ(logit.size(), 6u);
+  for (size_t i = 0; i < d.size(); ++i) {
+    EXPECT_NEAR(d[i], d_ref[i], 1e-4) << i;
+    EXPECT_NEAR(u[i], u_ref[i], 1e-4) << i;
+  }
+  for (size_t i = 0; i < logit.size(); ++i) EXPECT_NEAR(logit[i], l_ref[i], 1e-4) << i;
+
+  for (int b = 0; b < 3; ++b) {
+    ImuWindow w;
+    w.samples = 400;
+    w.data.assign(input.begin() + b * 2400, input.begin() + (b + 1) * 2400);
+    DisplacementMeasurement m;
+    ASSERT_TRUE(net.Infer(w, &m));
+    ASSERT_EQ(m.modes.size(), 2u);
+    const double l0 = l_ref[2 * b], l1 = l_ref[2 * b + 1];
+    const double log_norm = std::log(std::exp(l0) + std::exp(l1));
+    EXPECT_NEAR(m.modes[0].log_weight, l0 - log_norm, 1e-4);
+    EXPECT_NEAR(m.modes[1].log_weight, l1 - log_norm, 1e-4);
+    EXPECT_EQ(m.mode, l1 > l0 ? 1 : 0);
+    for (int j = 0; j < 2; ++j) {
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(m.modes[j].d[k], d_ref[6 * b + 3 * j + k], 1e-4);
+        EXPECT_NEAR(m.modes[j].raw_log_sigma[k], u_ref[6 * b + 3 * j + k], 1e-4);
+        EXPECT_DOUBLE_EQ(m.modes[j].log_sigma[k],
+                         std::clamp(m.modes[j].raw_log_sigma[k], -6.0, 1.0));
+      }
+    }
+    EXPECT_EQ(m.d, m.modes[m.mode].d);
+    EXPECT_EQ(m.log_sigma, m.modes[m.mode].log_sigma);
+  }
+}
+
+// A one-mode model's yaml with `modes: 2` does not match its outputs: a load error naming the
+// file, not a crash at the first window.
+TEST(DisplacementNetwork, ModesThatDisagreeWithTheOutputsAreALoadError) {
+  const std::string dir = testing::TempDir("modes_mismatch");
+  fs::copy_file(Fixture("tiny.onnx"), dir + "/tiny.onnx");
+  WriteText(dir + "/tiny.yaml", ReadText(Fixture("tiny.yaml")) + "modes: 2\n");
+  ExpectLoadError(Options(dir + "/tiny.onnx"), {"tiny.onnx", "'displacement'", "[?,6]"});
+  WriteText(dir + "/tiny.yaml", ReadText(Fixture("tiny.yaml")) + "modes: 0\n");
+  ExpectLoadError(Options(dir + "/tiny.onnx"), {"tiny.yaml", "modes"});
 }
 
 TEST(DisplacementNetwork, ClampsLogSigmaToTheOptionRange) {
@@ -300,9 +364,10 @@ TEST(DisplacementNetwork, ExternalModelMatchesPyTorch) {
   }
   const std::string d(dir);
   DisplacementNetwork net(Options(d + "/displacement.onnx"));
-  ExpectMatchesReference(&net, ReadFloats(d + "/inputs.bin"),
-                         ReadFloats(d + "/expected_displacement.bin"),
-                         ReadFloats(d + "/expected_log_sigma.bin"), 1e-4);
+  ExpectMatchesReference(
+      &net, ReadFloats(d + "/inputs.bin"), ReadFloats(d + "/expected_displacement.bin"),
+      ReadFloats(d + "/expected_log_sigma.bin"), 1e-4,
+      net.info().modes > 1 ? ReadFloats(d + "/expected_mode_logit.bin") : std::vector<float>{});
 }
 
 // The shipped model, when present, loads and is consistent with its model.yaml.

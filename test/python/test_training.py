@@ -87,6 +87,53 @@ class LossTest(unittest.TestCase):
                                places=6)
 
 
+class MixtureTest(unittest.TestCase):
+    """The mixture head (docs/learning.md §3 "Modes")."""
+
+    def test_shapes_and_one_mode_is_the_plain_head(self):
+        model = ResNet1D(width=4, modes=2).eval()
+        d, u, logit = model(torch.zeros(5, 6, 400))
+        self.assertEqual((tuple(d.shape), tuple(u.shape), tuple(logit.shape)),
+                         ((5, 6), (5, 6), (5, 2)))
+        self.assertEqual(len(ResNet1D(width=4)(torch.zeros(2, 6, 400))), 2)
+        g = torch.Generator().manual_seed(1)
+        d_hat, u, d = (torch.randn(20, 3, generator=g) * 0.3 for _ in range(3))
+        for phase in ("mse", "nll"):
+            self.assertEqual(float(losses.loss(phase, (d_hat, u), d)),
+                             float(losses.mse_loss(d_hat, d) if phase == "mse"
+                                   else losses.robust_gaussian_nll(d_hat, u, d)))
+        # A one-mode mixture (weight 1) is the robust NLL.
+        self.assertAlmostEqual(float(losses.mixture_robust_nll(
+            d_hat[:, None], u[:, None], torch.zeros(20, 1), d)),
+            float(losses.robust_gaussian_nll(d_hat, u, d)), places=6)
+
+    def test_mixture_nll_known_value(self):
+        d = torch.tensor([[0.3, 0.0, 0.0]])
+        d_hat = torch.tensor([[[0.3, 0.0, 0.0], [-0.3, 0.0, 0.0]]])
+        u = torch.log(torch.full((1, 2, 3), 0.1))
+        log_w = torch.log(torch.tensor([[0.25, 0.75]]))
+        # mode 0: e = 0, per-mode loss 3 log 0.1; mode 1: z_x = 6 (linear Huber branch).
+        m0 = 3 * np.log(0.1)
+        m1 = 3 * np.log(0.1) + (1.35 * 6.0 - 0.5 * 1.35 ** 2)
+        expected = -np.log(0.25 * np.exp(-m0) + 0.75 * np.exp(-m1))
+        self.assertAlmostEqual(float(losses.mixture_robust_nll(d_hat, u, log_w, d)), expected,
+                               places=5)
+
+    def test_winner_takes_all_mse(self):
+        d = torch.tensor([[1.0, 0.0, 0.0]])
+        d_hat = torch.tensor([[[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]])
+        # The nearest mode (error 0) gets 1 - eps, the other (error 4) eps.
+        self.assertAlmostEqual(float(losses.mixture_mse_loss(d_hat, d)),
+                               losses.WTA_EPSILON * 4.0, places=6)
+
+    def test_select_modes_follows_the_reference(self):
+        d_hat = np.array([[[0.3, 0, 0], [-0.28, 0, 0]]] * 3)
+        u = np.log(np.full((3, 2, 3), 0.05))
+        log_w = np.log(np.array([[0.8, 0.2]] * 3))
+        ref = np.array([[-0.25, 0, 0], [0.27, 0, 0], [0.01, 0, 0]])
+        np.testing.assert_array_equal(train.select_modes(d_hat, u, log_w, ref), [1, 0, 0])
+
+
 class SigmaCalibrationTest(unittest.TestCase):
     def test_scale_restores_68_percent_within_one_sigma(self):
         rng = np.random.default_rng(3)
@@ -307,19 +354,24 @@ class TinyTrainingTest(TempDirTest):
         for key in ("rmse_m", "zero_motion_rmse_m", "constant_mean_rmse_m"):
             self.assertEqual(set(test_m[key]), {"x", "y", "z"})
 
-        # Reference outputs of the exported (best) model on real validation windows.
+        self.check_cpp_reproduces(data, out, meta, modes=1)
+
+    def check_cpp_reproduces(self, data, out, meta, modes):
+        """Reference outputs of the exported (best) model on real validation windows, and the
+        C++ test that OpenCV reproduces them."""
         ckpt = torch.load(os.path.join(out, "best.pt"))
-        model = ResNet1D(width=8)
+        model = ResNet1D(width=8, modes=modes)
         model.load_state_dict(ckpt["state_dict"])
         model.eval()
         val = [dataset.load_sequence(p) for p in dataset.find_sequence_dirs([data])
                if os.path.basename(p) in meta["training"]["sequences"]["val"]]
         x, _ = dataset.WindowSet(val, 400, 20).batch(np.arange(4))
         with torch.no_grad():
-            d_hat, u = model(torch.from_numpy(x))
+            outputs = model(torch.from_numpy(x))
         x.astype("<f4").tofile(os.path.join(out, "inputs.bin"))
-        d_hat.numpy().astype("<f4").tofile(os.path.join(out, "expected_displacement.bin"))
-        u.numpy().astype("<f4").tofile(os.path.join(out, "expected_log_sigma.bin"))
+        names = ("expected_displacement.bin", "expected_log_sigma.bin", "expected_mode_logit.bin")
+        for name, value in zip(names, outputs):
+            value.numpy().astype("<f4").tofile(os.path.join(out, name))
         if not have(LEARNING_TESTS):
             self.skipTest(f"{LEARNING_TESTS} not built: C++ check of the exported model skipped")
         env = dict(os.environ, VIKD_TEST_MODEL_DIR=out)
@@ -329,6 +381,30 @@ class TinyTrainingTest(TempDirTest):
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertIn("[  PASSED  ] 1 test", r.stdout)
         self.assertNotIn("SKIPPED", r.stdout)
+
+
+class TinyMixtureTrainingTest(TinyTrainingTest):
+    """The same tiny run with --modes 2: export with three outputs and `modes: 2`, and C++
+    reproduces all of them."""
+
+    def run_training(self, data, out):
+        return train.main(["--data", data, "--out", out, "--epochs", "2", "--mse_epochs", "1",
+                           "--width", "8", "--modes", "2", "--batch", "32", "--seed", "5",
+                           "--val_fraction", "0.25", "--test_fraction", "0.25", "--quiet"])
+
+    def test_tiny_training_run(self):
+        data = self.make_data()
+        out = os.path.join(self.tmp, "run1")
+        result = self.run_training(data, out)
+        self.assertEqual(len(result["history"]), 2)
+        self.assertIn("most_probable_mode", result["evaluation"]["test"])
+        with open(os.path.join(out, "model.yaml")) as f:
+            meta = yaml.safe_load(f)
+        self.assertEqual(meta["modes"], 2)
+        self.assertEqual(meta["outputs"]["mode_logit"], ["N", 2])
+        self.assertEqual(meta["architecture"]["parameters"],
+                         count_parameters(ResNet1D(8, modes=2)))
+        self.check_cpp_reproduces(data, out, meta, modes=2)
 
 
 class BackwardOversampleTest(unittest.TestCase):

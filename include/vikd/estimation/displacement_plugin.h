@@ -134,6 +134,8 @@ class DisplacementPlugin : public FactorPlugin {
   bool Measure(const Node& start, Timestamp t_j, SmootherContext& context,
                DisplacementMeasurement* m);
   void ApplyOracle(DisplacementRecord* record, DisplacementMeasurement* m);
+  Eigen::Vector3d Predicted(const Node& start, const Node& node, double measured_yaw) const;
+  void SelectMode(const Node& start, const Node& node, DisplacementMeasurement* m);
   void Gate(const Node& start, const Node& node, DisplacementRecord* record) const;
 
   std::unique_ptr<DisplacementNetwork> network_;
@@ -153,6 +155,7 @@ class DisplacementPlugin : public FactorPlugin {
   int64_t skipped_window_ = 0;
   int64_t skipped_inference_ = 0;
   int64_t skipped_no_truth_ = 0;
+  int64_t modes_overridden_ = 0;  // mixture model: the window chose another than the top mode
   double inference_ms_total_ = 0.0;
 };
 

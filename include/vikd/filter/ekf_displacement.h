@@ -35,6 +35,9 @@ struct EkfDisplacementOptions {
   double rate_hz = 20.0;
   /// Multiplier of the network's calibrated variance σ² per axis of the heading frame.
   Eigen::Vector3d inflation = Eigen::Vector3d::Ones();
+  /// Mixture models: the σ of the filter's own prediction in the mode choice
+  /// (SelectDisplacementMode) [m]; the smoother uses its gate's prediction σ, the same value.
+  double mode_prediction_sigma_m = 0.05;
   bool IsValid(std::string* why) const;
 };
 
@@ -53,7 +56,7 @@ class EkfDisplacementUpdater : public EkfUpdater {
 
  private:
   bool Measure(const ErrorStateEkf& filter, Timestamp t_j, DisplacementMeasurement* m);
-  void UpdateFromClone(int clone, const DisplacementMeasurement& m, ErrorStateEkf& filter);
+  void UpdateFromClone(int clone, DisplacementMeasurement m, ErrorStateEkf& filter);
 
   std::unique_ptr<DisplacementNetwork> network_;
   EkfDisplacementOptions options_;
@@ -64,6 +67,7 @@ class EkfDisplacementUpdater : public EkfUpdater {
   bool started_ = false;
   std::vector<DisplacementRecord> records_;
   int64_t accepted_ = 0, rejected_ = 0, no_clone_ = 0, skipped_window_ = 0;
+  int64_t modes_overridden_ = 0;  // mixture model: the filter chose another than the top mode
   int64_t skipped_inference_ = 0, heading_undefined_ = 0;
   double inference_s_ = 0.0, update_s_ = 0.0;
 };

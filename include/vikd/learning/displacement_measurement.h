@@ -28,6 +28,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "vikd/core/types.h"
 
@@ -35,6 +36,15 @@ namespace vikd {
 
 /// Default pitch guard (cos(pitch) threshold) of the heading functions below.
 constexpr double kDefaultMinHeadingCosPitch = 1e-6;
+
+/// One component of a mixture-output network (model.yaml `modes: K`, docs/learning.md §3
+/// "Modes"): a displacement hypothesis with its σ and its weight.
+struct DisplacementMode {
+  Eigen::Vector3d d = Eigen::Vector3d::Zero();              // d̂_k in H_i [m]
+  Eigen::Vector3d log_sigma = Eigen::Vector3d::Zero();      // û_k (calibrated, clamped)
+  Eigen::Vector3d raw_log_sigma = Eigen::Vector3d::Zero();  // network output
+  double log_weight = 0.0;                                  // log softmax of the mode logits
+};
 
 /// One network output, with û clamped to the model's range.
 struct DisplacementMeasurement {
@@ -44,6 +54,11 @@ struct DisplacementMeasurement {
   Eigen::Vector3d log_sigma = Eigen::Vector3d::Zero();      // û (clamped) [log m]
   Eigen::Vector3d raw_log_sigma = Eigen::Vector3d::Zero();  // network output before clamping
   double yaw = 0.0;  // ψ_i of the orientation the input was aligned with [rad]
+  /// Every mode of a mixture model (empty for a one-mode model). d, log_sigma and
+  /// raw_log_sigma above are then those of `mode` (the most probable one after Infer, until
+  /// UseDisplacementMode chooses another).
+  std::vector<DisplacementMode> modes;
+  int mode = 0;
 
   Eigen::Vector3d Sigma() const { return log_sigma.array().exp(); }
   /// Σ = diag(exp(2û)) [m²].
@@ -51,6 +66,16 @@ struct DisplacementMeasurement {
     return (2.0 * log_sigma).array().exp().matrix().asDiagonal();
   }
 };
+
+/// The mode most likely to have produced `prediction` (the caller's own estimate of the
+/// displacement, in H_i, with isotropic uncertainty `prediction_sigma_m`):
+///   argmax_k log w_k − ½ Σ_axes [log s² + (prediction − d̂_k)² / s²],  s² = σ_k² + σ_pred²
+/// (the rule of apps/train/train.py select_modes). 0 for a one-mode measurement.
+int SelectDisplacementMode(const DisplacementMeasurement& m, const Eigen::Vector3d& prediction,
+                           double prediction_sigma_m);
+
+/// Makes mode k the measurement (d, log_sigma, raw_log_sigma, mode). CHECKs k is a mode.
+void UseDisplacementMode(DisplacementMeasurement* m, int k);
 
 /// ψ = atan2(R10, R00) of the stored quaternion q[4] = (x, y, z, w) and, if `d_yaw_d_q` is not
 /// null, dψ/dq (4 values). Returns false when q is not finite, is zero, or cos(pitch) <

@@ -2,7 +2,9 @@
 //
 // Exchange format (docs/learning.md §8 "Exchange format"):
 //   <name>.onnx   input `imu` [N, 6, S] float32 (S = samples, 400), outputs `displacement`
-//                 [N, 3] and `log_sigma` [N, 3], dynamic batch N
+//                 [N, 3] and `log_sigma` [N, 3], dynamic batch N; a mixture model
+//                 (model.yaml `modes: K`, K ≥ 2) has [N, 3K] for both and a third output
+//                 `mode_logit` [N, K] (docs/learning.md §3 "Modes")
 //   model.yaml    window_s, rate_hz, samples, frame, channels, units, log_sigma_clamp, and the
 //                 training record (width, parameter count, sequences, validation/test RMSE)
 // Loading validates that the ONNX file declares exactly these names, element types and shapes,
@@ -43,6 +45,8 @@ struct DisplacementModelInfo {
   /// (optional `error_correlation_s: [x, y, z]` [s], written by
   /// scripts/displacement_diagnosis.py; 0 = unknown). Sets the overlap inflation of the factors.
   Eigen::Vector3d error_correlation_s = Eigen::Vector3d::Zero();
+  /// Mixture components of the output (optional `modes: K`, default 1).
+  int modes = 1;
   int width = 0;           // architecture.width (0 if absent)
   int64_t parameters = 0;  // architecture.parameters (0 if absent)
 };
@@ -84,12 +88,14 @@ class DisplacementNetwork {
   ImuWindowOptions WindowOptions() const;
 
   /// Raw forward pass on `batch` windows laid out as the ONNX input ([batch, 6, samples],
-  /// channel-major per window). Writes batch×3 displacements and unclamped log-sigmas. Returns
-  /// false if the outputs are not finite.
+  /// channel-major per window). Writes batch×3K displacements and unclamped log-sigmas (K =
+  /// info().modes) and, when `mode_logit` is not null, batch×K mode logits (empty for K = 1).
+  /// Returns false if the outputs are not finite.
   bool Forward(const float* input, int batch, std::vector<float>* displacement,
-               std::vector<float>* log_sigma);
+               std::vector<float>* log_sigma, std::vector<float>* mode_logit = nullptr);
 
-  /// Runs one window and fills `out` (û clamped). Returns false, with the reason in `why`
+  /// Runs one window and fills `out` (û calibrated and clamped; for a mixture model every mode,
+  /// with the most probable one as the measurement). Returns false, with the reason in `why`
   /// (optional), when the window has the wrong number of samples or the outputs are not finite.
   bool Infer(const ImuWindow& window, DisplacementMeasurement* out, std::string* why = nullptr);
 
