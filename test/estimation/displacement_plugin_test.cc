@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 
+#include "displacement_fixtures.h"
 #include "test_paths.h"
 #include "vikd/core/chi_square.h"
 #include "vikd/core/so3.h"
@@ -23,9 +24,10 @@ namespace {
 constexpr double kYaw = 0.3;    // constant heading of the straight walk [rad]
 constexpr double kSpeed = 0.5;  // [m/s]
 
-Eigen::Vector3d TruePosition(Timestamp t) {
-  const double s = kSpeed * ToSeconds(t);
-  return Eigen::Vector3d(s * std::cos(kYaw), s * std::sin(kYaw), 0.0);
+// Walking at v_H (heading frame) per second: along the heading at kSpeed unless a test says.
+Eigen::Vector3d TruePosition(Timestamp t,
+                             const Eigen::Vector3d& v_H = Eigen::Vector3d(kSpeed, 0, 0)) {
+  return so3::Rz(kYaw) * (ToSeconds(t) * v_H);
 }
 
 class FakeContext : public SmootherContext {
@@ -52,13 +54,14 @@ struct PluginRun {
 
 // 3 s of straight walking: IMU at 400 Hz, nodes at 20 Hz on the true poses.
 void Walk(DisplacementPluginOptions options, PluginRun* run,
-          const std::string& model = "test/learning/fixtures/tiny.onnx") {
+          const std::string& model = "test/learning/fixtures/tiny.onnx",
+          const Eigen::Vector3d& v_H = Eigen::Vector3d(kSpeed, 0, 0)) {
   DisplacementNetworkOptions no;
   no.model_path = testing::SourcePath(model);
   run->plugin =
       std::make_unique<DisplacementPlugin>(std::make_unique<DisplacementNetwork>(no), options);
-  run->plugin->SetGroundTruth([](Timestamp t, Eigen::Vector3d* p, Eigen::Quaterniond* q) {
-    *p = TruePosition(t);
+  run->plugin->SetGroundTruth([v_H](Timestamp t, Eigen::Vector3d* p, Eigen::Quaterniond* q) {
+    *p = TruePosition(t, v_H);
     *q = Eigen::Quaterniond(so3::Rz(kYaw));
     return true;
   });
@@ -69,7 +72,7 @@ void Walk(DisplacementPluginOptions options, PluginRun* run,
     run->plugin->OnImu(s);
     if (k % 20 != 0) continue;
     Node& node = run->context.nodes_.Add(s.t_ns);
-    const Eigen::Vector3d p = TruePosition(s.t_ns);
+    const Eigen::Vector3d p = TruePosition(s.t_ns, v_H);
     const Eigen::Quaterniond q(so3::Rz(kYaw));
     for (int i = 0; i < 3; ++i) node.pose[i] = p[i];
     for (int i = 0; i < 4; ++i) node.pose[3 + i] = q.coeffs()[i];
@@ -109,36 +112,32 @@ TEST(DisplacementPlugin, OracleWithoutErrorPassesTheGateWithZeroChiSquare) {
 
 // A mixture model: each measurement is the mode SelectDisplacementMode picks with the window's
 // prediction. Every window of the walk holds the same IMU data, so the network's modes are
-// those of one window built here, and the plugin's choice can be checked against the rule.
+// those of one window built here. The walk has the displacement of each mode in turn, so that
+// once the choice is the network's most probable mode and once the other one.
 TEST(DisplacementPlugin, MixtureModelUsesTheModeThePredictionSelects) {
-  DisplacementNetworkOptions no;
-  no.model_path = testing::SourcePath("test/learning/fixtures/tiny_modes.onnx");
-  DisplacementNetwork net(no);
-  ImuWindow w;
-  w.samples = 400;
-  w.data.assign(6 * 400, 0.0f);
-  for (int k = 0; k < 400; ++k) w.data[5 * 400 + k] = 9.81f;
-  DisplacementMeasurement m;
-  ASSERT_TRUE(net.Infer(w, &m));
+  const DisplacementNetworkOptions no = testing::TinyModesNetworkOptions();
+  const DisplacementMeasurement m = testing::OutputOnALevelStillWindow(no);
   ASSERT_EQ(m.modes.size(), 2u);
   DisplacementPluginOptions o;
   o.gate_probability = 0.0;  // every measurement becomes a factor
-  const int expected =
-      SelectDisplacementMode(m, Eigen::Vector3d(kSpeed, 0, 0), o.gate_prediction_sigma_m);
-  PluginRun run;
-  Walk(o, &run, "test/learning/fixtures/tiny_modes.onnx");
-  ASSERT_EQ(run.plugin->records().size(), 41u);
-  for (const DisplacementRecord& r : run.plugin->records()) {
-    EXPECT_LT((r.predicted - Eigen::Vector3d(kSpeed, 0, 0)).norm(), 1e-9);
-    EXPECT_LT((r.d_network - m.modes[expected].d).norm(), 1e-5);
-    EXPECT_LT((r.sigma - m.modes[expected].log_sigma.array().exp().matrix()).norm(), 1e-5);
+  for (int chosen = 0; chosen < 2; ++chosen) {
+    const Eigen::Vector3d v_H = m.modes[chosen].d;
+    ASSERT_EQ(SelectDisplacementMode(m, v_H, o.gate_prediction_sigma_m), chosen);
+    PluginRun run;
+    Walk(o, &run, "test/learning/fixtures/tiny_modes.onnx", v_H);
+    ASSERT_EQ(run.plugin->records().size(), 41u);
+    for (const DisplacementRecord& r : run.plugin->records()) {
+      EXPECT_LT((r.predicted - v_H).norm(), 1e-9 * (1 + v_H.norm()));
+      EXPECT_LT((r.d_network - m.modes[chosen].d).norm(), 1e-5);
+      EXPECT_LT((r.sigma - m.modes[chosen].log_sigma.array().exp().matrix()).norm(), 1e-5);
+    }
+    double overridden = -1.0;
+    for (const auto& [key, value] : run.plugin->Counters()) {
+      if (key == "modes_overridden") overridden = value;
+    }
+    EXPECT_EQ(overridden, chosen == m.mode ? 0.0 : 41.0) << chosen;
+    EXPECT_EQ(run.context.problem_.NumFactorsOfType("displacement"), 41);
   }
-  double overridden = -1.0;
-  for (const auto& [key, value] : run.plugin->Counters()) {
-    if (key == "modes_overridden") overridden = value;
-  }
-  EXPECT_EQ(overridden, expected == m.mode ? 0.0 : 41.0);
-  EXPECT_EQ(run.context.problem_.NumFactorsOfType("displacement"), 41);
 }
 
 TEST(DisplacementPlugin, GateRejectsAMeasurementFarFromThePrediction) {

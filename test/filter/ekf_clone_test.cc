@@ -7,10 +7,14 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <memory>
 #include <random>
 
+#include "displacement_fixtures.h"
 #include "ekf_test_util.h"
+#include "test_paths.h"
 #include "vikd/core/so3.h"
+#include "vikd/filter/ekf_displacement.h"
 #include "vikd/filter/ekf_models.h"
 #include "vikd/filter/error_state_ekf.h"
 
@@ -299,6 +303,54 @@ TEST(ErrorStateEkf, LinearGaussianCaseEqualsTheClosedFormKalmanFilter) {
   for (int a = 0; a < 9; ++a)
     for (int b = 0; b < 9; ++b) P_ekf(a, b) = ekf.covariance()(idx[a], idx[b]);
   EXPECT_LT((P_ekf - P).norm(), 1e-9 * P.norm());
+}
+
+}  // namespace
+}  // namespace vikd
+
+namespace vikd {
+namespace {
+
+// A mixture model in the filter: the first displacement update (1 s after the start, before
+// any update has moved the state) uses the mode SelectDisplacementMode picks with the filter's
+// own prediction. Every window holds the same IMU data (level, constant velocity), so the
+// network's modes are those of one window built here; the filter moves at the velocity of the
+// less probable mode, so that the choice differs from the network's.
+TEST(EkfDisplacement, MixtureModelUsesTheModeTheFilterPredictionSelects) {
+  const DisplacementNetworkOptions no = testing::TinyModesNetworkOptions();
+  const DisplacementMeasurement m = testing::OutputOnALevelStillWindow(no);
+  ASSERT_EQ(m.modes.size(), 2u);
+
+  EkfOptions o;
+  o.use_leg_odometry = false;
+  ErrorStateEkf ekf{o, ImuNoiseParams()};
+  EkfDisplacementOptions d;
+  auto updater =
+      std::make_unique<EkfDisplacementUpdater>(std::make_unique<DisplacementNetwork>(no), d);
+  const EkfDisplacementUpdater* view = updater.get();
+  ekf.AddUpdater(std::move(updater));
+  NavState s;
+  s.t_ns = 0;
+  s.q_W_I = Eigen::Quaterniond(so3::Rz(0.3));
+  const int less_probable = 1 - m.mode;
+  const Eigen::Vector3d v_H = m.modes[less_probable].d;  // per second
+  s.v_W_I = so3::Rz(0.3) * v_H;
+  const Eigen::Vector3d gravity_up(0, 0, 9.81);
+  ekf.AddImu(Sample(0, Eigen::Vector3d::Zero(), gravity_up));
+  ekf.InitializeFromState(s);
+  const Timestamp dt = FromSeconds(1.0 / 400.0);
+  for (int k = 1; k <= 440; ++k) ekf.AddImu(Sample(k * dt, Eigen::Vector3d::Zero(), gravity_up));
+  ASSERT_FALSE(view->records().empty());
+  const DisplacementRecord& r = view->records().front();
+  EXPECT_LT((r.predicted - v_H).norm(), 1e-6 * (1 + v_H.norm()));
+  ASSERT_EQ(SelectDisplacementMode(m, r.predicted, d.mode_prediction_sigma_m), less_probable);
+  EXPECT_LT((r.d_network - m.modes[less_probable].d).norm(), 1e-5);
+  EXPECT_LT((r.sigma - m.modes[less_probable].log_sigma.array().exp().matrix()).norm(), 1e-5);
+  double overridden = -1.0;
+  for (const auto& [key, value] : view->Counters()) {
+    if (key == "modes_overridden") overridden = value;
+  }
+  EXPECT_GE(overridden, 1.0);
 }
 
 }  // namespace
