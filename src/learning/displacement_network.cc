@@ -340,28 +340,34 @@ bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement
   out->t_start_ns = window.t_start_ns;
   out->t_end_ns = window.t_end_ns;
   out->yaw = window.yaw;
-  const int modes = impl_->info.modes;
-  out->modes.assign(modes > 1 ? modes : 0, DisplacementMode());
-  for (int k = 0; k < 3; ++k) {
-    out->d[k] = d[k];
-    out->raw_log_sigma[k] = u[k];
-    out->log_sigma[k] = std::clamp<double>(u[k] + std::log(impl_->info.sigma_scale[k]),
-                                           impl_->log_sigma_min, impl_->log_sigma_max);
-  }
+  const DisplacementModelInfo& info = impl_->info;
+  // The σ calibration of model.yaml, then the clamp.
+  auto log_sigma = [&](int column) {
+    return std::clamp<double>(u[column] + std::log(info.sigma_scale[column % 3]),
+                              impl_->log_sigma_min, impl_->log_sigma_max);
+  };
   out->mode = 0;
-  if (modes == 1) return true;
-  // Mixture: log softmax of the logits, each mode calibrated and clamped as above.
+  out->modes.clear();
+  if (info.modes == 1) {
+    for (int k = 0; k < 3; ++k) {
+      out->d[k] = d[k];
+      out->raw_log_sigma[k] = u[k];
+      out->log_sigma[k] = log_sigma(k);
+    }
+    return true;
+  }
+  // Mixture: every mode, with log softmax weights; the most probable one is the measurement.
   const float top = *std::max_element(logit.begin(), logit.end());
   double sum = 0.0;
   for (float l : logit) sum += std::exp(static_cast<double>(l - top));
-  for (int j = 0; j < modes; ++j) {
+  out->modes.resize(info.modes);
+  for (int j = 0; j < info.modes; ++j) {
     DisplacementMode& mode = out->modes[j];
     mode.log_weight = static_cast<double>(logit[j] - top) - std::log(sum);
     for (int k = 0; k < 3; ++k) {
       mode.d[k] = d[3 * j + k];
       mode.raw_log_sigma[k] = u[3 * j + k];
-      mode.log_sigma[k] = std::clamp<double>(u[3 * j + k] + std::log(impl_->info.sigma_scale[k]),
-                                             impl_->log_sigma_min, impl_->log_sigma_max);
+      mode.log_sigma[k] = log_sigma(3 * j + k);
     }
   }
   const auto most_probable =
