@@ -226,19 +226,21 @@ def select_modes(d_hat, u, log_w, reference, reference_sigma=SELECTION_REFERENCE
     return np.argmax(score, axis=1)
 
 
-def predict(model, windows, batch=256, reference=None):
-    """d_hat, log_sigma [M, 3] of one mode per window: the only one, or the mode selected
-    against `reference` (the true displacements by default), or with reference=False the most
-    probable one (what the network alone would say)."""
-    d_hat, u, log_w = predict_modes(model, windows, batch)
-    if d_hat.shape[1] == 1:
-        return d_hat[:, 0], u[:, 0]
+def one_mode(d_hat, u, log_w, windows, reference=None):
+    """d_hat, log_sigma [M, 3] of one mode per window: the mode selected against `reference`
+    (the true displacements by default), or with reference=False the most probable one (what
+    the network alone would say); the only one for a one-mode model."""
     if reference is False:
         k = np.argmax(log_w, axis=1)
     else:
         k = select_modes(d_hat, u, log_w, windows.targets() if reference is None else reference)
     rows = np.arange(len(k))
     return d_hat[rows, k], u[rows, k]
+
+
+def predict(model, windows, batch=256, reference=None):
+    """The network on `windows`, one mode per window (one_mode)."""
+    return one_mode(*predict_modes(model, windows, batch), windows, reference)
 
 
 def rmse(e):
@@ -281,20 +283,18 @@ def metrics(d, d_hat, u, train_mean, delta, clamp, sigma_scale=None):
 
 def evaluate_loss(model, windows, phase, delta, batch=256):
     """Validation loss; d_hat, log_sigma of the selected mode (predict)."""
-    d_hat_k, u_k, log_w = predict_modes(model, windows, batch)
+    modes = predict_modes(model, windows, batch)
+    d_hat, u = one_mode(*modes, windows)
     d = torch.from_numpy(windows.targets())
-    if d_hat_k.shape[1] == 1:
-        d_hat, u = d_hat_k[:, 0], u_k[:, 0]
+    if modes[0].shape[1] == 1:  # the plain losses, as train.py always computed them
         dh, uu = torch.from_numpy(d_hat), torch.from_numpy(u)
-        if phase == "mse":
-            return float(losses.mse_loss(dh, d)), d_hat, u
-        return float(losses.robust_gaussian_nll(dh, uu, d, delta)), d_hat, u
-    dh, uu, lw = (torch.from_numpy(v) for v in (d_hat_k, u_k, log_w))
-    value = losses.mixture_mse_loss(dh, d) if phase == "mse" else \
-        losses.mixture_robust_nll(dh, uu, lw, d, delta)
-    k = select_modes(d_hat_k, u_k, log_w, windows.targets())
-    rows = np.arange(len(k))
-    return float(value), d_hat_k[rows, k], u_k[rows, k]
+        value = losses.mse_loss(dh, d) if phase == "mse" else \
+            losses.robust_gaussian_nll(dh, uu, d, delta)
+    else:
+        dh, uu, lw = (torch.from_numpy(v) for v in modes)
+        value = losses.mixture_mse_loss(dh, d) if phase == "mse" else \
+            losses.mixture_robust_nll(dh, uu, lw, d, delta)
+    return float(value), d_hat, u
 
 
 def load_all(paths, args):

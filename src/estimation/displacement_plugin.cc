@@ -194,20 +194,9 @@ Eigen::Vector3d DisplacementPlugin::Predicted(const Node& start, const Node& nod
   return InHeadingFrame(yaw, e);
 }
 
-// A mixture model's hypotheses (e.g. walking forwards or backwards) are told apart by the
-// window's prediction, which the legs make unambiguous (docs/learning.md §3 "Modes").
-void DisplacementPlugin::SelectMode(const Node& start, const Node& node,
-                                    DisplacementMeasurement* m) {
-  if (m->modes.empty()) return;
-  const int top = m->mode;
-  UseDisplacementMode(m, SelectDisplacementMode(*m, Predicted(start, node, m->yaw),
-                                                options_.gate_prediction_sigma_m));
-  if (m->mode != top) ++modes_overridden_;
-}
-
 // The chi-square test of the measurement against the window's prediction.
-void DisplacementPlugin::Gate(const Node& start, const Node& node, DisplacementRecord* r) const {
-  r->predicted = Predicted(start, node, r->yaw);
+void DisplacementPlugin::Gate(const Eigen::Vector3d& predicted, DisplacementRecord* r) const {
+  r->predicted = predicted;
   const double s2 = options_.gate_prediction_sigma_m * options_.gate_prediction_sigma_m;
   r->chi2 = 0.0;
   for (int k = 0; k < 3; ++k) {
@@ -228,7 +217,10 @@ void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
   }
   DisplacementMeasurement m;
   if (!Measure(*start, t_j, context, &m)) return;
-  SelectMode(*start, node, &m);
+  const Eigen::Vector3d predicted = Predicted(*start, node, m.yaw);
+  // A mixture model's hypotheses (e.g. walking forwards or backwards) are told apart by the
+  // window's prediction, which the legs make unambiguous (docs/learning.md §3 "Modes").
+  if (UseModeSupportedBy(&m, predicted, options_.gate_prediction_sigma_m)) ++modes_overridden_;
   DisplacementRecord r;
   r.t_start_ns = start->t_ns;
   r.t_end_ns = t_j;
@@ -244,7 +236,7 @@ void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
   }
   r.d = m.d;
   r.sigma = m.Sigma();
-  Gate(*start, node, &r);
+  Gate(predicted, &r);
   records_.push_back(r);
   // Consecutive measurements keep their spacing whether or not the gate lets them in.
   last_factor_t_ = t_j;

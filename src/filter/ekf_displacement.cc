@@ -92,11 +92,8 @@ void EkfDisplacementUpdater::UpdateFromClone(int k, DisplacementMeasurement m,
     ++heading_undefined_;
     return;
   }
-  if (!m.modes.empty()) {  // a mixture: the hypothesis the filter's prediction supports
-    const int top = m.mode;
-    UseDisplacementMode(&m, SelectDisplacementMode(m, h, options_.mode_prediction_sigma_m));
-    if (m.mode != top) ++modes_overridden_;
-  }
+  // A mixture model: the hypothesis the filter's prediction supports.
+  if (UseModeSupportedBy(&m, h, options_.mode_prediction_sigma_m)) ++modes_overridden_;
   DisplacementRecord r;
   r.t_start_ns = c.t_ns;
   r.t_end_ns = filter.state().t_ns;

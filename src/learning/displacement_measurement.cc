@@ -35,6 +35,14 @@ void UseDisplacementMode(DisplacementMeasurement* m, int k) {
   m->mode = k;
 }
 
+bool UseModeSupportedBy(DisplacementMeasurement* m, const Eigen::Vector3d& prediction,
+                        double prediction_sigma_m) {
+  if (m->modes.empty()) return false;
+  const int before = m->mode;
+  UseDisplacementMode(m, SelectDisplacementMode(*m, prediction, prediction_sigma_m));
+  return m->mode != before;
+}
+
 bool HeadingOfQuaternion(const double* q, double* yaw, double* d_yaw_d_q, double min_cos_pitch) {
   const double x = q[0], y = q[1], z = q[2], w = q[3];
   const double n2 = x * x + y * y + z * z + w * w;

@@ -135,8 +135,7 @@ class DisplacementPlugin : public FactorPlugin {
                DisplacementMeasurement* m);
   void ApplyOracle(DisplacementRecord* record, DisplacementMeasurement* m);
   Eigen::Vector3d Predicted(const Node& start, const Node& node, double measured_yaw) const;
-  void SelectMode(const Node& start, const Node& node, DisplacementMeasurement* m);
-  void Gate(const Node& start, const Node& node, DisplacementRecord* record) const;
+  void Gate(const Eigen::Vector3d& predicted, DisplacementRecord* record) const;
 
   std::unique_ptr<DisplacementNetwork> network_;
   DisplacementPluginOptions options_;

@@ -77,6 +77,12 @@ int SelectDisplacementMode(const DisplacementMeasurement& m, const Eigen::Vector
 /// Makes mode k the measurement (d, log_sigma, raw_log_sigma, mode). CHECKs k is a mode.
 void UseDisplacementMode(DisplacementMeasurement* m, int k);
 
+/// Makes the mode SelectDisplacementMode picks for `prediction` the measurement. Returns true
+/// when that changed the measurement's mode (after Infer: the estimator overrode the network's
+/// most probable mode); false, and no change, for a one-mode measurement.
+bool UseModeSupportedBy(DisplacementMeasurement* m, const Eigen::Vector3d& prediction,
+                        double prediction_sigma_m);
+
 /// ψ = atan2(R10, R00) of the stored quaternion q[4] = (x, y, z, w) and, if `d_yaw_d_q` is not
 /// null, dψ/dq (4 values). Returns false when q is not finite, is zero, or cos(pitch) <
 /// min_cos_pitch.
