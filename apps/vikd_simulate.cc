@@ -53,6 +53,10 @@ DEFINE_double(step_frequency_base_spread_hz, 0.3,
 DEFINE_double(step_frequency_wander_hz, 0.15,
               "random wander of the cadence, uniform in +-this [Hz] (GaitOptions); applied only "
               "when given");
+DEFINE_double(gait_signature_variation, 1.0,
+              "scale in [0, 1] of the random variation of the gait's inertial signature (cadence, "
+              "bob, braking, surge; docs/simulator.md): 1 the shipped randomization, 0 one robot "
+              "with one controller");
 DEFINE_double(slip_speed_scale, 1.0,
               "multiplies the slip peak-speed range of slippery patches and mine dust "
               "(TerrainOptions min/max_slip_speed_mps; a slip moves the foot by v_p T/2); "
@@ -184,6 +188,9 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   }
   if (given("step_frequency_wander_hz")) {
     options->scenario.gait.step_frequency_wander_hz = FLAGS_step_frequency_wander_hz;
+  }
+  if (given("gait_signature_variation")) {
+    options->scenario.gait.signature_variation = FLAGS_gait_signature_variation;
   }
   // Terrain severity (docs/simulator.md "Severity"): how badly leg odometry fails there.
   vikd::sim::TerrainOptions& terrain = options->scenario.terrain;

@@ -268,14 +268,18 @@ std::vector<double> StepFrequencies(const GaitOptions& g, const MotionPlan& plan
   const int n = plan.size();
   const double dt = plan.dt;
   std::vector<double> freq(n);
+  // signature_variation k keeps f0 around the middle of its range and scales the wander.
+  const double k = g.signature_variation;
+  const double spread = g.step_frequency_base_spread_hz;
   const double f0 =
-      std::min(g.min_step_frequency_hz + rng->Uniform(0.0, g.step_frequency_base_spread_hz),
+      std::min(g.min_step_frequency_hz + 0.5 * (1.0 - k) * spread + rng->Uniform(0.0, k * spread),
                g.max_step_frequency_hz);
+  const double wander_hz = k * g.step_frequency_wander_hz;
   auto target_at = [&](int k, double wander) {
     return std::clamp(f0 + g.step_frequency_speed_gain * hip_speed[k] + wander,
                       g.min_step_frequency_hz, g.max_step_frequency_hz);
   };
-  double wander = rng->Uniform(-g.step_frequency_wander_hz, g.step_frequency_wander_hz);
+  double wander = rng->Uniform(-wander_hz, wander_hz);
   double next_change = -std::log(1.0 - rng->Uniform()) * g.frequency_change_s;
   double f = target_at(0, wander);
   const double a = std::exp(-dt / g.frequency_time_constant_s);
@@ -287,7 +291,7 @@ std::vector<double> StepFrequencies(const GaitOptions& g, const MotionPlan& plan
   for (int k = 0; k < n; ++k) {
     const double t = plan.KnotTime(k);
     if (t > next_change) {
-      wander = rng->Uniform(-g.step_frequency_wander_hz, g.step_frequency_wander_hz);
+      wander = rng->Uniform(-wander_hz, wander_hz);
       next_change = t - std::log(1.0 - rng->Uniform()) * g.frequency_change_s;
     }
     f = a * f + (1.0 - a) * target_at(k, wander);
@@ -543,7 +547,7 @@ std::vector<BaseTrajectory::Oscillation> GaitOscillations(
   };
   // Vertical bob, phase-locked to the stances: lowest at mid-stance of the legs with phase
   // offset 0 (φ = D/2), i.e. A·cos(4π(φ − D/2) + π), with a small per-sequence phase error.
-  const double lock_error = rng->Normal(0.3);
+  const double lock_error = g.signature_variation * rng->Normal(0.3);
   const double bob_phase0 = M_PI - 2.0 * M_PI * df.center + lock_error;
   add_locked(BaseTrajectory::kZ, 2.0, g.min_bob_m, g.max_bob_m, bob_phase0);
   add(BaseTrajectory::kRoll, 1.0, g.min_roll_sway_rad, g.max_roll_sway_rad);
@@ -551,7 +555,7 @@ std::vector<BaseTrajectory::Oscillation> GaitOscillations(
   add(BaseTrajectory::kPitch, 1.0, 0.0, 0.4 * g.max_pitch_sway_rad);
   add(BaseTrajectory::kYaw, 1.0, 0.0, g.max_yaw_sway_rad);
   const double surge_harmonic = df.walk ? 4.0 : 2.0;
-  add(BaseTrajectory::kSurge, surge_harmonic, 0.0, g.max_surge_m);
+  add(BaseTrajectory::kSurge, surge_harmonic, 0.0, g.signature_variation * g.max_surge_m);
   add(BaseTrajectory::kLateral, 1.0, 0.0, g.max_surge_m);
   // Braking and propulsion along the velocity (heading frame): the body decelerates in the
   // first half of each stance and accelerates in the second, so the fore-aft acceleration is
@@ -674,11 +678,28 @@ void SetSwingApexes(const GaitOptions& g, const TerrainMap& terrain, double step
   }
 }
 
+// The options with the random variation of the bob and braking amplitudes scaled by
+// g.signature_variation (k): their ranges shrink to the midpoints. The cadence, lock error and
+// random surge apply k where they are drawn. The random draws stay the same in number and
+// order, so k = 1 is the unscaled simulation.
+GaitOptions ScaleSignatureVariation(GaitOptions g) {
+  const double k = g.signature_variation;
+  if (k == 1.0) return g;  // bit-identical to the unscaled ranges
+  auto shrink = [k](double* lo, double* hi) {
+    const double mid = 0.5 * (*lo + *hi), half = 0.5 * (*hi - *lo);
+    *lo = mid - k * half;
+    *hi = mid + k * half;
+  };
+  shrink(&g.min_bob_m, &g.max_bob_m);
+  shrink(&g.min_stride_surge_ratio, &g.max_stride_surge_ratio);
+  return g;
+}
+
 }  // namespace
 
 GaitPlan BuildGait(const ScenarioOptions& o, const MotionPlan& plan, const Scene& scene,
                    const std::vector<LegInfo>& legs, double base_height_m, Random* rng) {
-  const GaitOptions& g = o.gait;
+  const GaitOptions g = ScaleSignatureVariation(o.gait);
   const int n = plan.size();
   const double dt = plan.dt;
   const int n_legs = static_cast<int>(legs.size());

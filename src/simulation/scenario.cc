@@ -168,6 +168,8 @@ bool GaitOptions::IsValid(std::string* why) const {
       .Range("min_pitch_sway_rad", min_pitch_sway_rad, "max_pitch_sway_rad", max_pitch_sway_rad)
       .NonNegative("max_yaw_sway_rad", max_yaw_sway_rad)
       .NonNegative("max_surge_m", max_surge_m)
+      .Expect(signature_variation >= 0.0 && signature_variation <= 1.0, "signature_variation",
+              "expected in [0, 1]", signature_variation)
       .NonNegative("body_perturbation_m", body_perturbation_m)
       .NonNegative("body_perturbation_rad", body_perturbation_rad)
       .NonNegative("body_height_variation_m", body_height_variation_m)

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -557,13 +558,15 @@ TEST(SimulatorTest, CadenceAndBounceGrowWithSpeed) {
 // *slope is the fitted Hz per m/s. Only samples away from standstills and where s stays below
 // 0.6 m/s within ±1.5 s count: there the clamp and the stride-length rule (which raises the
 // cadence up to 1 s before and after fast walking) are inactive.
-double CadenceResidualAfterSpeedFit(double base_spread_hz, double wander_hz, double* slope) {
+double CadenceResidualAfterSpeedFit(double base_spread_hz, double wander_hz, double* slope,
+                                    double signature_variation = 1.0) {
   std::vector<double> speeds, freqs;
   for (uint32_t seed : {1u, 2u, 3u}) {
     SimulatorOptions o = Options(Scenario::kFlat, 60.0, seed, false);
     o.sensors.camera.enabled = false;
     o.scenario.gait.step_frequency_base_spread_hz = base_spread_hz;
     o.scenario.gait.step_frequency_wander_hz = wander_hz;
+    o.scenario.gait.signature_variation = signature_variation;
     const SimulationResult r = Simulate(o);
     double hip_radius = 0.0;
     for (const LegInfo& leg : r.truth.gait.legs) {
@@ -614,18 +617,86 @@ double CadenceResidualAfterSpeedFit(double base_spread_hz, double wander_hz, dou
 // --step_frequency_base_spread_hz=0 --step_frequency_wander_hz=0) leave the cadence a function
 // of the speed: what is left around the fit comes from turns (hip speed counts ωz·r_hip), the
 // cadence low-pass and the stride-length rule, not from the per-sequence f0 and the wander.
+// So does signature_variation = 0, which scales both to zero.
 TEST(SimulatorTest, CadenceFollowsTheSpeedWithoutBaseSpreadAndWander) {
   double slope_default = 0.0, slope_fixed = 0.0;
   const double residual_default = CadenceResidualAfterSpeedFit(0.3, 0.15, &slope_default);
   const double residual_fixed = CadenceResidualAfterSpeedFit(0.0, 0.0, &slope_fixed);
+  double slope_signature = 0.0;
+  const double residual_signature = CadenceResidualAfterSpeedFit(0.3, 0.15, &slope_signature, 0.0);
   std::printf(
       "cadence residual after the speed fit: default %.3f Hz (slope %.2f), "
-      "no spread/wander %.3f Hz (slope %.2f)\n",
-      residual_default, slope_default, residual_fixed, slope_fixed);
+      "no spread/wander %.3f Hz (slope %.2f), signature_variation 0 %.3f Hz (slope %.2f)\n",
+      residual_default, slope_default, residual_fixed, slope_fixed, residual_signature,
+      slope_signature);
+  EXPECT_LT(residual_signature, 0.4 * residual_default);
   // Measured 0.168 Hz (default) and 0.036 Hz (no spread/wander).
   EXPECT_LT(residual_fixed, 0.4 * residual_default);
   EXPECT_LT(residual_fixed, 0.07);
   EXPECT_GT(slope_fixed, 0.4);
+}
+
+// Fore-aft braking ratio of 1 s windows of steady walking: the stance-harmonic (2 per cycle)
+// component of the heading-frame fore-aft acceleration, |A| / (ω·|v|), which is the braking
+// ratio Δv / v of GaitOptions where the braking is the only motion at that harmonic. Returns
+// the window values (noise free, flat, 60 s).
+std::vector<double> BrakingRatios(uint32_t seed, double signature_variation) {
+  SimulatorOptions o = Options(Scenario::kFlat, 60.0, seed, false);
+  o.sensors.camera.enabled = false;
+  o.scenario.gait.signature_variation = signature_variation;
+  const SimulationResult r = Simulate(o);
+  const BaseTrajectory& base = r.truth.gait.base;
+  std::vector<double> ratios;
+  for (double t0 = 2.0; t0 + 1.0 < o.scenario.duration_s - 1.0; t0 += 0.5) {
+    bool standing = false;
+    for (const StandWindow& w : r.truth.gait.stands) {
+      if (t0 + 1.0 > w.t_start - 1.0 && t0 < w.t_end + 1.0) standing = true;
+    }
+    if (standing) continue;
+    const BaseState a = base.Evaluate(t0), b = base.Evaluate(t0 + 1.0);
+    const double yaw = 0.5 * (a.yaw + b.yaw);
+    const Eigen::Vector2d v_H = Eigen::Rotation2Dd(-yaw) * (b.p_W_B - a.p_W_B).head<2>();
+    if (std::abs(v_H.x()) < 0.3 || std::abs(v_H.y()) > 0.1 || std::abs(b.yaw - a.yaw) > 0.1) {
+      continue;  // steady, nearly straight walking only
+    }
+    std::complex<double> sum = 0.0;
+    const int n = 400;
+    for (int k = 0; k < n; ++k) {
+      const BaseState s = base.Evaluate(t0 + k / 400.0);
+      const double ax = (Eigen::Rotation2Dd(-s.yaw) * s.a_W_B.head<2>()).x();
+      sum += ax * std::polar(1.0, -2.0 * 2.0 * M_PI * s.phase);
+    }
+    const double omega = 2.0 * 2.0 * M_PI * (b.phase - a.phase);
+    ratios.push_back(2.0 * std::abs(sum) / n / (omega * std::abs(v_H.x())));
+  }
+  return ratios;
+}
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * (v.size() - 1))];
+}
+
+// GaitOptions::signature_variation = 0 (vikd_simulate --gait_signature_variation=0) makes the
+// braking a fixed fraction of the speed in every sequence, without the random-phase surge that
+// masks it; 1 keeps the shipped spread (ratio 0.04–0.10 wandering, plus the random surge).
+TEST(SimulatorTest, SignatureVariationZeroFixesTheBrakingRatio) {
+  std::vector<double> fixed, randomized;
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    for (double x : BrakingRatios(seed, 0.0)) fixed.push_back(x);
+    for (double x : BrakingRatios(seed, 1.0)) randomized.push_back(x);
+  }
+  ASSERT_GT(fixed.size(), 20u);
+  ASSERT_GT(randomized.size(), 20u);
+  const double spread_fixed = Quantile(fixed, 0.9) - Quantile(fixed, 0.1);
+  const double spread_randomized = Quantile(randomized, 0.9) - Quantile(randomized, 0.1);
+  std::printf(
+      "braking ratio, 10-90 %% range: variation 0: %.3f (median %.3f, %zu windows), "
+      "1: %.3f (median %.3f, %zu windows)\n",
+      spread_fixed, Quantile(fixed, 0.5), fixed.size(), spread_randomized,
+      Quantile(randomized, 0.5), randomized.size());
+  EXPECT_NEAR(Quantile(fixed, 0.5), 0.07, 0.015);     // the midpoint of [0.04, 0.10]
+  EXPECT_LT(spread_fixed, 0.35 * spread_randomized);  // measured 0.021 against 0.091
 }
 
 TEST(SimulatorTest, WalkGaitKeepsThreeFeetDown) {
@@ -986,7 +1057,7 @@ TEST(SimulatorTest, RejectsBadOptionsAndRobots) {
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_THAT(why, ::testing::HasSubstr("outlier_fraction"));
   // Speed-dependence options (docs/simulator.md "Speed dependence").
-  for (int which = 0; which < 4; ++which) {
+  for (int which = 0; which < 6; ++which) {
     o = Options(Scenario::kFlat, 10.0, 1, true);
     const char* field = "";
     switch (which) {
@@ -1001,6 +1072,14 @@ TEST(SimulatorTest, RejectsBadOptionsAndRobots) {
       case 2:
         o.scenario.gait.step_frequency_speed_gain = -1.0;
         field = "step_frequency_speed_gain";
+        break;
+      case 3:
+        o.scenario.gait.signature_variation = 1.5;
+        field = "signature_variation";
+        break;
+      case 4:
+        o.scenario.gait.signature_variation = std::nan("");
+        field = "signature_variation";
         break;
       default:
         o.sensors.imu.vibration_rest_fraction = -0.1;

@@ -99,6 +99,14 @@ struct GaitOptions {
   double stance_height_ratio = 0.78;  // base height = ratio × foot depth at q = 0 (straight legs)
   double base_height_m = 0.0;         // > 0 overrides stance_height_ratio
   double terrain_pitch_alignment = 1.0;  // fraction of the ground slope the body follows
+  // Scale in [0, 1] of the random variation of the gait's inertial signature, between and
+  // within sequences: the cadence at zero speed and its wander, the bob amplitude and the
+  // braking ratio (ranges shrunk to their midpoints), the random-phase fore-aft surge at the
+  // stance harmonic and the phase error of bob and braking against the stances. 1 is the
+  // domain randomization of the shipped data; 0 is one robot with one controller, whose body
+  // oscillations are a fixed function of speed and gait phase (docs/simulator.md "Gait
+  // signature variation").
+  double signature_variation = 1.0;
   bool IsValid(std::string* why) const;
 };
 
