@@ -14,7 +14,9 @@ the heading frame (x forward, y left, z up):
   - the same split by gait phase at the window start (stance pair), speed and turning rate.
 Uses only the network output (net_*), not what the factor used, so oracle runs are excluded.
 --write_model_yaml stores the median integrated correlation time per axis in a model.yaml as
-error_correlation_s, from which the estimator sets the factors' inflation (docs/learning.md §13).
+error_correlation_s, from which the estimator sets the factors' inflation (docs/learning.md §13);
+with --write_offset also the mean error per axis over all windows, added to the model's current
+displacement_offset_m (the runs' net_* already had it subtracted), which inference subtracts.
 """
 import argparse
 import glob
@@ -101,7 +103,11 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--write_model_yaml", help="store the median integrated correlation time "
                     "as error_correlation_s in this model.yaml (validation runs only)")
+    ap.add_argument("--write_offset", action="store_true", help="with --write_model_yaml: "
+                    "also store the mean error per axis as displacement_offset_m")
     a = ap.parse_args()
+    if a.write_offset and not a.write_model_yaml:
+        ap.error("--write_offset needs --write_model_yaml")
     files = sorted(glob.glob(os.path.join(a.out, "runs", "*", "*", a.preset, "displacements.csv")))
     files = [f for f in files if "@" not in f.split(os.sep)[-4]]
     if not files:
@@ -165,6 +171,13 @@ def main():
         doc["error_correlation_source"] = (
             f"scripts/displacement_diagnosis.py on {len(files)} validation sequences "
             f"({os.path.abspath(a.out)}), median over sequences of the integrated time")
+        if a.write_offset:
+            old = np.asarray(doc.get("displacement_offset_m", [0.0, 0.0, 0.0]), dtype=float)
+            doc["displacement_offset_m"] = [round(float(v), 5) for v in old + E.mean(axis=0)]
+            doc["displacement_offset_source"] = (
+                f"scripts/displacement_diagnosis.py --write_offset on {len(files)} validation "
+                f"sequences ({os.path.abspath(a.out)}), mean error over {len(rows)} windows")
+            print(f"\nwrote displacement_offset_m {doc['displacement_offset_m']}")
         with open(a.write_model_yaml, "w") as f:
             f.write("# Learned displacement model for vikd (docs/learning.md). Written by "
                     "apps/train/export.py.\n")

@@ -149,6 +149,16 @@ DisplacementModelInfo ReadDisplacementModelYaml(const std::string& path) {
     }
     info.sigma_scale = Eigen::Vector3d(v[0], v[1], v[2]);
   }
+  if (const YAML::Node offset = root["displacement_offset_m"]; offset) {
+    const auto v = As<std::vector<double>>(offset, path, "displacement_offset_m", "[x, y, z]");
+    if (v.size() != 3 || !std::all_of(v.begin(), v.end(), [](double x) {
+          return std::isfinite(x) && std::abs(x) < 1.0;
+        })) {
+      throw InputError(path, LineOf(offset), "displacement_offset_m",
+                       "expected [x, y, z], three finite values below 1 m in magnitude");
+    }
+    info.displacement_offset_m = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
   if (const YAML::Node tau = root["error_correlation_s"]; tau) {
     const auto v = As<std::vector<double>>(tau, path, "error_correlation_s", "[x, y, z]");
     if (v.size() != 3 ||
@@ -341,7 +351,10 @@ bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement
   out->t_end_ns = window.t_end_ns;
   out->yaw = window.yaw;
   const DisplacementModelInfo& info = impl_->info;
-  // The σ calibration of model.yaml, then the clamp.
+  // The mean-error and σ calibrations of model.yaml, then the clamp.
+  auto displacement = [&](int column) {
+    return static_cast<double>(d[column]) - info.displacement_offset_m[column % 3];
+  };
   auto log_sigma = [&](int column) {
     return std::clamp<double>(u[column] + std::log(info.sigma_scale[column % 3]),
                               impl_->log_sigma_min, impl_->log_sigma_max);
@@ -350,7 +363,7 @@ bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement
   out->modes.clear();
   if (info.modes == 1) {
     for (int k = 0; k < 3; ++k) {
-      out->d[k] = d[k];
+      out->d[k] = displacement(k);
       out->raw_log_sigma[k] = u[k];
       out->log_sigma[k] = log_sigma(k);
     }
@@ -365,7 +378,7 @@ bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement
     DisplacementMode& mode = out->modes[j];
     mode.log_weight = static_cast<double>(logit[j] - top) - std::log(sum);
     for (int k = 0; k < 3; ++k) {
-      mode.d[k] = d[3 * j + k];
+      mode.d[k] = displacement(3 * j + k);
       mode.raw_log_sigma[k] = u[3 * j + k];
       mode.log_sigma[k] = log_sigma(3 * j + k);
     }

@@ -261,6 +261,32 @@ TEST(DisplacementNetwork, SigmaScaleCalibratesTheOutput) {
   fs::remove_all(dir);
 }
 
+// displacement_offset_m (post-training mean-error calibration) is subtracted from d̂; σ stays.
+TEST(DisplacementNetwork, DisplacementOffsetCorrectsTheMean) {
+  const std::string dir = testing::TempDir("displacement_offset");
+  fs::copy_file(Fixture("tiny.onnx"), dir + "/tiny.onnx");
+  std::string text = ReadText(Fixture("tiny.yaml"));
+  text += "\ndisplacement_offset_m: [0.02, -0.01, 0.0015]\n";
+  WriteText(dir + "/tiny.yaml", text);
+  DisplacementNetwork corrected(Options(dir + "/tiny.onnx"));
+  DisplacementNetwork plain(Options(Fixture("tiny.onnx")));
+  const Eigen::Vector3d offset(0.02, -0.01, 0.0015);
+  EXPECT_EQ(corrected.info().displacement_offset_m, offset);
+  EXPECT_EQ(plain.info().displacement_offset_m, Eigen::Vector3d::Zero());
+  const auto input = ReadFloats(Fixture("inputs.bin"));
+  ImuWindow w;
+  w.samples = 400;
+  w.data.assign(input.begin(), input.begin() + 2400);
+  DisplacementMeasurement a, b;
+  ASSERT_TRUE(corrected.Infer(w, &a));
+  ASSERT_TRUE(plain.Infer(w, &b));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(a.d[k], b.d[k] - offset[k], 1e-12);
+    EXPECT_EQ(a.log_sigma[k], b.log_sigma[k]);
+  }
+  fs::remove_all(dir);
+}
+
 TEST(DisplacementNetwork, WindowOptionsFollowTheModel) {
   DisplacementNetwork net(Options(Fixture("tiny.onnx")));
   const ImuWindowOptions w = net.WindowOptions();
@@ -338,6 +364,12 @@ TEST(DisplacementNetwork, ModelYamlMismatch) {
       {"samples: 400", "samples: [400", {"bad.yaml"}},  // not valid YAML
       {"samples: 400", "samples: 400\nsigma_scale: [1.0, 0.0, 2.0]", {"sigma_scale"}},
       {"samples: 400", "samples: 400\nsigma_scale: [1.0, 2.0]", {"sigma_scale"}},
+      {"samples: 400",
+       "samples: 400\ndisplacement_offset_m: [0.0, 0.0]",
+       {"displacement_offset_m"}},
+      {"samples: 400",
+       "samples: 400\ndisplacement_offset_m: [0.0, .nan, 0.0]",
+       {"displacement_offset_m"}},
       {"samples: 400",
        "samples: 400\nerror_correlation_s: [1.0, -1.0, 2.0]",
        {"error_correlation_s"}},

@@ -41,6 +41,11 @@ struct DisplacementModelInfo {
   /// Post-training σ calibration per axis (optional `sigma_scale: [sx, sy, sz]`, default 1):
   /// σ = s·exp(û) before clamping, fitted on validation windows (docs/learning.md §7).
   Eigen::Vector3d sigma_scale = Eigen::Vector3d::Ones();
+  /// Post-training mean-error correction per axis (optional `displacement_offset_m: [x, y, z]`
+  /// [m], default 0): d = d̂_net − offset, the mean error on validation windows. A robust loss
+  /// fits a location that differs from the mean where the errors are skewed, and a constant
+  /// error per window is the one the estimator cannot average out (docs/learning.md §7).
+  Eigen::Vector3d displacement_offset_m = Eigen::Vector3d::Zero();
   /// Integrated correlation time of the network's errors per axis on validation sequences
   /// (optional `error_correlation_s: [x, y, z]` [s], written by
   /// scripts/displacement_diagnosis.py; 0 = unknown). Sets the overlap inflation of the factors.
