@@ -233,58 +233,55 @@ TEST(DisplacementNetwork, ClampsLogSigmaToTheOptionRange) {
   EXPECT_NE(why.find("200"), std::string::npos);
 }
 
-// sigma_scale (post-training calibration) multiplies σ before the clamp: û' = û + log s.
-TEST(DisplacementNetwork, SigmaScaleCalibratesTheOutput) {
-  const std::string dir = testing::TempDir("sigma_scale");
+// The tiny fixture's first window through the tiny model, once with `extra` appended to its
+// model.yaml and once as shipped: fills `calibrated` and `plain`, returns the calibrated info.
+DisplacementModelInfo InferWithExtraYaml(const std::string& name, const std::string& extra,
+                                         DisplacementMeasurement* calibrated,
+                                         DisplacementMeasurement* plain) {
+  const std::string dir = testing::TempDir(name);
   fs::copy_file(Fixture("tiny.onnx"), dir + "/tiny.onnx");
-  std::string text = ReadText(Fixture("tiny.yaml"));
-  text += "\nsigma_scale: [2.0, 0.5, 1.0]\nerror_correlation_s: [4.0, 3.0, 0.5]\n";
-  WriteText(dir + "/tiny.yaml", text);
-  DisplacementNetwork scaled(Options(dir + "/tiny.onnx"));
-  DisplacementNetwork plain(Options(Fixture("tiny.onnx")));
-  EXPECT_EQ(scaled.info().sigma_scale, Eigen::Vector3d(2.0, 0.5, 1.0));
-  EXPECT_EQ(scaled.info().error_correlation_s, Eigen::Vector3d(4.0, 3.0, 0.5));
-  EXPECT_EQ(plain.info().sigma_scale, Eigen::Vector3d::Ones());
+  WriteText(dir + "/tiny.yaml", ReadText(Fixture("tiny.yaml")) + "\n" + extra);
+  DisplacementNetwork a(Options(dir + "/tiny.onnx"));
+  DisplacementNetwork b(Options(Fixture("tiny.onnx")));
   const auto input = ReadFloats(Fixture("inputs.bin"));
   ImuWindow w;
   w.samples = 400;
   w.data.assign(input.begin(), input.begin() + 2400);
+  EXPECT_TRUE(a.Infer(w, calibrated));
+  EXPECT_TRUE(b.Infer(w, plain));
+  EXPECT_EQ(b.info().sigma_scale, Eigen::Vector3d::Ones());
+  EXPECT_EQ(b.info().displacement_offset_m, Eigen::Vector3d::Zero());
+  fs::remove_all(dir);
+  return a.info();
+}
+
+// sigma_scale (post-training calibration) multiplies σ before the clamp: û' = û + log s.
+TEST(DisplacementNetwork, SigmaScaleCalibratesTheOutput) {
   DisplacementMeasurement a, b;
-  ASSERT_TRUE(scaled.Infer(w, &a));
-  ASSERT_TRUE(plain.Infer(w, &b));
+  const DisplacementModelInfo info = InferWithExtraYaml(
+      "sigma_scale", "sigma_scale: [2.0, 0.5, 1.0]\nerror_correlation_s: [4.0, 3.0, 0.5]\n", &a,
+      &b);
   const Eigen::Vector3d s(2.0, 0.5, 1.0);
+  EXPECT_EQ(info.sigma_scale, s);
+  EXPECT_EQ(info.error_correlation_s, Eigen::Vector3d(4.0, 3.0, 0.5));
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(a.d[k], b.d[k]);
     EXPECT_EQ(a.raw_log_sigma[k], b.raw_log_sigma[k]);
     EXPECT_NEAR(a.log_sigma[k], std::clamp(b.raw_log_sigma[k] + std::log(s[k]), -6.0, 1.0), 1e-12);
   }
-  fs::remove_all(dir);
 }
 
 // displacement_offset_m (post-training mean-error calibration) is subtracted from d̂; σ stays.
 TEST(DisplacementNetwork, DisplacementOffsetCorrectsTheMean) {
-  const std::string dir = testing::TempDir("displacement_offset");
-  fs::copy_file(Fixture("tiny.onnx"), dir + "/tiny.onnx");
-  std::string text = ReadText(Fixture("tiny.yaml"));
-  text += "\ndisplacement_offset_m: [0.02, -0.01, 0.0015]\n";
-  WriteText(dir + "/tiny.yaml", text);
-  DisplacementNetwork corrected(Options(dir + "/tiny.onnx"));
-  DisplacementNetwork plain(Options(Fixture("tiny.onnx")));
-  const Eigen::Vector3d offset(0.02, -0.01, 0.0015);
-  EXPECT_EQ(corrected.info().displacement_offset_m, offset);
-  EXPECT_EQ(plain.info().displacement_offset_m, Eigen::Vector3d::Zero());
-  const auto input = ReadFloats(Fixture("inputs.bin"));
-  ImuWindow w;
-  w.samples = 400;
-  w.data.assign(input.begin(), input.begin() + 2400);
   DisplacementMeasurement a, b;
-  ASSERT_TRUE(corrected.Infer(w, &a));
-  ASSERT_TRUE(plain.Infer(w, &b));
+  const DisplacementModelInfo info = InferWithExtraYaml(
+      "displacement_offset", "displacement_offset_m: [0.02, -0.01, 0.0015]\n", &a, &b);
+  const Eigen::Vector3d offset(0.02, -0.01, 0.0015);
+  EXPECT_EQ(info.displacement_offset_m, offset);
   for (int k = 0; k < 3; ++k) {
     EXPECT_NEAR(a.d[k], b.d[k] - offset[k], 1e-12);
     EXPECT_EQ(a.log_sigma[k], b.log_sigma[k]);
   }
-  fs::remove_all(dir);
 }
 
 TEST(DisplacementNetwork, WindowOptionsFollowTheModel) {
