@@ -57,6 +57,9 @@ DEFINE_double(gait_signature_variation, 1.0,
               "scale in [0, 1] of the random variation of the gait's inertial signature (cadence, "
               "bob, braking, surge; docs/simulator.md): 1 the shipped randomization, 0 one robot "
               "with one controller");
+DEFINE_double(joint_offset_rad, 0.0,
+              "sigma [rad] of a constant per-joint encoder calibration offset drawn per sequence "
+              "(JointSimOptions::encoder_offset_rad; docs/simulator.md); 0: none");
 DEFINE_double(slip_speed_scale, 1.0,
               "multiplies the slip peak-speed range of slippery patches and mine dust "
               "(TerrainOptions min/max_slip_speed_mps; a slip moves the foot by v_p T/2); "
@@ -177,6 +180,7 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   options->sensors.camera.enabled = FLAGS_camera;
   if (!FLAGS_vibration) options->sensors.imu.touchdown_vibration = false;
   options->sensors.joints.torques = FLAGS_torques;
+  options->sensors.joints.encoder_offset_rad = FLAGS_joint_offset_rad;
   options->sensors.camera.room_pillars = FLAGS_pillars;
   // Gait overrides: only flags given on the command line change GaitOptions, so the defaults
   // stay those of the library (and the files byte-identical to a run without the flags).

@@ -69,6 +69,10 @@ bool JointSimOptions::IsValid(std::string* why) const {
   if (!NonNegative(position_noise)) {
     return Fail(why, "joints.position_noise", "expected a value >= 0", position_noise);
   }
+  if (!NonNegative(encoder_offset_rad) || encoder_offset_rad > 0.1) {
+    return Fail(why, "joints.encoder_offset_rad", "expected a value in [0, 0.1] rad",
+                encoder_offset_rad);
+  }
   if (!NonNegative(velocity_noise)) {
     return Fail(why, "joints.velocity_noise", "expected a value >= 0", velocity_noise);
   }

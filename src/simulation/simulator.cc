@@ -36,6 +36,7 @@ enum Stream : uint32_t {
   kStreamCamera,
   kStreamBoardSlip,
   kStreamPillars,
+  kStreamJointOffsets,
 };
 
 double Round(double v, int decimals) {
@@ -417,6 +418,7 @@ class SensorSampler {
   // Joints and contacts.
   Random rng_joints_;
   double q_step_ = 0.0;
+  Eigen::VectorXd q_offset_;  // per-joint encoder calibration offset, constant over the sequence
   Random rng_contacts_;
   std::vector<std::vector<DetectedStance>> detected_;
   std::vector<int> contact_cursor_, foot_cursor_;
@@ -460,6 +462,15 @@ SensorSampler::SensorSampler(const SimulatorOptions& options, const RobotModel& 
   p_B_I_ = truth_.T_B_I.translation();
   if (io_.touchdown_vibration) vibrations_ = SampleVibrations(io_, truth_.gait, seed);
   q_step_ = jo_.encoder_bits > 0 ? 2.0 * M_PI / std::pow(2.0, jo_.encoder_bits) : 0.0;
+  // Own stream, so that the joint noise (and everything else) is the same with and without.
+  Random rng_offsets(seed, kStreamJointOffsets);
+  q_offset_ =
+      Eigen::VectorXd::Zero(static_cast<Eigen::Index>(result->sequence.joints.names.size()));
+  if (jo_.encoder_offset_rad > 0.0) {
+    for (Eigen::Index j = 0; j < q_offset_.size(); ++j) {
+      q_offset_[j] = rng_offsets.Normal(jo_.encoder_offset_rad);
+    }
+  }
   for (int l = 0; l < n_legs_; ++l) {
     detected_[l] =
         DetectStances(truth_.gait.schedules[l], contacts_, base_.t_begin(), &rng_contacts_);
@@ -563,7 +574,7 @@ JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& 
 void SensorSampler::MeasureJoints(const JointState& js) {
   JointState measured = js;
   for (Eigen::Index j = 0; j < measured.q.size(); ++j) {
-    double q = measured.q[j] + rng_joints_.Normal(jo_.position_noise);
+    double q = measured.q[j] + q_offset_[j] + rng_joints_.Normal(jo_.position_noise);
     if (q_step_ > 0.0) q = q_step_ * std::round(q / q_step_);
     measured.q[j] = q;
     measured.dq[j] += rng_joints_.Normal(jo_.velocity_noise);

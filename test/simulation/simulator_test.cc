@@ -699,6 +699,38 @@ TEST(SimulatorTest, SignatureVariationZeroFixesTheBrakingRatio) {
   EXPECT_LT(spread_fixed, 0.35 * spread_randomized);  // measured 0.021 against 0.091
 }
 
+// JointSimOptions::encoder_offset_rad adds one constant offset per joint (drawn on its own
+// stream): the encoder readings differ from the default ones by a constant per joint of about
+// that size, and nothing else in the sequence changes.
+TEST(SimulatorTest, EncoderOffsetIsConstantPerJoint) {
+  SimulatorOptions o = Options(Scenario::kFlat, 10.0, 5, true);
+  o.sensors.camera.enabled = false;
+  const SimulationResult plain = Simulate(o);
+  o.sensors.joints.encoder_offset_rad = 0.01;
+  const SimulationResult offset = Simulate(o);
+  const auto& a = plain.sequence.joints.samples;
+  const auto& b = offset.sequence.joints.samples;
+  ASSERT_EQ(a.size(), b.size());
+  const Eigen::VectorXd first = b[0].q - a[0].q;
+  double max_change = 0.0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    max_change = std::max(max_change, (b[k].q - a[k].q - first).cwiseAbs().maxCoeff());
+    ASSERT_EQ(b[k].dq, a[k].dq);
+  }
+  EXPECT_LT(max_change, 1.5e-4);  // at most two encoder quantization steps (4.8e-5 rad each)
+  const double rms = std::sqrt(first.squaredNorm() / first.size());
+  EXPECT_GT(rms, 0.004);
+  EXPECT_LT(rms, 0.02);
+  ASSERT_EQ(plain.sequence.imu.size(), offset.sequence.imu.size());
+  for (size_t k = 0; k < plain.sequence.imu.size(); ++k) {
+    ASSERT_EQ(plain.sequence.imu[k].accel, offset.sequence.imu[k].accel);
+  }
+  o.sensors.joints.encoder_offset_rad = 0.5;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THAT(why, ::testing::HasSubstr("encoder_offset_rad"));
+}
+
 TEST(SimulatorTest, WalkGaitKeepsThreeFeetDown) {
   SimulatorOptions o = Options(Scenario::kFlat, 30.0, 4, false);
   o.scenario.gait.type = GaitType::kWalk;

@@ -45,6 +45,9 @@ struct JointSimOptions {
   double position_noise = 1.0e-3;  // σ [rad] before quantization
   double velocity_noise = 2.0e-2;  // σ [rad/s]
   int encoder_bits = 17;           // quantization step 2π/2^bits; 0 disables quantization
+  // σ [rad] of a constant per-joint calibration offset (zero position error), drawn per
+  // sequence: the kinematic error that biases every stance of leg odometry. 0 (default): none.
+  double encoder_offset_rad = 0.0;
   // Optional quasi-static joint torques (tau_ columns): the base's inertial and gravity load
   // m (a_W_B − g_W) shared equally by the stance feet, τ = −Jᵀ F_B per stance leg, 0 for swing
   // legs (leg inertia neglected), plus noise.
