@@ -268,13 +268,13 @@ std::vector<double> StepFrequencies(const GaitOptions& g, const MotionPlan& plan
   const int n = plan.size();
   const double dt = plan.dt;
   std::vector<double> freq(n);
-  // signature_variation k keeps f0 around the middle of its range and scales the wander.
-  const double k = g.signature_variation;
+  // signature_variation keeps f0 around the middle of its range and scales the wander.
+  const double variation = g.signature_variation;
   const double spread = g.step_frequency_base_spread_hz;
-  const double f0 =
-      std::min(g.min_step_frequency_hz + 0.5 * (1.0 - k) * spread + rng->Uniform(0.0, k * spread),
-               g.max_step_frequency_hz);
-  const double wander_hz = k * g.step_frequency_wander_hz;
+  const double f0 = std::min(g.min_step_frequency_hz + 0.5 * (1.0 - variation) * spread +
+                                 rng->Uniform(0.0, variation * spread),
+                             g.max_step_frequency_hz);
+  const double wander_hz = variation * g.step_frequency_wander_hz;
   auto target_at = [&](int k, double wander) {
     return std::clamp(f0 + g.step_frequency_speed_gain * hip_speed[k] + wander,
                       g.min_step_frequency_hz, g.max_step_frequency_hz);
