@@ -8,6 +8,7 @@
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 
+#include "sample_quantile.h"
 #include "test_paths.h"
 #include "vikd/imu/gyro_integration.h"
 #include "vikd/simulation/simulator.h"
@@ -272,10 +273,7 @@ FrontEndOnRenderedImages RunFrontEnd(Scenario scenario, double duration_s, uint3
   return out;
 }
 
-double Quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? NAN : v[static_cast<size_t>(q * (v.size() - 1))];
-}
+using vikd::testing::Quantile;
 
 // The median over observations of their track's length (long tracks count once per frame).
 double ObservationMedianLength(const FrontEndOnRenderedImages& fe) {

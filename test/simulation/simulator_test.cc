@@ -12,6 +12,7 @@
 #include <map>
 #include <sstream>
 
+#include "sample_quantile.h"
 #include "test_paths.h"
 #include "vikd/core/error.h"
 #include "vikd/core/so3.h"
@@ -672,10 +673,7 @@ std::vector<double> BrakingRatios(uint32_t seed, double signature_variation) {
   return ratios;
 }
 
-double Quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(q * (v.size() - 1))];
-}
+using vikd::testing::Quantile;
 
 // GaitOptions::signature_variation = 0 (vikd_simulate --gait_signature_variation=0) makes the
 // braking a fixed fraction of the speed in every sequence, without the random-phase surge that
