@@ -290,10 +290,24 @@ void AddSequence(const std::string& dir, const BatchSequence& b, bool readable,
   for (const auto& preset : options.presets) summary->cells[b.name][preset];
 }
 
+// The sequence's name, or name_2, name_3, ... when an earlier sequence of the batch has it
+// (two simulations with the same seed in different folders): each gets its own row and folder.
+std::string UniqueName(const std::string& name, const std::string& dir, const BatchSummary& summary,
+                       std::ostream& log) {
+  if (summary.cells.count(name) == 0) return name;
+  std::string unique;
+  for (int k = 2; unique.empty() || summary.cells.count(unique) > 0; ++k) {
+    unique = name + "_" + std::to_string(k);
+  }
+  log << "vikd_run: " << dir << " has the name '" << name << "' of an earlier sequence; its "
+      << "results are '" << unique << "'\n";
+  return unique;
+}
+
 // Reads a sequence, creates its output folder and writes groundtruth.tum; false (logged) when
 // the sequence cannot be read.
-bool LoadSequence(const std::string& dir, const BatchOptions& options, std::ostream& log,
-                  BatchSequence* b) {
+bool LoadSequence(const std::string& dir, const BatchOptions& options, const BatchSummary& summary,
+                  std::ostream& log, BatchSequence* b) {
   try {
     b->seq = ReadSequence(dir);
   } catch (const InputError& e) {
@@ -301,7 +315,9 @@ bool LoadSequence(const std::string& dir, const BatchOptions& options, std::ostr
     b->error = e.what();
     return false;
   }
-  b->name = b->seq.info.name.empty() ? fs::path(dir).filename().string() : b->seq.info.name;
+  b->name =
+      UniqueName(b->seq.info.name.empty() ? fs::path(dir).filename().string() : b->seq.info.name,
+                 dir, summary, log);
   b->out = fs::path(options.out_dir) / b->name;
   fs::create_directories(b->out);
   if (b->seq.HasGroundTruth()) {
@@ -343,7 +359,7 @@ void RunSerially(const BatchOptions& options, const std::map<std::string, Estima
   progress.line = options.progress == ProgressMode::kOn;
   for (const auto& dir : options.sequences) {
     BatchSequence b;
-    const bool readable = LoadSequence(dir, options, log, &b);
+    const bool readable = LoadSequence(dir, options, *summary, log, &b);
     AddSequence(dir, b, readable, options, summary);
     if (!readable) continue;
     for (size_t k = 0; k < options.presets.size(); ++k) {
@@ -412,7 +428,7 @@ void RunInParallel(const BatchOptions& options,
   std::vector<std::unique_ptr<BatchSequence>> seqs;
   for (const auto& dir : options.sequences) {
     auto b = std::make_unique<BatchSequence>();
-    const bool readable = LoadSequence(dir, options, log, b.get());
+    const bool readable = LoadSequence(dir, options, *summary, log, b.get());
     AddSequence(dir, *b, readable, options, summary);
     if (readable) seqs.push_back(std::move(b));
   }

@@ -152,6 +152,32 @@ TEST(RunBatch, ParallelRunsGiveTheSerialOutputs) {
   EXPECT_THAT(log3.str(), HasSubstr("EKF-IK: APE rmse"));
 }
 
+// Two sequences with one name (the same folder twice here) get a row and a folder each, in
+// serial and in parallel runs, instead of writing over each other.
+TEST(RunBatch, SequencesWithOneNameKeepTheirOwnResults) {
+  const fs::path out = testing::TempDir("runner_batch_names");
+  BatchOptions o;
+  const std::string dir = testing::SourcePath("data/sequences/slippery_30s");
+  o.sequences = {dir, dir};
+  o.presets = {"FG-IK"};
+  o.plots = false;
+  for (int jobs : {1, 2}) {
+    o.jobs = jobs;
+    o.out_dir = (out / std::to_string(jobs)).string();
+    std::ostringstream log;
+    const BatchSummary s = RunBatch(o, log);
+    EXPECT_TRUE(s.all_ok) << log.str();
+    ASSERT_EQ(s.sequences.size(), 2u);
+    EXPECT_EQ(s.sequences[1], s.sequences[0] + "_2");
+    for (const auto& name : s.sequences) {
+      EXPECT_FALSE(ReadText(out / std::to_string(jobs) / name / "FG-IK" / "trajectory.tum").empty())
+          << name;
+      EXPECT_TRUE(s.cells.at(name).at("FG-IK").ok) << name;
+    }
+    EXPECT_THAT(log.str(), HasSubstr("of an earlier sequence"));
+  }
+}
+
 TEST(RunBatch, ConfigurationErrorsThrowBeforeAnyRun) {
   const fs::path out = testing::TempDir("runner_batch_errors");
   BatchOptions o;
