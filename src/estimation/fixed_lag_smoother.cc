@@ -79,11 +79,23 @@ GaussNewtonOptions SolverOptions::ToGaussNewton() const {
   return o;
 }
 
+Eigen::Vector3d InitOptions::LegBiasSigma() const {
+  return {leg_bias_sigma, leg_bias_sigma, leg_bias_sigma_z < 0 ? leg_bias_sigma : leg_bias_sigma_z};
+}
+
+Eigen::Vector3d SmootherOptions::LegBiasRandomWalk() const {
+  return {leg_bias_random_walk, leg_bias_random_walk,
+          leg_bias_random_walk_z < 0 ? leg_bias_random_walk : leg_bias_random_walk_z};
+}
+
 bool InitOptions::IsValid(std::string* why) const {
   if (!(stationary_window_s > 0)) return Fail(why, "init.stationary_window_s must be > 0");
   for (double s : {position_sigma_m, yaw_sigma_rad, tilt_sigma_rad, velocity_sigma_mps,
                    accel_bias_sigma, gyro_bias_sigma, leg_bias_sigma}) {
     if (!(s > 0) || !std::isfinite(s)) return Fail(why, "init sigmas must be finite and > 0");
+  }
+  if (!(leg_bias_sigma_z < 0 || (leg_bias_sigma_z > 0 && std::isfinite(leg_bias_sigma_z)))) {
+    return Fail(why, "init.leg_bias_sigma_z must be finite and > 0 (or < 0: leg_bias_sigma)");
   }
   if (!(stationary_gyro_bias_sigma_factor >= 0) ||
       !std::isfinite(stationary_gyro_bias_sigma_factor)) {
@@ -104,6 +116,11 @@ bool SmootherOptions::IsValid(std::string* why) const {
   if (lag_s * node_rate_hz < 2) return Fail(why, "lag_s * node_rate_hz must be >= 2 nodes");
   if (batch_max_iterations < 1) return Fail(why, "batch_max_iterations must be >= 1");
   if (!(leg_bias_random_walk > 0)) return Fail(why, "leg_bias_random_walk must be > 0");
+  if (!(leg_bias_random_walk_z < 0 ||
+        (leg_bias_random_walk_z > 0 && std::isfinite(leg_bias_random_walk_z)))) {
+    return Fail(why,
+                "leg_bias_random_walk_z must be finite and > 0 (or < 0: leg_bias_random_walk)");
+  }
   if (!(leg_velocity_sigma_floor >= 0)) return Fail(why, "leg_velocity_sigma_floor must be >= 0");
   if (!(leg_huber_threshold >= 0)) return Fail(why, "leg_huber_threshold must be >= 0");
   if (!(max_leg_hold_s > 0)) return Fail(why, "max_leg_hold_s must be > 0");
@@ -164,7 +181,7 @@ void FixedLagSmoother::AddFirstNodePrior(Node& node, const Eigen::Vector3d& gyro
   J0.block<3, 3>(6, 6) = Eigen::Matrix3d::Identity() / io.velocity_sigma_mps;
   J0.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() / io.accel_bias_sigma;
   J0.block<3, 3>(12, 12) = gyro_bias_sigma.cwiseInverse().asDiagonal();
-  if (node.has_leg_bias) J0.block<3, 3>(15, 15) = Eigen::Matrix3d::Identity() / io.leg_bias_sigma;
+  if (node.has_leg_bias) J0.block<3, 3>(15, 15) = io.LegBiasSigma().cwiseInverse().asDiagonal();
   problem_->AddFactor(
       std::make_unique<MarginalizationPriorFactor>(std::move(blocks), J0, Eigen::VectorXd::Zero(n)),
       nullptr, ptrs, "init_prior");
@@ -306,7 +323,7 @@ Eigen::Vector3d FixedLagSmoother::SegmentVelocity(size_t k, Timestamp start, Tim
 void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
   const double dt_total = DeltaSeconds(from.t_ns, to.t_ns);
   problem_->AddFactor(
-      std::make_unique<LegBiasRandomWalkFactor>(options_.leg_bias_random_walk, dt_total), nullptr,
+      std::make_unique<LegBiasRandomWalkFactor>(options_.LegBiasRandomWalk(), dt_total), nullptr,
       {from.leg_bias, to.leg_bias}, "leg_bias");
   const NavState s_from = from.State();
   LegOdometryPreintegration pre(s_from.b_v, imu_params_.gyroscope_noise_density);

@@ -37,7 +37,8 @@ TEST(LegBiasRandomWalkFactorTest, GradientChecker) {
 TEST(LegBiasRandomWalkFactorTest, KnownValueAndWhitening) {
   const double sigma = 0.02, dt = 0.25;
   auto* factor = new LegBiasRandomWalkFactor(sigma, dt);
-  EXPECT_DOUBLE_EQ(factor->sqrt_information(), 1.0 / (sigma * std::sqrt(dt)));
+  EXPECT_TRUE(factor->sqrt_information().isApprox(
+      Eigen::Vector3d::Constant(1.0 / (sigma * std::sqrt(dt))), 1e-15));
   double b_i[3] = {0.1, 0.2, 0.3}, b_j[3] = {0.1, 0.2, 0.3};
   const double* blocks[2] = {b_i, b_j};
   double r[3];
@@ -53,6 +54,24 @@ TEST(LegBiasRandomWalkFactorTest, KnownValueAndWhitening) {
   ASSERT_TRUE(
       problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr));
   EXPECT_NEAR(cost, 0.5 * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-12);
+}
+
+// Per-axis densities whiten each axis with its own σ (the vertical one apart).
+TEST(LegBiasRandomWalkFactorTest, PerAxisDensitiesWhitenEachAxis) {
+  const LegBiasRandomWalkFactor factor(Eigen::Vector3d(0.02, 0.02, 0.001), 0.25);
+  double b_i[3] = {0.0, 0.0, 0.0}, b_j[3] = {0.01, -0.01, 0.001};
+  const double* blocks[2] = {b_i, b_j};
+  double r[3];
+  double J_i[9], J_j[9];
+  double* jacobians[2] = {J_i, J_j};
+  ASSERT_TRUE(factor.Evaluate(blocks, r, jacobians));
+  EXPECT_NEAR(r[0], 1.0, 1e-12);
+  EXPECT_NEAR(r[1], -1.0, 1e-12);
+  EXPECT_NEAR(r[2], 2.0, 1e-12);  // 0.001 / (0.001 · 0.5)
+  EXPECT_NEAR(J_j[8], 2000.0, 1e-9);
+  EXPECT_NEAR(J_i[0], -100.0, 1e-9);
+  EXPECT_EQ(J_j[1], 0.0);
+  EXPECT_THROW(LegBiasRandomWalkFactor(Eigen::Vector3d(0.02, 0.02, 0.0), 0.1), InputError);
 }
 
 TEST(LegBiasRandomWalkFactorTest, BadParametersAreRejected) {

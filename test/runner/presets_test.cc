@@ -31,6 +31,7 @@ TEST(Presets, EveryDocumentedConfigKeyIsAcceptedAndApplied) {
   const std::string path = WriteYaml("all.yaml", R"(lag_s: 4
 node_rate_hz: 25
 leg_bias_random_walk: 0.001
+leg_bias_random_walk_z: 0.0002
 leg_velocity_sigma_floor: 0.03
 leg_huber_threshold: 1.5
 max_iterations: 2
@@ -48,6 +49,7 @@ time_ordering: true
 jacobi_scaling: false
 function_tolerance: 1.0e-5
 init_leg_bias_sigma: 0.01
+init_leg_bias_sigma_z: 0.002
 imu_gyro_noise_scale: 2
 imu_accel_noise_scale: 10
 leg_velocity_source: kinematic_difference
@@ -110,6 +112,8 @@ vision_frontend_max_track_span_s: 2
   EXPECT_TRUE(c.smoother.solver.time_ordering);
   EXPECT_FALSE(c.smoother.solver.jacobi_scaling);
   EXPECT_EQ(c.smoother.init.leg_bias_sigma, 0.01);
+  EXPECT_EQ(c.smoother.init.LegBiasSigma(), Eigen::Vector3d(0.01, 0.01, 0.002));
+  EXPECT_EQ(c.smoother.LegBiasRandomWalk(), Eigen::Vector3d(0.001, 0.001, 0.0002));
   EXPECT_EQ(c.imu_accel_noise_scale, 10);
   EXPECT_EQ(c.leg_odometry.source, LegOdometryOptions::VelocitySource::kKinematicDifference);
   EXPECT_EQ(c.leg_odometry.impact_noise_mps, 0.1);
@@ -260,12 +264,14 @@ TEST(Presets, ConfigKeysAreTheReadersKeysAndAreDocumented) {
                                        "init_accel_bias_sigma",
                                        "init_gyro_bias_sigma",
                                        "init_leg_bias_sigma",
+                                       "init_leg_bias_sigma_z",
                                        "init_stationary_gyro_bias_sigma_factor",
                                        "init_stationary_window_s",
                                        "initial_trust_region_radius",
                                        "jacobi_scaling",
                                        "lag_s",
                                        "leg_bias_random_walk",
+                                       "leg_bias_random_walk_z",
                                        "leg_huber_threshold",
                                        "leg_impact_noise_mps",
                                        "leg_model_noise_mps",

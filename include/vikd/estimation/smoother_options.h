@@ -3,6 +3,7 @@
 
 #include <ceres/types.h>
 
+#include <Eigen/Core>
 #include <string>
 
 #include "vikd/optimization/incremental_window_solver.h"
@@ -111,6 +112,11 @@ struct InitOptions {
   /// on flat ground: v and b_v can shift together), so a loose prior lets z drift; see
   /// docs/estimation.md "Leg velocity bias".
   double leg_bias_sigma = 0.001;  // m/s
+  /// Prior σ of the z component (of I) alone; < 0 (default): leg_bias_sigma. z is the
+  /// component nothing but a vertical constraint (the learned displacement's z) observes.
+  double leg_bias_sigma_z = -1.0;  // m/s
+  /// The prior σ per axis of I.
+  Eigen::Vector3d LegBiasSigma() const;
   bool IsValid(std::string* why) const;
 };
 
@@ -136,6 +142,10 @@ struct SmootherOptions {
   bool use_leg_odometry = true;
   /// Leg-odometry velocity-bias random walk [m/s/√s] (Wisth et al.).
   double leg_bias_random_walk = 1e-4;
+  /// The density of the z component (of I) alone; < 0 (default): leg_bias_random_walk.
+  double leg_bias_random_walk_z = -1.0;
+  /// The random-walk density per axis of I.
+  Eigen::Vector3d LegBiasRandomWalk() const;
   /// Added to every leg velocity covariance [m/s] (unmodelled foot compliance, timing).
   double leg_velocity_sigma_floor = 0.02;
   /// Robust loss (Huber, in whitened units) on the leg-odometry factors; 0 disables.
