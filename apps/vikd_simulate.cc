@@ -60,6 +60,10 @@ DEFINE_double(gait_signature_variation, 1.0,
 DEFINE_double(joint_offset_rad, 0.0,
               "sigma [rad] of a constant per-joint encoder calibration offset drawn per sequence "
               "(JointSimOptions::encoder_offset_rad; docs/simulator.md); 0: none");
+DEFINE_double(foot_radius_m, 0.0,
+              "radius [m] of rounded feet that roll over the ground in stance, so that the "
+              "measured foot centre moves (JointSimOptions::foot_radius_m; docs/simulator.md); "
+              "0: point feet");
 DEFINE_double(slip_speed_scale, 1.0,
               "multiplies the slip peak-speed range of slippery patches and mine dust "
               "(TerrainOptions min/max_slip_speed_mps; a slip moves the foot by v_p T/2); "
@@ -181,6 +185,7 @@ void ApplyFlags(double duration_s, const std::string& command_line,
   if (!FLAGS_vibration) options->sensors.imu.touchdown_vibration = false;
   options->sensors.joints.torques = FLAGS_torques;
   options->sensors.joints.encoder_offset_rad = FLAGS_joint_offset_rad;
+  options->sensors.joints.foot_radius_m = FLAGS_foot_radius_m;
   options->sensors.camera.room_pillars = FLAGS_pillars;
   // Gait overrides: only flags given on the command line change GaitOptions, so the defaults
   // stay those of the library (and the files byte-identical to a run without the flags).

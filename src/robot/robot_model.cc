@@ -335,6 +335,21 @@ Eigen::Vector3d RobotModel::FootPosition(int leg, const Eigen::VectorXd& q_leg,
   return p_B_foot;
 }
 
+Eigen::Matrix3d RobotModel::FootOrientation(int leg, const Eigen::VectorXd& q_leg) const {
+  CHECK_GE(leg, 0);
+  CHECK_LT(leg, NumLegs());
+  const LegChain& chain = impl_->legs[leg];
+  const int n = static_cast<int>(chain.joints.size());
+  CHECK_EQ(q_leg.size(), n) << "leg " << chain.foot << " has " << n << " joints";
+  Eigen::Isometry3d T_B_k = Eigen::Isometry3d::Identity();
+  for (int k = 0; k < n; ++k) {
+    const ChainJoint& j = chain.joints[k];
+    T_B_k = T_B_k * j.T_prev_joint;
+    if (!j.prismatic) T_B_k.rotate(Eigen::AngleAxisd(q_leg[k], j.axis));
+  }
+  return (T_B_k * chain.T_last_foot).linear();
+}
+
 JointIndexMap RobotModel::MapJoints(const std::vector<std::string>& table_names,
                                     const std::string& source_name) const {
   std::map<std::string, int> index;

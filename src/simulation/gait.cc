@@ -9,9 +9,7 @@
 
 namespace vikd {
 namespace sim {
-namespace {
 
-// Minimum-jerk blend 0 → 1 on [0, 1] (zero velocity and acceleration at both ends).
 double MinJerk(double x) {
   x = std::clamp(x, 0.0, 1.0);
   return x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
@@ -20,6 +18,8 @@ double MinJerkDerivative(double x) {
   if (x <= 0.0 || x >= 1.0) return 0.0;
   return 30.0 * x * x * (1.0 - x) * (1.0 - x);
 }
+namespace {
+
 // Swing height profile: 0 at both ends with zero slope and curvature, 1 at s = 0.5.
 double Bump(double s) {
   s = std::clamp(s, 0.0, 1.0);

@@ -73,6 +73,9 @@ bool JointSimOptions::IsValid(std::string* why) const {
     return Fail(why, "joints.encoder_offset_rad", "expected a value in [0, 0.1] rad",
                 encoder_offset_rad);
   }
+  if (!NonNegative(foot_radius_m) || foot_radius_m > 0.1) {
+    return Fail(why, "joints.foot_radius_m", "expected a value in [0, 0.1] m", foot_radius_m);
+  }
   if (!NonNegative(velocity_noise)) {
     return Fail(why, "joints.velocity_noise", "expected a value >= 0", velocity_noise);
   }

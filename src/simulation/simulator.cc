@@ -14,6 +14,7 @@
 
 #include "vikd/core/error.h"
 #include "vikd/robot/robot_model.h"
+#include "vikd/simulation/foot_roll.h"
 #include "vikd/simulation/random.h"
 #include "vikd/vision/camera_model.h"
 
@@ -423,6 +424,7 @@ class SensorSampler {
   std::vector<std::vector<DetectedStance>> detected_;
   std::vector<int> contact_cursor_, foot_cursor_;
   std::vector<Eigen::VectorXd> q_prev_;
+  std::vector<FootRoll> roll_;  // empty for point feet
 };
 
 SensorSampler::SensorSampler(const SimulatorOptions& options, const RobotModel& robot,
@@ -451,6 +453,7 @@ SensorSampler::SensorSampler(const SimulatorOptions& options, const RobotModel& 
       contact_cursor_(robot.NumLegs(), 0),
       foot_cursor_(robot.NumLegs(), 0),
       q_prev_(setup.seeds) {
+  if (jo_.foot_radius_m > 0.0) roll_.assign(n_legs_, FootRoll(jo_.foot_radius_m));
   const uint32_t seed = options.scenario.seed;
   const double rate = clock.rate;
   const double dt = 1.0 / rate;
@@ -526,8 +529,16 @@ JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& 
   for (int l = 0; l < n_legs_; ++l) {
     Eigen::Vector3d v_W;
     bool stance = false;
-    const Eigen::Vector3d p_W =
+    Eigen::Vector3d p_W =
         FootState(truth_.gait.schedules[l], base_, t, &v_W, &foot_cursor_[l], &stance);
+    if (!roll_.empty()) {
+      const std::vector<Stance>& stances = truth_.gait.schedules[l].stances;
+      const size_t c = static_cast<size_t>(foot_cursor_[l]);
+      const double t_td = c + 1 < stances.size() ? stances[c + 1].t_td : stances[c].t_lo;
+      Eigen::Vector3d rate;
+      p_W += roll_[l].Offset(stance, t, stances[c].t_lo, t_td, &rate);
+      v_W += rate;
+    }
     const Eigen::Vector3d p_B = R.transpose() * (p_W - st.p_W_B);
     const Eigen::Vector3d v_B = R.transpose() * (v_W - st.v_W_B) - st.omega_B.cross(p_B);
     Eigen::VectorXd q;
@@ -543,6 +554,7 @@ JointState SensorSampler::SampleLegs(Timestamp t_ns, double t, const BaseState& 
     // q̇ = J⁺ ṗ_B (exact inverse for 3-DoF legs, minimum norm otherwise).
     const Eigen::VectorXd dq = J.completeOrthogonalDecomposition().solve(v_B);
     q_prev_[l] = q;
+    if (!roll_.empty()) roll_[l].Advance(stance, t, R * robot_.FootOrientation(l, q));
     jacobians[l] = J;
     stance_legs[l] = stance;
     n_stance += stance ? 1 : 0;

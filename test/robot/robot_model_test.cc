@@ -93,6 +93,37 @@ TEST(RobotModelTest, ProjectUrdfHasFourThreeJointLegs) {
   EXPECT_GT(hi, 0.0);
 }
 
+// The foot frame turns with the leg: at q = 0 it is the link pose at zero, and its angular
+// velocity (from central differences of R_B_F) is the sum of the revolute joints' axes in B
+// times their rates, which is what a rolling foot integrates.
+TEST(RobotModelTest, FootOrientationMatchesZeroPoseAndJointAxes) {
+  const RobotModel robot = ProjectRobot();
+  for (int leg = 0; leg < robot.NumLegs(); ++leg) {
+    const Eigen::Matrix3d R0 = robot.FootOrientation(leg, Eigen::Vector3d::Zero());
+    EXPECT_TRUE(R0.isApprox(robot.LinkPoseAtZero(kAnymalFeet[leg]).linear(), 1e-12));
+  }
+  std::mt19937 rng(11);
+  const double h = 1e-6;
+  for (int leg = 0; leg < robot.NumLegs(); ++leg) {
+    const Eigen::VectorXd q = RandomLegQ(robot, leg, &rng);
+    const Eigen::Vector3d dq(0.3, -1.1, 2.0);
+    const Eigen::Matrix3d Rp = robot.FootOrientation(leg, q + h * dq);
+    const Eigen::Matrix3d Rm = robot.FootOrientation(leg, q - h * dq);
+    const Eigen::AngleAxisd turn(Rp * Rm.transpose());
+    const Eigen::Vector3d omega_B = turn.angle() * turn.axis() / (2 * h);
+    // Here every joint turns about the B y axis except HAA (x): the shank pitch rate is
+    // dq_HFE + dq_KFE about the HAA-rotated y axis, and the roll rate is dq_HAA about x.
+    const double haa = q[0];
+    const Eigen::Vector3d expected =
+        Eigen::Vector3d(dq[0], 0.0, 0.0) +
+        (dq[1] + dq[2]) * Eigen::Vector3d(0.0, std::cos(haa), std::sin(haa));
+    EXPECT_LT((omega_B - expected).norm(), 1e-6)
+        << kAnymalFeet[leg] << ": " << omega_B.transpose() << " vs " << expected.transpose();
+    const Eigen::Matrix3d R = robot.FootOrientation(leg, q);
+    EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  }
+}
+
 // Known value: at q = 0 every leg hangs straight down; the foot is the sum of the offsets.
 TEST(RobotModelTest, ProjectUrdfForwardKinematicsAtZero) {
   const RobotModel robot = ProjectRobot();

@@ -729,6 +729,73 @@ TEST(SimulatorTest, EncoderOffsetIsConstantPerJoint) {
   EXPECT_THAT(why, ::testing::HasSubstr("encoder_offset_rad"));
 }
 
+// JointSimOptions::foot_radius_m: a rounded foot rolls over its foothold. Everything but the
+// legs stays the same; each stance starts on the planned foothold; the centre moves forward by
+// r (Δφ × z) for the foot link's turn Δφ over the stance (rolling without slipping), so it
+// travels a few per cent of the base's stance distance; and the feet move without jumps.
+TEST(SimulatorTest, RoundedFeetRollOverTheirFootholds) {
+  SimulatorOptions o = Options(Scenario::kFlat, 10.0, 5, false);
+  o.sensors.camera.enabled = false;
+  const SimulationResult plain = Simulate(o);
+  const double r = 0.03;
+  o.sensors.joints.foot_radius_m = r;
+  const SimulationResult rolled = Simulate(o);
+  ASSERT_EQ(plain.sequence.imu.size(), rolled.sequence.imu.size());
+  for (size_t k = 0; k < plain.sequence.imu.size(); ++k) {
+    ASSERT_EQ(plain.sequence.imu[k].accel, rolled.sequence.imu[k].accel);
+    ASSERT_EQ(plain.sequence.groundtruth[k].p_W, rolled.sequence.groundtruth[k].p_W);
+  }
+  const RobotModel robot = Robot(rolled.sequence);
+  const JointIndexMap map = robot.MapJoints(rolled.sequence.joints.names);
+  const auto& gt = rolled.sequence.groundtruth;
+  auto foot_R_W = [&](int leg, size_t k) {
+    const Eigen::VectorXd q = RobotModel::LegVector(map, leg, rolled.truth.joints[k].q);
+    return Eigen::Matrix3d(gt[k].q_W.toRotationMatrix() * robot.FootOrientation(leg, q));
+  };
+  double roll_along = 0.0, base_along = 0.0, geometry_error = 0.0, max_jump = 0.0;
+  int stances = 0;
+  for (int l = 0; l < robot.NumLegs(); ++l) {
+    const auto& stance = rolled.truth.in_stance[l];
+    const auto& c = rolled.truth.feet_W[l];
+    const auto& c0 = plain.truth.feet_W[l];
+    for (size_t k = 1; k < c.size(); ++k) {
+      max_jump = std::max(max_jump, ((c[k] - c[k - 1]) - (c0[k] - c0[k - 1])).norm());
+    }
+    for (size_t a = 1; a < stance.size(); ++a) {
+      if (!stance[a] || stance[a - 1]) continue;
+      size_t b = a;
+      while (b + 1 < stance.size() && stance[b + 1]) ++b;
+      if (b + 1 == stance.size()) break;  // the last stance never lifts off
+      EXPECT_LT((c[a] - c0[a]).norm(), 1e-12) << "touchdown off its foothold";
+      const Eigen::AngleAxisd turn(foot_R_W(l, b) * foot_R_W(l, a).transpose());
+      const Eigen::Vector3d expected =
+          r * (turn.angle() * turn.axis()).cross(Eigen::Vector3d::UnitZ());
+      const Eigen::Vector3d moved = c[b] - c[a];
+      const Eigen::Vector3d base = gt[b].p_W - gt[a].p_W;
+      const Eigen::Vector3d heading = base.normalized();
+      roll_along += moved.dot(heading);
+      base_along += base.norm();
+      geometry_error += (moved - expected).norm();
+      ++stances;
+    }
+  }
+  ASSERT_GT(stances, 20);
+  const double ratio = roll_along / base_along;
+  std::cout << stances << " stances: the centre rolled " << roll_along << " m forward while the "
+            << "base moved " << base_along << " m (" << 100 * ratio << " %); mean deviation from "
+            << "r (Δφ × z) " << geometry_error / stances << " m; largest jump " << max_jump
+            << " m\n";
+  // About r over the ~0.5 m hip-to-foot distance.
+  EXPECT_GT(ratio, 0.02);
+  EXPECT_LT(ratio, 0.12);
+  EXPECT_LT(geometry_error, 0.05 * roll_along);
+  EXPECT_LT(max_jump, 5e-4);  // a step at liftoff or touchdown would be centimetres
+  o.sensors.joints.foot_radius_m = 0.5;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THAT(why, ::testing::HasSubstr("foot_radius_m"));
+}
+
 TEST(SimulatorTest, WalkGaitKeepsThreeFeetDown) {
   SimulatorOptions o = Options(Scenario::kFlat, 30.0, 4, false);
   o.scenario.gait.type = GaitType::kWalk;

@@ -19,12 +19,14 @@ struct LegRun {
   LegOdometryRun run;
 };
 
-LegRun RunLegs(sim::Scenario scenario, double duration_s, uint32_t seed) {
+LegRun RunLegs(sim::Scenario scenario, double duration_s, uint32_t seed,
+               double foot_radius_m = 0.0) {
   sim::SimulatorOptions o;
   o.urdf = testing::SourcePath("data/robots/anymal_c_class.urdf");
   o.scenario.scenario = scenario;
   o.scenario.duration_s = duration_s;
   o.scenario.seed = seed;
+  o.sensors.joints.foot_radius_m = foot_radius_m;
   Sequence seq = sim::Simulate(o).sequence;
   const Calibration& c = seq.calibration;
   RobotModel robot = RobotModel::FromUrdfFile(c.robot.urdf, c.robot.base_frame, c.robot.feet);
@@ -80,6 +82,31 @@ TEST(LegOdometrySim, FlatStanceVelocityRms) {
   // (~0.017 m/s per leg as a 3-D norm), fused over 2–4 stance legs; touchdown transients and
   // contact-detection delay add to it. 0.05 m/s is twice that budget.
   EXPECT_LT(rms, 0.05);
+}
+
+// Mean stance-leg velocity error along the true velocity, as a fraction of the mean speed.
+double SpeedError(const LegRun& r) {
+  double along = 0.0, speed = 0.0;
+  for (const auto& m : r.run.measurements) {
+    Eigen::Vector3d v_true;
+    if (!TrueVelocityInImu(r.seq, m.t_ns, &v_true) || v_true.norm() < 0.05) continue;
+    along += (m.v_I - v_true).dot(v_true.normalized());
+    speed += v_true.norm();
+  }
+  return along / speed;
+}
+
+// Rolling feet (docs/simulator.md "Joint encoders"): the kinematics measure the centre of the
+// foot, which rolls forward in stance, so leg odometry under-reads the speed by about r over the
+// hip-to-foot distance; with point feet the speed is unbiased.
+TEST(LegOdometrySim, RollingFeetUnderReadTheSpeed) {
+  const double point = SpeedError(RunLegs(sim::Scenario::kFlat, 30.0, 21));
+  const double rolling = SpeedError(RunLegs(sim::Scenario::kFlat, 30.0, 21, 0.03));
+  std::cout << "flat 30 s: mean speed error of leg odometry " << 100 * point
+            << " % with point feet, " << 100 * rolling << " % with 3 cm rolling feet\n";
+  EXPECT_LT(std::abs(point), 0.01);
+  EXPECT_LT(rolling, -0.02);
+  EXPECT_GT(rolling, -0.12);
 }
 
 TEST(LegOdometrySim, SlipperyRejectionRates) {

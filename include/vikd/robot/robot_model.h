@@ -58,6 +58,9 @@ class RobotModel {
   /// Jacobian d p_B_foot / d q_leg (3 x n_leg).
   Eigen::Vector3d FootPosition(int leg, const Eigen::VectorXd& q_leg,
                                Eigen::Matrix<double, 3, Eigen::Dynamic>* J = nullptr) const;
+  /// Orientation R_B_F of the foot frame (the link the foot is fixed to) for the leg's joint
+  /// positions: what a rounded foot rolls with.
+  Eigen::Matrix3d FootOrientation(int leg, const Eigen::VectorXd& q_leg) const;
 
   /// Maps the columns of a joint table onto the legs. Throws InputError (naming `source_name`
   /// and the first missing joint) when a chain joint is absent; extra columns are ignored.

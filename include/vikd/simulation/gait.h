@@ -73,6 +73,11 @@ struct GaitPlan {
 GaitPlan BuildGait(const ScenarioOptions& options, const MotionPlan& plan, const Scene& scene,
                    const std::vector<LegInfo>& legs, double base_height_m, Random* rng);
 
+/// Minimum-jerk blend 0 → 1 on [0, 1] (zero velocity and acceleration at both ends; clamped
+/// outside) and its derivative.
+double MinJerk(double x);
+double MinJerkDerivative(double x);
+
 /// Foot position and velocity in W of one leg at t. `cursor` (start at 0) makes increasing-time
 /// queries O(1); `in_stance` tells whether the foot is on the ground.
 Eigen::Vector3d FootState(const LegSchedule& schedule, const BaseTrajectory& base, double t,

@@ -48,6 +48,10 @@ struct JointSimOptions {
   // σ [rad] of a constant per-joint calibration offset (zero position error), drawn per
   // sequence: the kinematic error that biases every stance of leg odometry. 0 (default): none.
   double encoder_offset_rad = 0.0;
+  // Radius [m] of a rounded foot whose centre the kinematics measure and which rolls over the
+  // ground in stance (foot_roll.h): the centre moves although the contact point does not.
+  // 0 (default): point feet, byte-identical to before.
+  double foot_radius_m = 0.0;
   // Optional quasi-static joint torques (tau_ columns): the base's inertial and gravity load
   // m (a_W_B − g_W) shared equally by the stance feet, τ = −Jᵀ F_B per stance leg, 0 for swing
   // legs (leg inertia neglected), plus noise.

@@ -90,7 +90,8 @@ struct SimulationTruth {
   Eigen::Isometry3d T_B_I = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_B_C = Eigen::Isometry3d::Identity();
   std::vector<Eigen::VectorXd> ik_seeds;  // per leg
-  // Per IMU sample (empty unless keep_sample_truth): true foot positions and velocities in W,
+  // Per IMU sample (empty unless keep_sample_truth): true foot positions (of the point the
+  // kinematics measure: the centre of a rounded foot) and velocities in W,
   // stance flags, joint angles and rates before noise, and the ideal IMU (exact kinematics: no
   // bias, noise or vibration).
   std::vector<std::vector<Eigen::Vector3d>> feet_W;    // [leg][sample]
