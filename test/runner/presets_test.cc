@@ -386,7 +386,8 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
 
 TEST(Presets, ShippedConfigFilesLoad) {
   for (const char* f : {"data/config/fg_ik_40hz.yaml", "data/config/fg_ikd_40hz.yaml",
-                        "data/config/icub_walking.yaml", "data/config/fg_ikd_0.1hz.yaml"}) {
+                        "data/config/icub_walking.yaml", "data/config/fg_ikd_0.1hz.yaml",
+                        "data/config/fg_ikd_rolling_feet.yaml"}) {
     EstimatorConfig c;
     std::string why;
     ASSERT_TRUE(MakePreset("FG-IKD", &c, &why)) << why;

@@ -47,8 +47,11 @@ Scores Score(const Sequence& seq, const RunResult& r) {
   return s;
 }
 
-Sequence Simulate(sim::Scenario scenario, double duration_s, uint64_t seed) {
+Sequence Simulate(sim::Scenario scenario, double duration_s, uint64_t seed,
+                  double foot_radius_m = 0.0, double signature_variation = 1.0) {
   sim::SimulatorOptions o;
+  o.sensors.joints.foot_radius_m = foot_radius_m;
+  o.scenario.gait.signature_variation = signature_variation;
   o.urdf = testing::SourcePath("data/robots/anymal_c_class.urdf");
   o.scenario.scenario = scenario;
   o.scenario.duration_s = duration_s;
@@ -89,6 +92,41 @@ TEST(FgIkd, HeldOutSlipperyGroundNoWorseThanFgIkAndHeadingHolds) {
   const double gated = r_ikd.statistics.Get("plugins/displacement.gated");
   EXPECT_GT(added, 4000);
   EXPECT_LT(gated, 0.05 * (added + gated));
+}
+
+// Rolling feet (3 cm, one robot: docs/learning.md §15) bias the legs by ~5 % of the speed. Fed
+// the true displacement with σ = 0.05 m (oracle (a), the k = 0 network's window error), FG-IKD
+// with the default weights stays where FG-IK is (the inflated factors are worth nothing next to
+// legs that claim ~1 cm per 5 s), and with data/config/fg_ikd_rolling_feet.yaml it cuts the
+// drift. This pins the integration: a displacement as good as the truth must be able to correct
+// the legs, and the defaults cannot. Measured: RPE −17 %, APE −12 %. With model A's own σ and
+// correlation times (1.2 s in x against the shipped model's 4.1 s, which triples the overlap
+// inflation) the same oracle gave −41 … −45 % on the validation seeds (§15).
+TEST(FgIkd, RollingFeetTheTrueDisplacementCorrectsTheLegsOnlyWithTheRollingFeetWeights) {
+  const Sequence seq = Simulate(sim::Scenario::kSlippery, 280.0, 7895, 0.03, 0.0);
+  const RunResult r_ik = RunPreset(seq, "FG-IK");
+  auto oracle = [&](const std::string& config) {
+    EstimatorConfig c;
+    std::string why;
+    EXPECT_TRUE(MakePreset("FG-IKD", &c, &why)) << why;
+    c.model_path = testing::SourcePath("data/models/displacement.onnx");
+    if (!config.empty()) ApplyConfigYaml(testing::SourcePath(config), &c);
+    c.displacement.oracle.enabled = true;
+    c.displacement.oracle.sigma_m = 0.05;  // the k = 0 network's window error, not the shipped σ
+    return RunEstimator(seq, c);
+  };
+  const Scores ik = Score(seq, r_ik);
+  const Scores plain = Score(seq, oracle(""));
+  const Scores rolling = Score(seq, oracle("data/config/fg_ikd_rolling_feet.yaml"));
+  std::printf(
+      "[ slippery 280 s seed 7895, 3 cm rolling feet ] FG-IK APE %.4f RPE5 %.4f; oracle FG-IKD "
+      "defaults APE %.4f RPE5 %.4f; rolling-feet weights APE %.4f RPE5 %.4f (%zu pairs)\n",
+      ik.ape, ik.rpe, plain.ape, plain.rpe, rolling.ape, rolling.rpe, rolling.rpe_pairs);
+  ASSERT_GE(rolling.rpe_pairs, 20u);
+  EXPECT_GT(ik.rpe, 0.08);  // the legs do drift: point feet give ~0.01 m per 5 m
+  EXPECT_GT(plain.rpe, 0.95 * ik.rpe);
+  EXPECT_LT(rolling.rpe, 0.9 * ik.rpe);
+  EXPECT_LT(rolling.ape, 0.95 * ik.ape);
 }
 
 }  // namespace
