@@ -300,29 +300,45 @@ Eigen::Isometry3d RobotModel::LinkPoseAtZero(const std::string& link,
   return T_R_B.inverse() * T_R_L;
 }
 
-Eigen::Vector3d RobotModel::FootPosition(int leg, const Eigen::VectorXd& q_leg,
-                                         Eigen::Matrix<double, 3, Eigen::Dynamic>* J) const {
-  CHECK_GE(leg, 0);
-  CHECK_LT(leg, NumLegs());
-  const LegChain& chain = impl_->legs[leg];
+namespace {
+
+// T_B_n of the leg's last joint frame at q (the chain from B through every joint); optionally
+// each joint's origin and axis in B, for the geometric Jacobian.
+Eigen::Isometry3d LastJointPose(const LegChain& chain, const Eigen::VectorXd& q_leg,
+                                Eigen::Matrix<double, 3, Eigen::Dynamic>* origins = nullptr,
+                                Eigen::Matrix<double, 3, Eigen::Dynamic>* axes = nullptr) {
   const int n = static_cast<int>(chain.joints.size());
   CHECK_EQ(q_leg.size(), n) << "leg " << chain.foot << " has " << n << " joints";
-  // Joint origins and axes in B, for the geometric Jacobian.
-  Eigen::Matrix<double, 3, Eigen::Dynamic> origins(3, n), axes(3, n);
+  if (origins) origins->resize(3, n);
+  if (axes) axes->resize(3, n);
   Eigen::Isometry3d T_B_k = Eigen::Isometry3d::Identity();
   for (int k = 0; k < n; ++k) {
     const ChainJoint& j = chain.joints[k];
     T_B_k = T_B_k * j.T_prev_joint;
-    origins.col(k) = T_B_k.translation();
-    axes.col(k) = T_B_k.linear() * j.axis;
+    if (origins) origins->col(k) = T_B_k.translation();
+    if (axes) axes->col(k) = T_B_k.linear() * j.axis;
     if (j.prismatic) {
       T_B_k.translate(j.axis * q_leg[k]);
     } else {
       T_B_k.rotate(Eigen::AngleAxisd(q_leg[k], j.axis));
     }
   }
-  const Eigen::Vector3d p_B_foot = T_B_k * chain.T_last_foot.translation();
+  return T_B_k;
+}
+
+}  // namespace
+
+Eigen::Vector3d RobotModel::FootPosition(int leg, const Eigen::VectorXd& q_leg,
+                                         Eigen::Matrix<double, 3, Eigen::Dynamic>* J) const {
+  CHECK_GE(leg, 0);
+  CHECK_LT(leg, NumLegs());
+  const LegChain& chain = impl_->legs[leg];
+  Eigen::Matrix<double, 3, Eigen::Dynamic> origins, axes;
+  const Eigen::Isometry3d T_B_n =
+      J ? LastJointPose(chain, q_leg, &origins, &axes) : LastJointPose(chain, q_leg);
+  const Eigen::Vector3d p_B_foot = T_B_n * chain.T_last_foot.translation();
   if (J) {
+    const int n = static_cast<int>(chain.joints.size());
     J->resize(3, n);
     for (int k = 0; k < n; ++k) {
       if (chain.joints[k].prismatic) {
@@ -339,15 +355,7 @@ Eigen::Matrix3d RobotModel::FootOrientation(int leg, const Eigen::VectorXd& q_le
   CHECK_GE(leg, 0);
   CHECK_LT(leg, NumLegs());
   const LegChain& chain = impl_->legs[leg];
-  const int n = static_cast<int>(chain.joints.size());
-  CHECK_EQ(q_leg.size(), n) << "leg " << chain.foot << " has " << n << " joints";
-  Eigen::Isometry3d T_B_k = Eigen::Isometry3d::Identity();
-  for (int k = 0; k < n; ++k) {
-    const ChainJoint& j = chain.joints[k];
-    T_B_k = T_B_k * j.T_prev_joint;
-    if (!j.prismatic) T_B_k.rotate(Eigen::AngleAxisd(q_leg[k], j.axis));
-  }
-  return (T_B_k * chain.T_last_foot).linear();
+  return (LastJointPose(chain, q_leg) * chain.T_last_foot).linear();
 }
 
 JointIndexMap RobotModel::MapJoints(const std::vector<std::string>& table_names,
