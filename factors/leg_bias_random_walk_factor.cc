@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <initializer_list>
 #include <string>
 #include <utility>
 
@@ -12,17 +13,26 @@ namespace vikd {
 LegBiasRandomWalkFactor::LegBiasRandomWalkFactor(double leg_bias_random_walk, double dt_s)
     : LegBiasRandomWalkFactor(Eigen::Vector3d::Constant(leg_bias_random_walk), dt_s) {}
 
-LegBiasRandomWalkFactor::LegBiasRandomWalkFactor(const Eigen::Vector3d& leg_bias_random_walk,
-                                                 double dt_s) {
-  for (const auto& [field, value] :
-       {std::pair<const char*, double>{"leg_bias_random_walk", leg_bias_random_walk.minCoeff()},
-        std::pair<const char*, double>{"leg_bias_random_walk", leg_bias_random_walk.maxCoeff()},
-        std::pair<const char*, double>{"dt_s", dt_s}}) {
+namespace {
+
+void CheckPositive(const char* factor,
+                   std::initializer_list<std::pair<const char*, double>> values) {
+  for (const auto& [field, value] : values) {
     if (!std::isfinite(value) || value <= 0.0) {
-      throw InputError("LegBiasRandomWalkFactor", 0, field,
+      throw InputError(factor, 0, field,
                        "expected a finite number > 0, got " + std::to_string(value));
     }
   }
+}
+
+}  // namespace
+
+LegBiasRandomWalkFactor::LegBiasRandomWalkFactor(const Eigen::Vector3d& leg_bias_random_walk,
+                                                 double dt_s) {
+  CheckPositive("LegBiasRandomWalkFactor",
+                {{"leg_bias_random_walk", leg_bias_random_walk.minCoeff()},
+                 {"leg_bias_random_walk", leg_bias_random_walk.maxCoeff()},
+                 {"dt_s", dt_s}});
   w_ = leg_bias_random_walk.cwiseInverse() / std::sqrt(dt_s);
 }
 
@@ -39,6 +49,22 @@ bool LegBiasRandomWalkFactor::Evaluate(double const* const* parameters, double* 
     Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> J(jacobians[k]);
     J = (k == 0 ? -w_ : w_).asDiagonal();
   }
+  return true;
+}
+
+LegScaleRandomWalkFactor::LegScaleRandomWalkFactor(double leg_scale_random_walk, double dt_s) {
+  CheckPositive("LegScaleRandomWalkFactor",
+                {{"leg_scale_random_walk", leg_scale_random_walk}, {"dt_s", dt_s}});
+  w_ = 1.0 / (leg_scale_random_walk * std::sqrt(dt_s));
+}
+
+bool LegScaleRandomWalkFactor::Evaluate(double const* const* parameters, double* residuals,
+                                        double** jacobians) const {
+  residuals[0] = w_ * (parameters[1][0] - parameters[0][0]);
+  if (!std::isfinite(residuals[0])) return false;
+  if (jacobians == nullptr) return true;
+  if (jacobians[0] != nullptr) jacobians[0][0] = -w_;
+  if (jacobians[1] != nullptr) jacobians[1][0] = w_;
   return true;
 }
 

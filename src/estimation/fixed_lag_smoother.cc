@@ -91,7 +91,7 @@ Eigen::Vector3d SmootherOptions::LegBiasRandomWalk() const {
 bool InitOptions::IsValid(std::string* why) const {
   if (!(stationary_window_s > 0)) return Fail(why, "init.stationary_window_s must be > 0");
   for (double s : {position_sigma_m, yaw_sigma_rad, tilt_sigma_rad, velocity_sigma_mps,
-                   accel_bias_sigma, gyro_bias_sigma, leg_bias_sigma}) {
+                   accel_bias_sigma, gyro_bias_sigma, leg_bias_sigma, leg_scale_sigma}) {
     if (!(s > 0) || !std::isfinite(s)) return Fail(why, "init sigmas must be finite and > 0");
   }
   if (!(leg_bias_sigma_z < 0 || (leg_bias_sigma_z > 0 && std::isfinite(leg_bias_sigma_z)))) {
@@ -116,6 +116,9 @@ bool SmootherOptions::IsValid(std::string* why) const {
   if (lag_s * node_rate_hz < 2) return Fail(why, "lag_s * node_rate_hz must be >= 2 nodes");
   if (batch_max_iterations < 1) return Fail(why, "batch_max_iterations must be >= 1");
   if (!(leg_bias_random_walk > 0)) return Fail(why, "leg_bias_random_walk must be > 0");
+  if (!(leg_scale_random_walk > 0 && std::isfinite(leg_scale_random_walk))) {
+    return Fail(why, "leg_scale_random_walk must be finite and > 0");
+  }
   if (!(leg_bias_random_walk_z < 0 ||
         (leg_bias_random_walk_z > 0 && std::isfinite(leg_bias_random_walk_z)))) {
     return Fail(why,
@@ -157,6 +160,7 @@ void FixedLagSmoother::AddPlugin(std::unique_ptr<FactorPlugin> plugin) {
 
 void FixedLagSmoother::AddNodeBlocks(Node& node) {
   node.has_leg_bias = options_.use_leg_odometry;
+  node.has_leg_scale = options_.use_leg_odometry && options_.estimate_leg_scale;
   for (const NodeBlock& b : node.Blocks()) problem_->AddBlock(b.data, b.spec);
 }
 
@@ -182,6 +186,7 @@ void FixedLagSmoother::AddFirstNodePrior(Node& node, const Eigen::Vector3d& gyro
   J0.block<3, 3>(9, 9) = Eigen::Matrix3d::Identity() / io.accel_bias_sigma;
   J0.block<3, 3>(12, 12) = gyro_bias_sigma.cwiseInverse().asDiagonal();
   if (node.has_leg_bias) J0.block<3, 3>(15, 15) = io.LegBiasSigma().cwiseInverse().asDiagonal();
+  if (node.has_leg_scale) J0(18, 18) = 1.0 / io.leg_scale_sigma;
   problem_->AddFactor(
       std::make_unique<MarginalizationPriorFactor>(std::move(blocks), J0, Eigen::VectorXd::Zero(n)),
       nullptr, ptrs, "init_prior");
@@ -282,6 +287,7 @@ void FixedLagSmoother::CreateNode(Timestamp t_ns) {
   Node& node = nodes_.Add(t_ns);
   NavState predicted = pre->Predict(s_prev);
   predicted.b_v = s_prev.b_v;
+  predicted.s_v = s_prev.s_v;
   NavState guess;
   if (initial_guess_ && initial_guess_(t_ns, &guess)) {
     guess.t_ns = t_ns;
@@ -325,6 +331,11 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
   problem_->AddFactor(
       std::make_unique<LegBiasRandomWalkFactor>(options_.LegBiasRandomWalk(), dt_total), nullptr,
       {from.leg_bias, to.leg_bias}, "leg_bias");
+  if (from.has_leg_scale) {
+    problem_->AddFactor(
+        std::make_unique<LegScaleRandomWalkFactor>(options_.leg_scale_random_walk, dt_total),
+        nullptr, {from.leg_scale, to.leg_scale}, "leg_scale");
+  }
   const NavState s_from = from.State();
   LegOdometryPreintegration pre(s_from.b_v, imu_params_.gyroscope_noise_density);
   const Timestamp max_hold = FromSeconds(options_.max_leg_hold_s);
@@ -365,8 +376,13 @@ void FixedLagSmoother::AddLegFactors(Node& from, Node& to) {
   ceres::LossFunction* loss = options_.leg_huber_threshold > 0
                                   ? new ceres::HuberLoss(options_.leg_huber_threshold)
                                   : nullptr;
-  problem_->AddFactor(std::make_unique<LegOdometryFactor>(pre), loss,
-                      {from.pose, to.pose, from.leg_bias}, "leg_odometry");
+  if (from.has_leg_scale) {
+    problem_->AddFactor(std::make_unique<LegOdometryScaleFactor>(pre), loss,
+                        {from.pose, to.pose, from.leg_bias, from.leg_scale}, "leg_odometry");
+  } else {
+    problem_->AddFactor(std::make_unique<LegOdometryFactor>(pre), loss,
+                        {from.pose, to.pose, from.leg_bias}, "leg_odometry");
+  }
   ++stats_.leg_factors;
 }
 

@@ -11,7 +11,8 @@ std::vector<NodeBlock> Node::Blocks() const {
   double* data[kMaxBlocks];
   const int count = BlockData(data);
   const BlockSpec specs[kMaxBlocks] = {BlockSpec::Pose(), BlockSpec::Euclidean(3),
-                                       BlockSpec::Euclidean(6), BlockSpec::Euclidean(3)};
+                                       BlockSpec::Euclidean(6), BlockSpec::Euclidean(3),
+                                       BlockSpec::Euclidean(1)};
   std::vector<NodeBlock> blocks;
   blocks.reserve(static_cast<size_t>(count));
   for (int k = 0; k < count; ++k) blocks.push_back({data[k], specs[k]});
@@ -24,7 +25,9 @@ int Node::BlockData(double* out[kMaxBlocks]) const {
   out[1] = self.velocity;
   out[2] = self.imu_bias;
   out[3] = self.leg_bias;
-  return has_leg_bias ? 4 : 3;
+  out[4] = self.leg_scale;
+  CHECK(has_leg_bias || !has_leg_scale) << "a leg scale needs the leg bias block";
+  return has_leg_bias ? (has_leg_scale ? 5 : 4) : 3;
 }
 
 NavState Node::State() const {
@@ -36,6 +39,7 @@ NavState Node::State() const {
   s.b_a = Eigen::Vector3d(imu_bias[0], imu_bias[1], imu_bias[2]);
   s.b_g = Eigen::Vector3d(imu_bias[3], imu_bias[4], imu_bias[5]);
   s.b_v = Eigen::Vector3d(leg_bias[0], leg_bias[1], leg_bias[2]);
+  s.s_v = leg_scale[0];
   return s;
 }
 
@@ -48,6 +52,7 @@ void Node::SetState(const NavState& s) {
     imu_bias[3 + i] = s.b_g[i];
     leg_bias[i] = s.b_v[i];
   }
+  leg_scale[0] = s.s_v;
   pose[3] = q.x();
   pose[4] = q.y();
   pose[5] = q.z();

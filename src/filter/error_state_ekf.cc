@@ -27,6 +27,9 @@ bool EkfOptions::IsValid(std::string* why) const {
   if (!init.IsValid(why)) return false;
   if (!(leg_velocity_sigma_floor >= 0)) return Fail(why, "leg_velocity_sigma_floor must be >= 0");
   if (!(leg_bias_random_walk > 0)) return Fail(why, "leg_bias_random_walk must be > 0");
+  if (!(leg_scale_random_walk > 0 && std::isfinite(leg_scale_random_walk))) {
+    return Fail(why, "leg_scale_random_walk must be finite and > 0");
+  }
   if (!(gate_probability > 0 && gate_probability < 1)) {
     return Fail(why, "gate_probability must be in (0, 1)");
   }
@@ -42,6 +45,7 @@ ErrorStateEkf::ErrorStateEkf(const EkfOptions& options, const ImuNoiseParams& im
   CHECK(imu_params_.IsValid(&why)) << why;
   const bool leg_bias = options_.use_leg_odometry && options_.estimate_leg_bias;
   core_dim_ = kEkfDim + (leg_bias ? 3 : 0);
+  if (options_.use_leg_odometry && options_.estimate_leg_scale) scale_index_ = core_dim_++;
   P_.setIdentity(core_dim_, core_dim_);
   output_period_ns_ = FromSeconds(1.0 / options_.output_rate_hz);
 }
@@ -69,9 +73,10 @@ void ErrorStateEkf::Start(const NavState& state, const Eigen::Vector3d& gyro_bia
       .setConstant(io.velocity_sigma_mps * io.velocity_sigma_mps);
   P_.block<3, 3>(kEkfBa, kEkfBa).diagonal().setConstant(io.accel_bias_sigma * io.accel_bias_sigma);
   P_.block<3, 3>(kEkfBg, kEkfBg).diagonal() = gyro_bias_sigma.cwiseAbs2();
-  if (core_dim_ > kEkfDim) {
+  if (HasLegBias()) {
     P_.block<3, 3>(kEkfBv, kEkfBv).diagonal().setConstant(io.leg_bias_sigma * io.leg_bias_sigma);
   }
+  if (scale_index_ >= 0) P_(scale_index_, scale_index_) = io.leg_scale_sigma * io.leg_scale_sigma;
   initialized_ = true;
   next_output_t_ = state.t_ns;
   // Keep only the sample at (or just before) the start: the left end of the next step.
@@ -131,13 +136,17 @@ void ErrorStateEkf::Propagate(const ImuSample& sample) {
     P_ii = Phi * P_ii * Phi.transpose() + Q;
     P_.topLeftCorner<kEkfDim, kEkfDim>() = 0.5 * (P_ii + P_ii.transpose());
     const int rest = dim() - kEkfDim;
-    if (rest > 0) {  // b_v and the clones stay where they are: only their cross terms move
+    if (rest > 0) {  // b_v, s_v and the clones stay where they are: only their cross terms move
       P_.topRightCorner(kEkfDim, rest) = Phi * P_.topRightCorner(kEkfDim, rest);
       P_.bottomLeftCorner(rest, kEkfDim) = P_.topRightCorner(kEkfDim, rest).transpose();
     }
-    if (core_dim_ > kEkfDim) {
+    if (HasLegBias()) {
       const double q = options_.leg_bias_random_walk * options_.leg_bias_random_walk * dt;
       P_.block<3, 3>(kEkfBv, kEkfBv).diagonal().array() += q;
+    }
+    if (scale_index_ >= 0) {
+      P_(scale_index_, scale_index_) +=
+          options_.leg_scale_random_walk * options_.leg_scale_random_walk * dt;
     }
     ++propagations_;
     propagate_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -167,9 +176,14 @@ void ErrorStateEkf::ApplyLegUpdates(Timestamp t_ns) {
     Eigen::Vector3d r = m.v_I - PredictImuFrameVelocity(x_, &H_imu);
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, dim());  // clones: no direct effect
     H.leftCols<kEkfDim>() = H_imu;
-    if (core_dim_ > kEkfDim) {  // h = R_W_Iᵀ v_W_I + b_v
+    if (HasLegBias()) {  // h = R_W_Iᵀ v_W_I + b_v
       r -= x_.b_v;
       H.block<3, 3>(0, kEkfBv).setIdentity();
+    }
+    if (scale_index_ >= 0) {  // h −= s_v P ṽ (the scale corrects the horizontal speed)
+      const Eigen::Vector3d Pv(m.v_I.x(), m.v_I.y(), 0.0);
+      r += x_.s_v * Pv;
+      H.col(scale_index_) = -Pv;
     }
     const Eigen::Matrix3d R_n = m.cov + floor2 * Eigen::Matrix3d::Identity();
     double chi2 = std::numeric_limits<double>::quiet_NaN();
@@ -235,7 +249,8 @@ bool ErrorStateEkf::Update(const Eigen::VectorXd& r, const Eigen::MatrixXd& H,
 
 void ErrorStateEkf::ApplyCorrection(const Eigen::VectorXd& dx) {
   x_ = EkfBoxPlus(x_, dx.head<kEkfDim>());
-  if (core_dim_ > kEkfDim) x_.b_v += dx.segment<3>(kEkfBv);
+  if (HasLegBias()) x_.b_v += dx.segment<3>(kEkfBv);
+  if (scale_index_ >= 0) x_.s_v += dx[scale_index_];
   for (size_t k = 0; k < clones_.size(); ++k) {
     const int o = CloneOffset(static_cast<int>(k));
     EkfClone& c = clones_[k];

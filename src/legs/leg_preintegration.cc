@@ -40,6 +40,7 @@ void LegOdometryPreintegration::Add(const Eigen::Vector3d& v_I, const Eigen::Mat
 
   delta_p_ += delta_R_ * v * dt_s;
   d_p_d_bv_ -= delta_R_ * dt_s;
+  d_p_d_scale_ += delta_R_ * Eigen::Vector3d(v_I.x(), v_I.y(), 0.0) * dt_s;
   delta_R_ = delta_R_ * dR;
   sum_dt_ += dt_s;
   ++n_;
@@ -47,6 +48,10 @@ void LegOdometryPreintegration::Add(const Eigen::Vector3d& v_I, const Eigen::Mat
 
 Eigen::Vector3d LegOdometryPreintegration::DeltaP(const Eigen::Vector3d& b_v) const {
   return delta_p_ + d_p_d_bv_ * (b_v - b_v_lin_);
+}
+
+Eigen::Vector3d LegOdometryPreintegration::DeltaP(const Eigen::Vector3d& b_v, double scale) const {
+  return DeltaP(b_v) + d_p_d_scale_ * scale;
 }
 
 }  // namespace vikd

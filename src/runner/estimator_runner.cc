@@ -150,7 +150,7 @@ void WriteDisplacementRecordsCsv(const std::vector<DisplacementRecord>& records,
 void WriteNavStatesCsv(const std::vector<NavState>& states, const std::string& path) {
   std::ofstream f(path);
   if (!f) throw InputError(path, 0, "", "cannot write");
-  f << "#t_ns,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bgx,bgy,bgz,bax,bay,baz,bvx,bvy,bvz\n";
+  f << "#t_ns,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bgx,bgy,bgz,bax,bay,baz,bvx,bvy,bvz,sv\n";
   f << std::setprecision(10);
   for (const NavState& s : states) {
     const Eigen::Quaterniond q = s.q_W_I.normalized();
@@ -160,6 +160,7 @@ void WriteNavStatesCsv(const std::vector<NavState>& states, const std::string& p
                      s.b_a.y(), s.b_a.z(), s.b_v.x(), s.b_v.y(), s.b_v.z()}) {
       f << "," << v;
     }
+    f << "," << s.s_v;
     f << "\n";
   }
   if (!f) throw InputError(path, 0, "", "write failed");
@@ -456,6 +457,8 @@ EkfOptions FilterOptionsOf(const EstimatorConfig& config) {
   o.gate_recovery_s = config.filter_gate_recovery_s;
   o.estimate_leg_bias = config.filter_leg_bias;
   o.leg_bias_random_walk = config.filter_leg_bias_random_walk;
+  o.estimate_leg_scale = config.smoother.estimate_leg_scale;
+  o.leg_scale_random_walk = config.smoother.leg_scale_random_walk;
   return o;
 }
 

@@ -44,5 +44,21 @@ TEST(SmootherOptionsTest, BadLegBiasZIsNamed) {
   EXPECT_FALSE(o.init.IsValid(&why));
 }
 
+TEST(SmootherOptionsTest, BadLegScaleOptionsAreNamed) {
+  SmootherOptions o;
+  std::string why;
+  EXPECT_FALSE(o.estimate_leg_scale);
+  o.estimate_leg_scale = true;
+  EXPECT_TRUE(o.IsValid(&why)) << why;
+  o.leg_scale_random_walk = 0.0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THAT(why, HasSubstr("leg_scale_random_walk"));
+  o.leg_scale_random_walk = INFINITY;
+  EXPECT_FALSE(o.IsValid(&why));
+  o.init.leg_scale_sigma = -0.1;
+  EXPECT_FALSE(o.init.IsValid(&why));
+  EXPECT_THAT(why, HasSubstr("sigma"));
+}
+
 }  // namespace
 }  // namespace vikd

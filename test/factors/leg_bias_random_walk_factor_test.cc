@@ -80,5 +80,42 @@ TEST(LegBiasRandomWalkFactorTest, BadParametersAreRejected) {
   EXPECT_THROW(LegBiasRandomWalkFactor(std::nan(""), 0.1), InputError);
 }
 
+// The scale's random walk: known value, whitening, Jacobians against central differences, and
+// the input check.
+TEST(LegScaleRandomWalkFactorTest, KnownValueJacobiansAndWhitening) {
+  const double sigma = 1e-3, dt = 0.04;
+  auto* factor = new LegScaleRandomWalkFactor(sigma, dt);
+  EXPECT_NEAR(factor->sqrt_information(), 1.0 / (sigma * std::sqrt(dt)), 1e-9);
+  double s_i[1] = {0.03}, s_j[1] = {0.03};
+  const double* blocks[2] = {s_i, s_j};
+  double r[1], Ji[1], Jj[1];
+  double* jac[2] = {Ji, Jj};
+  ASSERT_TRUE(factor->Evaluate(blocks, r, jac));
+  EXPECT_EQ(r[0], 0.0);
+  s_j[0] = 0.03 + sigma * std::sqrt(dt);  // one σ of the step → r = 1
+  ASSERT_TRUE(factor->Evaluate(blocks, r, jac));
+  EXPECT_NEAR(r[0], 1.0, 1e-9);
+  const double h = 1e-7;
+  for (int b = 0; b < 2; ++b) {
+    double p_i[1] = {s_i[0]}, p_j[1] = {s_j[0]}, m_i[1] = {s_i[0]}, m_j[1] = {s_j[0]};
+    (b == 0 ? p_i : p_j)[0] += h;
+    (b == 0 ? m_i : m_j)[0] -= h;
+    const double* bp[2] = {p_i, p_j};
+    const double* bm[2] = {m_i, m_j};
+    double rp, rm;
+    ASSERT_TRUE(factor->Evaluate(bp, &rp, nullptr));
+    ASSERT_TRUE(factor->Evaluate(bm, &rm, nullptr));
+    EXPECT_NEAR(jac[b][0], (rp - rm) / (2 * h), 1e-4 * factor->sqrt_information());
+  }
+  ceres::Problem problem;
+  problem.AddResidualBlock(factor, nullptr, s_i, s_j);
+  double cost = 0.0;
+  ASSERT_TRUE(
+      problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr));
+  EXPECT_NEAR(cost, 0.5 * r[0] * r[0], 1e-12);
+  EXPECT_THROW(LegScaleRandomWalkFactor(0.0, dt), InputError);
+  EXPECT_THROW(LegScaleRandomWalkFactor(sigma, -1.0), InputError);
+}
+
 }  // namespace
 }  // namespace vikd

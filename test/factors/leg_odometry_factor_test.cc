@@ -4,6 +4,7 @@
 #include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <random>
@@ -251,6 +252,126 @@ TEST(LegOdometryFactorTest, SolvesForVelocityBias) {
 
 TEST(LegOdometryFactorTest, EmptyPreintegrationIsRejected) {
   EXPECT_THROW(LegOdometryFactor{LegOdometryPreintegration{}}, InputError);
+}
+
+// ---- LegOdometryScaleFactor: the same residual with the leg-odometry scale s as a fourth block.
+
+struct ScaleState {
+  double pose_i[7], pose_j[7], b_v[3], s[1];
+  std::vector<double*> Blocks() { return {pose_i, pose_j, b_v, s}; }
+};
+
+ScaleState RandomScaleState(std::mt19937* rng) {
+  std::normal_distribution<double> n01;
+  State base = RandomState(rng);
+  ScaleState s;
+  std::copy(base.pose_i, base.pose_i + 7, s.pose_i);
+  std::copy(base.pose_j, base.pose_j + 7, s.pose_j);
+  std::copy(base.b_v, base.b_v + 3, s.b_v);
+  s.s[0] = 0.05 * n01(*rng);
+  return s;
+}
+
+TEST(LegOdometryScaleFactorTest, GradientCheckerThroughPoseManifold) {
+  std::mt19937 rng(111);
+  PoseManifold pose_manifold;
+  const std::vector<const ceres::Manifold*> manifolds = {&pose_manifold, &pose_manifold, nullptr,
+                                                         nullptr};
+  for (int trial = 0; trial < 20; ++trial) {
+    const LegOdometryScaleFactor factor(RandomPreintegration(&rng));
+    ceres::NumericDiffOptions options;
+    ceres::GradientChecker checker(&factor, &manifolds, options);
+    ScaleState s = RandomScaleState(&rng);
+    ceres::GradientChecker::ProbeResults results;
+    EXPECT_TRUE(checker.Probe(s.Blocks().data(), 1e-7, &results))
+        << results.error_log << " max relative error " << results.maximum_relative_error;
+  }
+}
+
+// At s = 0 it is LegOdometryFactor (same residual, same Jacobians); the mask covers the scale.
+TEST(LegOdometryScaleFactorTest, AtZeroScaleEqualsTheUnscaledFactor) {
+  std::mt19937 rng(112);
+  const LegOdometryPreintegration pre = RandomPreintegration(&rng);
+  const LegOdometryFactor plain(pre);
+  const LegOdometryScaleFactor scaled(pre);
+  ScaleState s = RandomScaleState(&rng);
+  s.s[0] = 0.0;
+  double r0[3], r1[3], A0[21], A1[21], A2[9], B0[21], B1[21], B2[9], B3[3];
+  double* ja[3] = {A0, A1, A2};
+  double* jb[4] = {B0, B1, B2, B3};
+  ASSERT_TRUE(plain.Evaluate(s.Blocks().data(), r0, ja));
+  ASSERT_TRUE(scaled.Evaluate(s.Blocks().data(), r1, jb));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(r0[i], r1[i]);
+  for (int i = 0; i < 21; ++i) EXPECT_EQ(A0[i], B0[i]);
+  for (int i = 0; i < 21; ++i) EXPECT_EQ(A1[i], B1[i]);
+  for (int i = 0; i < 9; ++i) EXPECT_EQ(A2[i], B2[i]);
+  EXPECT_GT(Eigen::Map<Eigen::Vector3d>(B3).norm(), 0.0);
+  EXPECT_EQ(scaled.UsedTangentMask(1), kPosePositionMask);
+  EXPECT_EQ(scaled.UsedTangentMask(3), AllTangentCoordinates(1));
+}
+
+// Known value: one sample, no rotation: J_s = (v_x, v_y, 0) Δt, and r moves by −W J_s s.
+TEST(LegOdometryScaleFactorTest, KnownValueSingleSample) {
+  LegOdometryPreintegration pre;
+  const Eigen::Vector3d v(1.0, 2.0, 3.0);
+  const double dt = 0.5, sigma = 0.2;
+  pre.Add(v, sigma * sigma * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero(), dt);
+  EXPECT_TRUE(pre.d_delta_p_d_scale().isApprox(Eigen::Vector3d(0.5, 1.0, 0.0)));
+  const LegOdometryScaleFactor factor(pre);
+  ScaleState s;
+  SetPose(Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), s.pose_i);
+  // The legs read 0.5 / 1 / 1.5 m; the body moved 5 % further horizontally.
+  SetPose(Eigen::Vector3d(0.525, 1.05, 1.5), Eigen::Quaterniond::Identity(), s.pose_j);
+  Eigen::Map<Eigen::Vector3d>(s.b_v).setZero();
+  s.s[0] = 0.05;
+  Eigen::Vector3d r;
+  ASSERT_TRUE(factor.Evaluate(s.Blocks().data(), r.data(), nullptr));
+  EXPECT_LT(r.norm(), 1e-12) << r.transpose();
+  s.s[0] = 0.0;
+  ASSERT_TRUE(factor.Evaluate(s.Blocks().data(), r.data(), nullptr));
+  EXPECT_TRUE(r.isApprox(Eigen::Vector3d(0.025, 0.05, 0.0) / (sigma * dt), 1e-12)) << r.transpose();
+}
+
+// A scale error of the legs, integrated as the smoother does, is recovered by a solve with both
+// poses known (the learned displacement's role): sign and size end to end.
+TEST(LegOdometryScaleFactorTest, SolvesForTheScaleOfLegsThatReadShort) {
+  const BaseMotion motion;
+  const Eigen::Isometry3d T_B_I = Eigen::Isometry3d::Identity();
+  const double t0 = 0.3, t1 = 1.3, dt = 0.002, read = 0.95;  // the legs read 95 % of the speed
+  LegOdometryPreintegration pre;
+  for (double t = t0; t < t1 - 0.5 * dt; t += dt) {
+    const Eigen::Matrix3d R0 = testing::TrueImuRotation(motion, T_B_I, t);
+    const Eigen::Matrix3d R1 = testing::TrueImuRotation(motion, T_B_I, t + dt);
+    Eigen::Vector3d v = testing::TrueImuVelocityInImu(motion, T_B_I, t);
+    v.head<2>() *= read;
+    pre.Add(v, 1e-4 * Eigen::Matrix3d::Identity(),
+            so3::Log(Eigen::Matrix3d(R0.transpose() * R1)) / dt, dt);
+  }
+  ScaleState s;
+  SetPose(testing::TrueImuPosition(motion, T_B_I, t0),
+          Eigen::Quaterniond(testing::TrueImuRotation(motion, T_B_I, t0)), s.pose_i);
+  SetPose(testing::TrueImuPosition(motion, T_B_I, t1),
+          Eigen::Quaterniond(testing::TrueImuRotation(motion, T_B_I, t1)), s.pose_j);
+  Eigen::Map<Eigen::Vector3d>(s.b_v).setZero();
+  s.s[0] = 0.0;
+  ceres::Problem problem;
+  problem.AddResidualBlock(new LegOdometryScaleFactor(pre), nullptr, s.pose_i, s.pose_j, s.b_v,
+                           s.s);
+  problem.SetManifold(s.pose_i, new PoseManifold);
+  problem.SetManifold(s.pose_j, new PoseManifold);
+  problem.SetParameterBlockConstant(s.pose_i);
+  problem.SetParameterBlockConstant(s.pose_j);
+  problem.SetParameterBlockConstant(s.b_v);
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  // v = ṽ (1 + s) horizontally: s = 1 / 0.95 − 1 = 0.0526, up to the left-point rule's error.
+  EXPECT_NEAR(s.s[0], 1.0 / read - 1.0, 2e-3) << summary.BriefReport();
+}
+
+TEST(LegOdometryScaleFactorTest, EmptyPreintegrationIsRejected) {
+  EXPECT_THROW(LegOdometryScaleFactor{LegOdometryPreintegration{}}, InputError);
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <memory>
+#include <string>
 
 #include "ekf_test_util.h"
 #include "vikd/core/so3.h"
@@ -243,6 +245,67 @@ TEST(ErrorStateEkf, LegBiasStateAbsorbsAConstantLegVelocityError) {
   const NavState without = run(false);
   EXPECT_EQ(without.b_v.norm(), 0.0);
   EXPECT_GT(without.v_W_I.norm(), 0.3 * b.norm());
+}
+
+// The leg-odometry scale s_v (an option, after b_v when both are estimated): walking at 1 m/s
+// along x with legs that read 95 % of it and a position sensor on the truth, the scale state
+// takes up 1/0.95 − 1 and the velocity stays right; without it the filter's velocity is pulled
+// toward the legs'. Its prior and random walk set its variance while nothing observes it.
+TEST(ErrorStateEkf, LegScaleStateRecoversLegsThatReadShort) {
+  auto run = [](bool estimate, bool with_bias, NavState* out) {
+    EkfOptions o;
+    o.estimate_leg_scale = estimate;
+    o.estimate_leg_bias = with_bias;
+    o.init.leg_scale_sigma = 0.1;
+    o.gate_probability = 0.999999;
+    auto ekf = std::make_unique<ErrorStateEkf>(o, ImuNoiseParams());
+    NavState start;
+    start.t_ns = 1000000000;
+    start.v_W_I = Eigen::Vector3d(1.0, 0.0, 0.0);
+    ekf->InitializeFromState(start);
+    if (estimate) {
+      EXPECT_EQ(ekf->scale_index(), kEkfDim + (with_bias ? 3 : 0));
+      EXPECT_EQ(ekf->core_dim(), kEkfDim + (with_bias ? 4 : 1));
+      EXPECT_NEAR(ekf->covariance()(ekf->scale_index(), ekf->scale_index()), 0.01, 1e-15);
+    } else {
+      EXPECT_EQ(ekf->scale_index(), -1);
+    }
+    const Timestamp dt = FromSeconds(1.0 / 400.0);
+    for (int k = 1; k <= 4000; ++k) {  // 10 s
+      ImuSample s;
+      s.t_ns = start.t_ns + k * dt;
+      s.accel = Eigen::Vector3d(0, 0, ImuNoiseParams().gravity_magnitude);
+      if (k % 4 == 0) {
+        LegVelocityMeasurement m;
+        m.t_ns = s.t_ns;
+        m.v_I = Eigen::Vector3d(0.95, 0.0, 0.0);
+        m.cov = 1e-4 * Eigen::Matrix3d::Identity();
+        ekf->AddLegVelocity(m);
+      }
+      ekf->AddImu(s);
+      if (k % 40 == 0) {  // the true position at 10 Hz, σ 1 cm
+        Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, ekf->dim());
+        H.block<3, 3>(0, kEkfP).setIdentity();
+        const Eigen::Vector3d p_true(DeltaSeconds(start.t_ns, s.t_ns), 0.0, 0.0);
+        ekf->Update(p_true - ekf->state().p_W_I, H, 1e-4 * Eigen::Matrix3d::Identity());
+      }
+    }
+    *out = ekf->state();
+  };
+  NavState with, with_bias, without;
+  run(true, false, &with);
+  run(true, true, &with_bias);
+  run(false, false, &without);
+  EXPECT_NEAR(with.s_v, 1.0 / 0.95 - 1.0, 2e-3);
+  EXPECT_NEAR(with.v_W_I.x(), 1.0, 2e-3);
+  EXPECT_NEAR(with_bias.v_W_I.x(), 1.0, 5e-3);  // b_v and s_v share the correction here
+  EXPECT_EQ(without.s_v, 0.0);
+  EXPECT_LT(without.v_W_I.x(), 0.98);
+  EkfOptions bad;
+  bad.leg_scale_random_walk = 0.0;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("leg_scale_random_walk"), std::string::npos);
 }
 
 }  // namespace

@@ -96,6 +96,26 @@ TEST(LegPreintegrationTest, VelocityBiasCorrectionIsExact) {
   EXPECT_LT((at_b.DeltaP(b_any) - at_zero.DeltaP(b_any)).norm(), 1e-13);
 }
 
+// The scale model is exact too: DeltaP(b, s) equals re-integrating with the horizontal velocity
+// scaled by 1 + s, with and without a bias and at any linearization point.
+TEST(LegPreintegrationTest, ScaleCorrectionIsExact) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n01;
+  const Eigen::Vector3d b_lin(0.02, -0.01, 0.03), b(0.05, 0.01, -0.02);
+  const double scale = 0.06;
+  LegOdometryPreintegration pre(b_lin), reference;
+  for (int k = 0; k < 80; ++k) {
+    const Eigen::Vector3d v(0.6 + 0.3 * n01(rng), 0.3 * n01(rng), 0.1 * n01(rng));
+    const Eigen::Vector3d w(n01(rng), n01(rng), n01(rng));
+    pre.Add(v, Eigen::Matrix3d::Identity() * 1e-4, w, 0.005);
+    const Eigen::Vector3d v_true(v.x() * (1 + scale), v.y() * (1 + scale), v.z());
+    reference.Add(v_true - b, Eigen::Matrix3d::Identity() * 1e-4, w, 0.005);
+  }
+  EXPECT_LT((pre.DeltaP(b, scale) - reference.delta_p()).norm(), 1e-13);
+  EXPECT_GT((pre.DeltaP(b) - reference.delta_p()).norm(), 0.01);
+  EXPECT_EQ(pre.DeltaP(b, 0.0), pre.DeltaP(b));
+}
+
 // The propagated covariance matches Monte Carlo with velocity and gyro noise.
 TEST(LegPreintegrationTest, CovarianceMatchesMonteCarlo) {
   std::mt19937 rng(17);

@@ -32,6 +32,9 @@ TEST(Presets, EveryDocumentedConfigKeyIsAcceptedAndApplied) {
 node_rate_hz: 25
 leg_bias_random_walk: 0.001
 leg_bias_random_walk_z: 0.0002
+estimate_leg_scale: true
+leg_scale_random_walk: 0.0005
+init_leg_scale_sigma: 0.08
 leg_velocity_sigma_floor: 0.03
 leg_huber_threshold: 1.5
 max_iterations: 2
@@ -114,6 +117,9 @@ vision_frontend_max_track_span_s: 2
   EXPECT_EQ(c.smoother.init.leg_bias_sigma, 0.01);
   EXPECT_EQ(c.smoother.init.LegBiasSigma(), Eigen::Vector3d(0.01, 0.01, 0.002));
   EXPECT_EQ(c.smoother.LegBiasRandomWalk(), Eigen::Vector3d(0.001, 0.001, 0.0002));
+  EXPECT_TRUE(c.smoother.estimate_leg_scale);
+  EXPECT_EQ(c.smoother.leg_scale_random_walk, 0.0005);
+  EXPECT_EQ(c.smoother.init.leg_scale_sigma, 0.08);
   EXPECT_EQ(c.imu_accel_noise_scale, 10);
   EXPECT_EQ(c.leg_odometry.source, LegOdometryOptions::VelocitySource::kKinematicDifference);
   EXPECT_EQ(c.leg_odometry.impact_noise_mps, 0.1);
@@ -232,6 +238,7 @@ TEST(Presets, ConfigKeysAreTheReadersKeysAndAreDocumented) {
                                        "displacement_overlap_inflation",
                                        "displacement_overlap_inflation_xyz",
                                        "displacement_rate_hz",
+                                       "estimate_leg_scale",
                                        "factorization",
                                        "fill_reducing_ordering",
                                        "filter_displacement_inflation",
@@ -265,6 +272,7 @@ TEST(Presets, ConfigKeysAreTheReadersKeysAndAreDocumented) {
                                        "init_gyro_bias_sigma",
                                        "init_leg_bias_sigma",
                                        "init_leg_bias_sigma_z",
+                                       "init_leg_scale_sigma",
                                        "init_stationary_gyro_bias_sigma_factor",
                                        "init_stationary_window_s",
                                        "initial_trust_region_radius",
@@ -273,6 +281,7 @@ TEST(Presets, ConfigKeysAreTheReadersKeysAndAreDocumented) {
                                        "leg_bias_random_walk",
                                        "leg_bias_random_walk_z",
                                        "leg_huber_threshold",
+                                       "leg_scale_random_walk",
                                        "leg_impact_noise_mps",
                                        "leg_model_noise_mps",
                                        "leg_velocity_integration",
@@ -387,7 +396,7 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
 TEST(Presets, ShippedConfigFilesLoad) {
   for (const char* f : {"data/config/fg_ik_40hz.yaml", "data/config/fg_ikd_40hz.yaml",
                         "data/config/icub_walking.yaml", "data/config/fg_ikd_0.1hz.yaml",
-                        "data/config/fg_ikd_rolling_feet.yaml"}) {
+                        "data/config/fg_ikd_rolling_feet.yaml", "data/config/rolling_feet.yaml"}) {
     EstimatorConfig c;
     std::string why;
     ASSERT_TRUE(MakePreset("FG-IKD", &c, &why)) << why;

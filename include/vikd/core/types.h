@@ -90,6 +90,7 @@ struct NavState {
   Eigen::Vector3d b_a = Eigen::Vector3d::Zero();
   Eigen::Vector3d b_g = Eigen::Vector3d::Zero();
   Eigen::Vector3d b_v = Eigen::Vector3d::Zero();  // leg-odometry velocity bias
+  double s_v = 0.0;  // leg-odometry scale (horizontal): v = ṽ + s_v P ṽ − b_v
 };
 
 /// A stamped pose of some frame in W (estimator output in the ground-truth frame).

@@ -1,8 +1,8 @@
 // NodeWindow: bookkeeping of the nodes in the sliding window (no Ceres, no solving).
 //
 // A node owns its Ceres parameter blocks (docs/conventions.md): pose[7] = (p_W_I, q_W_I),
-// velocity[3] = v_W_I, imu_bias[6] = (b_a, b_g), leg_bias[3] = b_v. Nodes live in stable heap
-// storage so their block addresses stay valid while the window slides.
+// velocity[3] = v_W_I, imu_bias[6] = (b_a, b_g), leg_bias[3] = b_v, leg_scale[1] = s_v. Nodes live
+// in stable heap storage so their block addresses stay valid while the window slides.
 #pragma once
 
 #include <deque>
@@ -29,14 +29,18 @@ struct Node {
   double leg_bias[3] = {0, 0, 0};
   /// Whether leg_bias is a block of the problem (the estimator uses leg odometry).
   bool has_leg_bias = true;
+  double leg_scale[1] = {0};
+  /// Whether leg_scale is a block (SmootherOptions::estimate_leg_scale); needs has_leg_bias.
+  bool has_leg_scale = false;
 
-  /// The node's blocks, in the fixed order pose, velocity, imu_bias[, leg_bias]: the one list
-  /// that adding, priors, ordering, divergence checks and marginalization all use. The pointers
-  /// are mutable even from a const Node because the problem changes the values through them.
+  /// The node's blocks, in the fixed order pose, velocity, imu_bias[, leg_bias[, leg_scale]]: the
+  /// one list that adding, priors, ordering, divergence checks and marginalization all use. The
+  /// pointers are mutable even from a const Node because the problem changes the values through
+  /// them.
   std::vector<NodeBlock> Blocks() const;
   /// The storage of the same blocks in the same order, without allocating (the solver asks for
   /// it every update); returns how many.
-  static constexpr int kMaxBlocks = 4;
+  static constexpr int kMaxBlocks = 5;
   int BlockData(double* out[kMaxBlocks]) const;
   NavState State() const;
   void SetState(const NavState& s);

@@ -117,6 +117,8 @@ struct InitOptions {
   double leg_bias_sigma_z = -1.0;  // m/s
   /// The prior σ per axis of I.
   Eigen::Vector3d LegBiasSigma() const;
+  /// Prior σ of the leg-odometry scale s_v (SmootherOptions::estimate_leg_scale), around 0.
+  double leg_scale_sigma = 0.05;
   bool IsValid(std::string* why) const;
 };
 
@@ -146,6 +148,14 @@ struct SmootherOptions {
   double leg_bias_random_walk_z = -1.0;
   /// The random-walk density per axis of I.
   Eigen::Vector3d LegBiasRandomWalk() const;
+  /// Estimate a leg-odometry scale s_v per node: the legs' horizontal velocity is ṽ + s_v P ṽ
+  /// − b_v (LegOdometryScaleFactor). A rolling foot makes the legs read the speed short by a
+  /// fixed fraction, which an additive b_v follows only while the speed stays the same; nothing
+  /// but an absolute displacement (the learned one, vision) observes s_v (docs/estimation.md
+  /// "Leg odometry scale").
+  bool estimate_leg_scale = false;
+  /// Random walk of s_v [1/√s].
+  double leg_scale_random_walk = 1e-3;
   /// Added to every leg velocity covariance [m/s] (unmodelled foot compliance, timing).
   double leg_velocity_sigma_floor = 0.02;
   /// Robust loss (Huber, in whitened units) on the leg-odometry factors; 0 disables.

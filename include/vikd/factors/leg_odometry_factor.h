@@ -13,6 +13,9 @@
 // d − 2w(u×d) + 2u×(u×d), q_i = (u, w), exact on and off the unit sphere):
 //   ∂r/∂p_i = −W R_iᵀ,  ∂r/∂q_i = W ∂(R(q̄_i) d)/∂q̄ · diag(−1,−1,−1,1),  d = p_j − p_i
 //   ∂r/∂p_j =  W R_iᵀ,  ∂r/∂q_j = 0,  ∂r/∂b_v = −W J_bv.
+// LegOdometryScaleFactor is the same residual with the leg-odometry scale s of node i as a fourth
+// block (leg_scale_i[1]; LegOdometryPreintegration's J_s):
+//   r = W ( R_iᵀ (p_j − p_i) − Δp̃ − J_bv (b_v − b̄_v) − J_s s ),   ∂r/∂s = −W J_s.
 // Prefer it over LegVelocityFactor when nodes are sparse (20–40 Hz) and leg samples dense
 // (100–1000 Hz): every sample is used and the velocity noise is averaged (see docs/legs.md).
 #pragma once
@@ -41,6 +44,27 @@ class LegOdometryFactor : public ceres::SizedCostFunction<3, 7, 7, 3>, public Ta
 
   const LegOdometryPreintegration& preintegration() const { return pre_; }
   /// W = ΣΔp^(−1/2), WᵀW = ΣΔp⁻¹.
+  const Eigen::Matrix3d& sqrt_information() const { return sqrt_info_; }
+
+ private:
+  LegOdometryPreintegration pre_;
+  Eigen::Matrix3d sqrt_info_;
+};
+
+class LegOdometryScaleFactor : public ceres::SizedCostFunction<3, 7, 7, 3, 1>,
+                               public TangentSparsity {
+ public:
+  /// Throws as LegOdometryFactor.
+  explicit LegOdometryScaleFactor(const LegOdometryPreintegration& preintegration);
+
+  uint32_t UsedTangentMask(int block) const override {
+    return block == 1 ? kPosePositionMask
+                      : AllTangentCoordinates(block == 3 ? 1 : (block == 2 ? 3 : 6));
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+  const LegOdometryPreintegration& preintegration() const { return pre_; }
   const Eigen::Matrix3d& sqrt_information() const { return sqrt_info_; }
 
  private:

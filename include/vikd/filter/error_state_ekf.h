@@ -51,6 +51,12 @@ struct EkfOptions {
   /// filter", "Leg velocity bias").
   bool estimate_leg_bias = false;
   double leg_bias_random_walk = 1e-4;  // m/s/√s, the smoother's leg_bias_random_walk
+  /// Estimate the leg-odometry scale s_v (one more core coordinate after b_v; prior σ
+  /// init.leg_scale_sigma, random walk below): the leg update becomes h = R_W_Iᵀ v_W_I + b_v −
+  /// s_v P ṽ, the smoother's LegOdometryScaleFactor model (docs/estimation.md "Leg odometry
+  /// scale"). Off by default.
+  bool estimate_leg_scale = false;
+  double leg_scale_random_walk = 1e-3;  // 1/√s, the smoother's leg_scale_random_walk
   /// Updates whose innovation χ² exceeds this quantile are rejected (and counted).
   double gate_probability = 0.99;
   /// Gate lockout recovery [s]: once every leg update for this long has been rejected by the
@@ -121,8 +127,10 @@ class ErrorStateEkf : public Estimator {
   /// (dim() × dim()).
   const Eigen::MatrixXd& covariance() const { return P_; }
   int dim() const { return static_cast<int>(P_.rows()); }
-  /// 15, or 18 with the leg velocity bias.
+  /// 15, plus 3 with the leg velocity bias, plus 1 with the leg scale.
   int core_dim() const { return core_dim_; }
+  /// The error coordinate of s_v, or −1 when it is not estimated.
+  int scale_index() const { return scale_index_; }
   /// A generic update: residual r = z − h(x̂), Jacobian H of h in the error state (dim()
   /// columns, clones included), noise R_n. Returns false (state unchanged) when the innovation
   /// χ² exceeds the gate or the innovation covariance is not positive definite (counted).
@@ -149,10 +157,12 @@ class ErrorStateEkf : public Estimator {
   void ApplyLegUpdates(Timestamp t_ns);
   void ApplyCorrection(const Eigen::VectorXd& dx);
   void Output();
+  bool HasLegBias() const { return core_dim_ - (scale_index_ >= 0 ? 1 : 0) > kEkfDim; }
 
   EkfOptions options_;
   ImuNoiseParams imu_params_;
   int core_dim_ = kEkfDim;
+  int scale_index_ = -1;
   bool initialized_ = false;
   NavState x_;
   Eigen::MatrixXd P_ = Eigen::MatrixXd::Identity(kEkfDim, kEkfDim);

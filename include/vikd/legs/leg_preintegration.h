@@ -7,6 +7,10 @@
 //   ΔR_i,0 = I,  ΔR_i,k+1 = ΔR_ik Exp(ω_k Δt_k)
 //   Δp̃ = Σ_k ΔR_ik (ṽ_k − b̄_v) Δt_k                  (left-point rule, as the samples arrive)
 //   Δp(b_v) = Δp̃ + J_bv (b_v − b̄_v),   J_bv = ∂Δp/∂b_v = −Σ_k ΔR_ik Δt_k   (exact: linear in b_v)
+// With a leg-odometry scale s (the legs read the horizontal speed short or long by a fraction:
+// a rolling foot, docs/estimation.md "Leg odometry scale"), the velocity is ṽ_k + s P ṽ_k − b_v,
+// P = diag(1, 1, 0) in I, and
+//   Δp(b_v, s) = Δp(b_v) + J_s s,   J_s = ∂Δp/∂s = Σ_k ΔR_ik P ṽ_k Δt_k   (exact: linear in s)
 // Covariance of the error state e = (δφ, δp) of (ΔR, Δp), propagated per sample:
 //   δφ⁺ = Exp(ω_k Δt_k)ᵀ δφ + Jr(ω_k Δt_k) Δt_k η_g          η_g ~ N(0, σ_g²/Δt_k I)
 //   δp⁺ = δp − ΔR_ik [ṽ_k − b̄_v]× Δt_k δφ + ΔR_ik Δt_k η_v,   η_v ~ N(0, Σ_v,k)
@@ -34,6 +38,10 @@ class LegOdometryPreintegration {
   const Eigen::Vector3d& delta_p() const { return delta_p_; }
   /// Δp(b_v) = Δp̃ + J_bv (b_v − b̄_v).
   Eigen::Vector3d DeltaP(const Eigen::Vector3d& b_v) const;
+  /// Δp(b_v, s) = Δp(b_v) + J_s s.
+  Eigen::Vector3d DeltaP(const Eigen::Vector3d& b_v, double scale) const;
+  /// J_s = ∂Δp/∂s = Σ ΔR_ik P ṽ_k Δt_k.
+  const Eigen::Vector3d& d_delta_p_d_scale() const { return d_p_d_scale_; }
   /// ΔR_ij = R_W_Iiᵀ R_W_Ij from the gyro.
   const Eigen::Matrix3d& delta_R() const { return delta_R_; }
   /// ∂Δp/∂b_v = −Σ ΔR_ik Δt_k.
@@ -51,6 +59,7 @@ class LegOdometryPreintegration {
   Eigen::Vector3d delta_p_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d delta_R_ = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d d_p_d_bv_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d d_p_d_scale_ = Eigen::Vector3d::Zero();
   Eigen::Matrix<double, 6, 6> cov_ = Eigen::Matrix<double, 6, 6>::Zero();
   double sum_dt_ = 0.0;
   int n_ = 0;
