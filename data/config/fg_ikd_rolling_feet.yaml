@@ -1,3 +1,5 @@
+# Superseded by data/config/rolling_feet.yaml (a leg-odometry scale state, 25 December 2026);
+# kept because docs/learning.md section 15 and a system test measure these weights.
 # FG-IKD for legs whose kinematic error is systematic, like the rolling feet of a real robot
 # (vikd_simulate --foot_radius_m=0.03: leg odometry under-reads the speed by ~5 %, which no
 # per-sample slip test rejects). The default weights trust the legs to ~1 cm per 5 s and give
