@@ -11,6 +11,11 @@
 # +28 %) or the real iCub (+6 ... +20 %). The learned displacement's inflation stays at the
 # default: with the scale, no inflation from 4 to 64 makes FG-IKD lose on no terrain
 # (docs/learning.md section 16). Held-out numbers: docs/RESULTS.md "Leg odometry scale".
+# - filter_leg_floor_correlation_s 0.05 (EKF presets only): the floor counts once per 0.05 s
+#   instead of at each 400 Hz leg update, as in the smoother's per-node leg factor. Validation,
+#   EKF-IK APE / 5 m RPE against the file without it: 0.39 / 0.38 of the default EKF-IK instead
+#   of 0.71 / 0.75 (0.02 s: the same; 0.2 s: 0.45 / 0.45).
 estimate_leg_scale: true
 leg_scale_random_walk: 0.001
 leg_velocity_sigma_floor: 0.1
+filter_leg_floor_correlation_s: 0.05

@@ -27,6 +27,9 @@ bool EkfOptions::IsValid(std::string* why) const {
   if (!init.IsValid(why)) return false;
   if (!(leg_velocity_sigma_floor >= 0)) return Fail(why, "leg_velocity_sigma_floor must be >= 0");
   if (!(leg_bias_random_walk > 0)) return Fail(why, "leg_bias_random_walk must be > 0");
+  if (!(leg_floor_correlation_s >= 0 && std::isfinite(leg_floor_correlation_s))) {
+    return Fail(why, "leg_floor_correlation_s must be finite and >= 0");
+  }
   if (!(leg_scale_random_walk > 0 && std::isfinite(leg_scale_random_walk))) {
     return Fail(why, "leg_scale_random_walk must be finite and > 0");
   }
@@ -59,6 +62,7 @@ void ErrorStateEkf::Start(const NavState& state, const Eigen::Vector3d& gyro_bia
   const InitOptions& io = options_.init;
   x_ = state;
   last_leg_pass_ns_ = state.t_ns;
+  last_leg_t_ns_ = state.t_ns;
   P_.setZero(core_dim_, core_dim_);
   clones_.clear();
   // The rotation error is in the body frame; the sigmas are for world tilt and yaw.
@@ -185,7 +189,13 @@ void ErrorStateEkf::ApplyLegUpdates(Timestamp t_ns) {
       r += x_.s_v * Pv;
       H.col(scale_index_) = -Pv;
     }
-    const Eigen::Matrix3d R_n = m.cov + floor2 * Eigen::Matrix3d::Identity();
+    double floor_scale = 1.0;
+    if (options_.leg_floor_correlation_s > 0 && m.t_ns > last_leg_t_ns_) {
+      floor_scale =
+          std::max(1.0, options_.leg_floor_correlation_s / DeltaSeconds(last_leg_t_ns_, m.t_ns));
+    }
+    last_leg_t_ns_ = m.t_ns;
+    const Eigen::Matrix3d R_n = m.cov + floor_scale * floor2 * Eigen::Matrix3d::Identity();
     double chi2 = std::numeric_limits<double>::quiet_NaN();
     bool applied = Update(r, H, R_n, &chi2);
     if (!applied && std::isfinite(chi2) && options_.gate_recovery_s > 0 &&

@@ -455,6 +455,7 @@ EkfOptions FilterOptionsOf(const EstimatorConfig& config) {
   o.output_rate_hz = config.smoother.node_rate_hz;
   o.gate_probability = config.filter_gate_probability;
   o.gate_recovery_s = config.filter_gate_recovery_s;
+  o.leg_floor_correlation_s = config.filter_leg_floor_correlation_s;
   o.estimate_leg_bias = config.filter_leg_bias;
   o.leg_bias_random_walk = config.filter_leg_bias_random_walk;
   o.estimate_leg_scale = config.smoother.estimate_leg_scale;

@@ -163,6 +163,11 @@ void ValidateConfig(const YamlMap& m, const std::string& path, const EstimatorCo
                      "expected a finite value >= 0 (0: no recovery)");
   }
 
+  if (!(config.filter_leg_floor_correlation_s >= 0 &&
+        std::isfinite(config.filter_leg_floor_correlation_s))) {
+    throw InputError(path, m.Line("filter_leg_floor_correlation_s"),
+                     "filter_leg_floor_correlation_s", "expected a finite value >= 0 (0: white)");
+  }
   if (!(config.displacement.rate_hz > 0)) {
     throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
   }
@@ -313,6 +318,7 @@ void ApplyLegAndFilterKeys(const YamlMap& m, const std::string& path, EstimatorC
           {"leg_impact_noise_mps", &lo.impact_noise_mps},
           {"filter_gate_probability", &config->filter_gate_probability},
           {"filter_gate_recovery_s", &config->filter_gate_recovery_s},
+          {"filter_leg_floor_correlation_s", &config->filter_leg_floor_correlation_s},
           {"filter_displacement_inflation", &config->filter_displacement_inflation},
           {"filter_leg_bias_random_walk", &config->filter_leg_bias_random_walk}});
   config->filter_leg_bias = m.Optional<bool>("filter_leg_bias", config->filter_leg_bias);

@@ -247,6 +247,45 @@ TEST(ErrorStateEkf, LegBiasStateAbsorbsAConstantLegVelocityError) {
   EXPECT_GT(without.v_W_I.norm(), 0.3 * b.norm());
 }
 
+// The floor's correlation time: 20 leg updates at 400 Hz within τ = 0.05 s carry the floor's
+// information once, like one update per τ; treated as white (τ = 0) they carry it 20 times.
+TEST(ErrorStateEkf, CorrelatedLegFloorCountsOncePerCorrelationTime) {
+  auto velocity_variance = [](double tau, int leg_every) {
+    EkfOptions o;
+    o.leg_velocity_sigma_floor = 0.1;
+    o.leg_floor_correlation_s = tau;
+    o.gate_probability = 0.999999;
+    o.init.velocity_sigma_mps = 1.0;
+    ErrorStateEkf ekf(o, ImuNoiseParams());
+    NavState start;
+    start.t_ns = 1000000000;
+    ekf.InitializeFromState(start);
+    const Timestamp dt = FromSeconds(1.0 / 400.0);
+    for (int k = 1; k <= 20; ++k) {  // 0.05 s
+      ImuSample s;
+      s.t_ns = start.t_ns + k * dt;
+      s.accel = Eigen::Vector3d(0, 0, ImuNoiseParams().gravity_magnitude);
+      if (k % leg_every == 0) {
+        LegVelocityMeasurement m;
+        m.t_ns = s.t_ns;
+        m.cov = 1e-10 * Eigen::Matrix3d::Identity();
+        ekf.AddLegVelocity(m);
+      }
+      ekf.AddImu(s);
+    }
+    return ekf.covariance()(kEkfV, kEkfV);
+  };
+  const double once = velocity_variance(0.05, 20);  // one leg update in the 0.05 s
+  EXPECT_NEAR(velocity_variance(0.05, 1), once, 0.05 * once);
+  EXPECT_LT(velocity_variance(0.0, 1), 0.1 * once);
+  EXPECT_NEAR(velocity_variance(0.0, 20), once, 0.05 * once);  // one update: τ changes nothing
+  EkfOptions bad;
+  bad.leg_floor_correlation_s = -1.0;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("leg_floor_correlation_s"), std::string::npos);
+}
+
 // The leg-odometry scale s_v (an option, after b_v when both are estimated): walking at 1 m/s
 // along x with legs that read 95 % of it and a position sensor on the truth, the scale state
 // takes up 1/0.95 − 1 and the velocity stays right; without it the filter's velocity is pulled

@@ -64,6 +64,7 @@ min_relative_decrease: 0.01
 factorization: simplicial
 filter_gate_probability: 0.95
 filter_gate_recovery_s: 0.75
+filter_leg_floor_correlation_s: 0.05
 marginalization_relative_eigenvalue_threshold: 1.0e-12
 marginalization_floor_unresolved: false
 filter_displacement_inflation: 16
@@ -129,6 +130,7 @@ vision_frontend_max_track_span_s: 2
   EXPECT_EQ(c.smoother.solver.factorization, GaussNewtonOptions::Factorization::kSimplicial);
   EXPECT_EQ(c.filter_gate_probability, 0.95);
   EXPECT_EQ(c.filter_gate_recovery_s, 0.75);
+  EXPECT_EQ(c.filter_leg_floor_correlation_s, 0.05);
   EXPECT_EQ(c.smoother.marginalization.relative_eigenvalue_threshold, 1e-12);
   EXPECT_FALSE(c.smoother.marginalization.floor_unresolved_directions);
   EXPECT_EQ(c.filter_displacement_inflation, 16);
@@ -246,6 +248,7 @@ TEST(Presets, ConfigKeysAreTheReadersKeysAndAreDocumented) {
                                        "filter_gate_recovery_s",
                                        "filter_leg_bias",
                                        "filter_leg_bias_random_walk",
+                                       "filter_leg_floor_correlation_s",
                                        "first_estimate_jacobians",
                                        "frontend_affine_max_iterations",
                                        "frontend_affine_max_rms",
@@ -366,6 +369,7 @@ TEST(Presets, BadConfigValuesNameFileLineAndKey) {
                            "init_stationary_gyro_bias_sigma_factor: -1\n",
                            "filter_gate_probability: 1\n",
                            "filter_gate_recovery_s: -0.5\n",
+                           "filter_leg_floor_correlation_s: -0.1\n",
                            "marginalization_relative_eigenvalue_threshold: 2\n",
                            "marginalization_floor_unresolved: maybe\n",
                            "filter_displacement_inflation: 0\n",

@@ -46,6 +46,12 @@ struct EkfOptions {
   /// Added in quadrature to every leg velocity's σ [m/s] (the smoother's
   /// leg_velocity_sigma_floor: unmodelled effects the per-leg model misses).
   double leg_velocity_sigma_floor = 0.02;
+  /// The floor's correlation time [s]. The floor stands for errors correlated over an interval,
+  /// but a filter that updates at every leg sample (400 Hz) treats it as white and averages it
+  /// away. With τ > 0 each update's floor variance is multiplied by max(1, τ / Δt_k), Δt_k the
+  /// time since the previous leg measurement, so that over τ it weighs like one measurement of
+  /// σ_floor (the smoother's floor over a node interval: docs/estimation.md "Graph"). 0: white.
+  double leg_floor_correlation_s = 0.0;
   /// Estimate the leg velocity bias b_v (prior σ init.leg_bias_sigma, random walk below). Off
   /// by default: it makes the filter more consistent but less accurate (docs/estimation.md "The
   /// filter", "Leg velocity bias").
@@ -182,6 +188,7 @@ class ErrorStateEkf : public Estimator {
   int64_t propagations_ = 0, leg_accepted_ = 0, leg_rejected_ = 0, leg_late_ = 0;
   int64_t leg_gate_recoveries_ = 0;
   Timestamp last_leg_pass_ns_ = 0;  // the last leg update inside the gate (or the start)
+  Timestamp last_leg_t_ns_ = 0;     // the previous leg measurement (or the start)
   int64_t unused_measurements_ = 0, rejected_numerical_ = 0;
   int64_t max_clones_ = 0, imu_rejected_ = 0;
   double propagate_s_ = 0.0, leg_update_s_ = 0.0;  // wall time in each step, for the report

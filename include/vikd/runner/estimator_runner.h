@@ -37,6 +37,8 @@ struct EstimatorConfig {
   double filter_gate_probability = 0.99;
   /// The filter's gate lockout recovery [s] (EkfOptions::gate_recovery_s; 0: none).
   double filter_gate_recovery_s = EkfOptions().gate_recovery_s;
+  /// EkfOptions::leg_floor_correlation_s (0: the floor is white per leg update).
+  double filter_leg_floor_correlation_s = 0.0;
   /// EKF-IKD, EKF-ID: multiplier of the network's σ² in the filter's displacement update (the
   /// filter's counterpart of the smoother's overlap inflation). 64 is the value of 1, 4, 16, 64,
   /// 256 at which EKF-ID's position NEES was nearest its dimension (2.8) on the validation
