@@ -25,7 +25,7 @@ Eigen::Matrix3d SqrtInformationOf(const LegOdometryPreintegration& pre) {
   return sqrt_info;
 }
 
-// Both factors: `scale` is parameters[3][0] for LegOdometryScaleFactor, 0 (no block) otherwise.
+// Both factors: with_scale for LegOdometryScaleFactor, whose fourth block is the scale s.
 bool EvaluateLegOdometry(const LegOdometryPreintegration& pre, const Eigen::Matrix3d& sqrt_info,
                          double const* const* parameters, bool with_scale, double* residuals,
                          double** jacobians) {
@@ -33,12 +33,11 @@ bool EvaluateLegOdometry(const LegOdometryPreintegration& pre, const Eigen::Matr
   const Eigen::Map<const Eigen::Quaterniond> q_i(parameters[0] + 3);
   const Eigen::Map<const Eigen::Vector3d> p_j(parameters[1]);
   const Eigen::Map<const Eigen::Vector3d> b_v(parameters[2]);
-  const double scale = with_scale ? parameters[3][0] : 0.0;
   if (!(q_i.coeffs().squaredNorm() > 1e-24)) return false;
   const Eigen::Matrix3d R_i_T = RotationTransposeOf(q_i);
   const Eigen::Vector3d d = p_j - p_i;
   Eigen::Map<Eigen::Vector3d> r(residuals);
-  r = sqrt_info * (R_i_T * d - pre.DeltaP(b_v, scale));
+  r = sqrt_info * (R_i_T * d - (with_scale ? pre.DeltaP(b_v, parameters[3][0]) : pre.DeltaP(b_v)));
   if (!r.allFinite()) return false;
   if (jacobians == nullptr) return true;
   if (jacobians[0] != nullptr) {

@@ -9,6 +9,7 @@ namespace vikd {
 
 std::vector<NodeBlock> Node::Blocks() const {
   double* data[kMaxBlocks];
+  CHECK(has_leg_bias || !has_leg_scale) << "a leg scale needs the leg bias block";
   const int count = BlockData(data);
   const BlockSpec specs[kMaxBlocks] = {BlockSpec::Pose(), BlockSpec::Euclidean(3),
                                        BlockSpec::Euclidean(6), BlockSpec::Euclidean(3),
@@ -26,7 +27,6 @@ int Node::BlockData(double* out[kMaxBlocks]) const {
   out[2] = self.imu_bias;
   out[3] = self.leg_bias;
   out[4] = self.leg_scale;
-  CHECK(has_leg_bias || !has_leg_scale) << "a leg scale needs the leg bias block";
   return has_leg_bias ? (has_leg_scale ? 5 : 4) : 3;
 }
 

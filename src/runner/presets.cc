@@ -158,16 +158,16 @@ void ValidateConfig(const YamlMap& m, const std::string& path, const EstimatorCo
                      "expected a value in (0, 1)");
   }
   check_scale("imu_accel_noise_scale", config.imu_accel_noise_scale);
-  if (!(config.filter_gate_recovery_s >= 0 && std::isfinite(config.filter_gate_recovery_s))) {
-    throw InputError(path, m.Line("filter_gate_recovery_s"), "filter_gate_recovery_s",
-                     "expected a finite value >= 0 (0: no recovery)");
-  }
+  auto check_non_negative = [&](const char* key, double v, const char* zero_means) {
+    if (!(v >= 0) || !std::isfinite(v)) {
+      throw InputError(path, m.Line(key), key,
+                       std::string("expected a finite value >= 0 (0: ") + zero_means + ")");
+    }
+  };
+  check_non_negative("filter_gate_recovery_s", config.filter_gate_recovery_s, "no recovery");
+  check_non_negative("filter_leg_floor_correlation_s", config.filter_leg_floor_correlation_s,
+                     "white");
 
-  if (!(config.filter_leg_floor_correlation_s >= 0 &&
-        std::isfinite(config.filter_leg_floor_correlation_s))) {
-    throw InputError(path, m.Line("filter_leg_floor_correlation_s"),
-                     "filter_leg_floor_correlation_s", "expected a finite value >= 0 (0: white)");
-  }
   if (!(config.displacement.rate_hz > 0)) {
     throw InputError(path, m.Line("displacement_rate_hz"), "displacement_rate_hz", "must be > 0");
   }

@@ -150,9 +150,9 @@ struct SmootherOptions {
   Eigen::Vector3d LegBiasRandomWalk() const;
   /// Estimate a leg-odometry scale s_v per node: the legs' horizontal velocity is ṽ + s_v P ṽ
   /// − b_v (LegOdometryScaleFactor). A rolling foot makes the legs read the speed short by a
-  /// fixed fraction, which an additive b_v follows only while the speed stays the same; nothing
-  /// but an absolute displacement (the learned one, vision) observes s_v (docs/estimation.md
-  /// "Leg odometry scale").
+  /// fixed fraction, which an additive b_v follows only while the speed stays the same. The IMU
+  /// observes s_v whenever the speed changes, an absolute displacement (learned, vision) always
+  /// (docs/estimation.md "Leg odometry scale").
   bool estimate_leg_scale = false;
   /// Random walk of s_v [1/√s].
   double leg_scale_random_walk = 1e-3;

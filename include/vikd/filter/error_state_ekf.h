@@ -163,7 +163,7 @@ class ErrorStateEkf : public Estimator {
   void ApplyLegUpdates(Timestamp t_ns);
   void ApplyCorrection(const Eigen::VectorXd& dx);
   void Output();
-  bool HasLegBias() const { return core_dim_ - (scale_index_ >= 0 ? 1 : 0) > kEkfDim; }
+  bool HasLegBias() const { return options_.use_leg_odometry && options_.estimate_leg_bias; }
 
   EkfOptions options_;
   ImuNoiseParams imu_params_;
