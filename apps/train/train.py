@@ -10,7 +10,8 @@ scenario), unless --val_data / --test_data give held-out sequences explicitly.
 Loss: MSE for the first --mse_epochs epochs, then the robust Gaussian NLL with a per-axis Huber
 kernel on the whitened error (losses.py). The model with the lowest validation loss is kept; the
 validation loss is that of the current phase, and the best model is reset when the NLL phase
-starts (an MSE-phase model has an untrained uncertainty head). Adam, lr 1e-4.
+starts (an MSE-phase model has an untrained uncertainty head). Adam, lr 1e-4, constant or
+(--lr_schedule cosine) annealed over --epochs.
 
 Outputs in --out: best.pt (checkpoint), history.json (per-epoch losses and timing),
 evaluation.json, displacement.onnx + model.yaml (export.py), train.log (stdout copy).
@@ -49,6 +50,15 @@ import progress  # noqa: E402
 from model import ResNet1D, count_parameters  # noqa: E402
 
 
+def learning_rate(epoch, args):
+    """Adam's learning rate for the 0-based epoch. The cosine schedule spans --epochs, so a run
+    stopped early by --max_minutes ends above --lr_min: size --epochs to the budget."""
+    if args.lr_schedule == "constant":
+        return args.lr
+    progress_fraction = epoch / max(1, args.epochs - 1)
+    return args.lr_min + 0.5 * (args.lr - args.lr_min) * (1.0 + np.cos(np.pi * progress_fraction))
+
+
 def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -70,6 +80,11 @@ def parse_args(argv):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate")
+    ap.add_argument("--lr_schedule", choices=("constant", "cosine"), default="constant",
+                    help="constant: --lr throughout; cosine: from --lr at the first epoch down "
+                         "to --lr_min at the last of --epochs (half a cosine, per epoch)")
+    ap.add_argument("--lr_min", type=float, default=0.0,
+                    help="final learning rate of --lr_schedule cosine")
     ap.add_argument("--threads", type=int, default=1, help="torch.set_num_threads")
     ap.add_argument("--window_s", type=float, default=1.0)
     ap.add_argument("--samples", type=int, default=400, help="samples per window (400 Hz)")
@@ -470,6 +485,9 @@ def main(argv=None):
         phase = "mse" if epoch < args.mse_epochs else "nll"
         if phase != best["phase"]:
             best.update(loss=np.inf, epoch=-1, phase=phase, state=None)
+        lr = learning_rate(epoch, args)
+        for group in opt.param_groups:
+            group["lr"] = lr
         t0 = time.time()
         train_loss, count, t_train = epochs.run(epoch, phase, t_start)
         stop = False
@@ -482,7 +500,7 @@ def main(argv=None):
                             state=copy.deepcopy(model.state_dict()))
             t_epoch = time.time() - t0
             history.append({"epoch": epoch + 1, "phase": phase, "train_loss": train_loss,
-                            "val_loss": val_loss, "val_rmse_m": val_rmse.tolist(),
+                            "val_loss": val_loss, "val_rmse_m": val_rmse.tolist(), "lr": lr,
                             "train_s": t_train, "epoch_s": t_epoch,
                             "windows_per_s": count / t_train})
             log(f"epoch {epoch + 1:3d}/{args.epochs} [{phase}] train {train_loss:.5f} "
@@ -537,7 +555,9 @@ def main(argv=None):
             "seed": args.seed, "epochs_run": len(history), "epochs": args.epochs,
             "mse_epochs": args.mse_epochs, "modes": args.modes, "best_epoch": best["epoch"],
             "best_phase": best["phase"], "best_val_loss": float(best["loss"]),
-            "optimizer": f"Adam lr {args.lr}", "batch": args.batch,
+            "optimizer": f"Adam lr {args.lr}" + (
+                f", cosine to {args.lr_min} over {args.epochs} epochs"
+                if args.lr_schedule == "cosine" else ""), "batch": args.batch,
             "windows_per_epoch": per_epoch, "stride_hz": args.stride_hz,
             "val_windows_per_epoch": len(val_epoch_w),
             "loss": f"MSE for {args.mse_epochs} epochs, then sum_axes(u + huber(e/sigma, "

@@ -407,6 +407,19 @@ class TinyMixtureTrainingTest(TinyTrainingTest):
         self.check_cpp_reproduces(data, out, meta, modes=2)
 
 
+class LearningRateTest(unittest.TestCase):
+    def test_constant_is_the_flag_and_cosine_spans_the_epochs(self):
+        args = train.parse_args(["--data", "d", "--out", "o", "--lr", "1e-3", "--epochs", "11"])
+        self.assertEqual([train.learning_rate(e, args) for e in (0, 5, 10)], [1e-3] * 3)
+        args = train.parse_args(["--data", "d", "--out", "o", "--lr", "1e-3", "--epochs", "11",
+                                 "--lr_schedule", "cosine", "--lr_min", "1e-5"])
+        self.assertAlmostEqual(train.learning_rate(0, args), 1e-3)
+        self.assertAlmostEqual(train.learning_rate(5, args), 0.5 * (1e-3 + 1e-5))
+        self.assertAlmostEqual(train.learning_rate(10, args), 1e-5)
+        rates = [train.learning_rate(e, args) for e in range(11)]
+        self.assertTrue(all(a > b for a, b in zip(rates, rates[1:])))
+
+
 class BackwardOversampleTest(unittest.TestCase):
     def test_weights(self):
         d = np.array([[-0.3, 0, 0], [-0.05, 0, 0], [0.0, 0, 0], [0.4, 0, 0]])
