@@ -264,8 +264,12 @@ class Augmentation:
 class WindowSet:
     """All windows of a list of sequences at a fixed stride, assembled in batches."""
 
-    def __init__(self, sequences, samples=400, stride=20):
+    def __init__(self, sequences, samples=400, stride=20, context=0, min_history=0):
+        """context: grid points of input before t_i (the network sees [t_i - context, t_j], the
+        target stays p_j - p_i in H_i); min_history: no window ends before samples + min_history
+        grid points, so sets with different contexts can hold the same windows."""
         self.samples = samples
+        self.context = context
         self.names = [s.name for s in sequences]
         self.gyro = np.concatenate([s.gyro for s in sequences]) if sequences else np.zeros((0, 3))
         self.accel = np.concatenate([s.accel for s in sequences]) if sequences else \
@@ -276,9 +280,10 @@ class WindowSet:
         offset = 0
         for s in sequences:
             bad = np.concatenate([[0], np.cumsum(~s.valid)])
-            e = np.arange(samples, s.length, stride)
-            # All grid intervals of [t_i, t_j] must be gap free: points e - samples + 1 .. e.
-            ok = (bad[e + 1] - bad[e - samples + 1]) == 0
+            n_in = samples + context
+            e = np.arange(samples + max(context, min_history), s.length, stride)
+            # All grid intervals of the input must be gap free: points e - n_in + 1 .. e.
+            ok = (bad[e + 1] - bad[e - n_in + 1]) == 0
             ends.append(e[ok] + offset)
             offset += s.length
         self.ends = np.concatenate(ends).astype(np.int64) if ends else np.zeros(0, np.int64)
@@ -287,11 +292,12 @@ class WindowSet:
         return len(self.ends)
 
     def batch(self, which, augmentation=None, rng=None):
-        """Windows `which` (indices into this set) -> (x [B, 6, N] float32, d [B, 3] float32)."""
+        """Windows `which` (indices into this set) -> (x [B, 6, N] float32, d [B, 3] float32),
+        N = samples + context."""
         ends = self.ends[np.asarray(which)]
-        B, N = len(ends), self.samples
+        B, N = len(ends), self.samples + self.context
         k = ends[:, None] - (N - 1) + np.arange(N)[None, :]
-        starts = ends - N
+        starts = ends - self.samples
         R_k = self.R[k]                      # [B, N, 3, 3]
         R_i = self.R[starts]                 # [B, 3, 3]
         gyro = self.gyro[k]

@@ -80,6 +80,13 @@ def parse_args(argv):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate")
+    ap.add_argument("--context_s", type=float, default=0.0,
+                    help="IMU history before the window the network also sees (the target "
+                         "stays the window's displacement); experiments only: the C++ "
+                         "inference reads no such model, so it needs --no_export")
+    ap.add_argument("--min_history_s", type=float, default=0.0,
+                    help="drop windows that end before window_s + this after a sequence's "
+                         "start, so that runs with different --context_s hold the same windows")
     ap.add_argument("--lr_schedule", choices=("constant", "cosine"), default="constant",
                     help="constant: --lr throughout; cosine: from --lr at the first epoch down "
                          "to --lr_min at the last of --epochs (half a cosine, per epoch)")
@@ -123,7 +130,12 @@ def parse_args(argv):
     ap.add_argument("--dist_timeout_s", type=float, default=1800.0,
                     help="with several processes: how long a rendezvous or collective may "
                          "wait for the others before the run fails")
-    return ap.parse_args(argv)
+    args = ap.parse_args(argv)
+    if args.context_s < 0 or args.min_history_s < 0:
+        ap.error("--context_s and --min_history_s must be >= 0")
+    if args.context_s > 0 and not args.no_export:
+        ap.error("--context_s needs --no_export: the C++ inference reads windows of window_s only")
+    return args
 
 
 class Distributed:
@@ -312,6 +324,13 @@ def evaluate_loss(model, windows, phase, delta, batch=256):
     return float(value), d_hat, u
 
 
+def history(args):
+    """(context, min_history) of the WindowSets in grid points."""
+    def points(t):
+        return int(round(t * args.samples / args.window_s))
+    return points(args.context_s), points(args.min_history_s)
+
+
 def load_all(paths, args):
     return [dataset.load_sequence(p, args.window_s, args.samples)
             for p in dataset.find_sequence_dirs(paths)]
@@ -335,13 +354,13 @@ def load_splits(args, log):
     if not train_seqs or not val_seqs:
         raise SystemExit("need at least one training and one validation sequence")
     stride = max(1, int(round(args.samples / args.window_s / args.stride_hz)))
-    train_w = dataset.WindowSet(train_seqs, args.samples, stride)
-    val_w = dataset.WindowSet(val_seqs, args.samples, stride)
+    train_w = dataset.WindowSet(train_seqs, args.samples, stride, *history(args))
+    val_w = dataset.WindowSet(val_seqs, args.samples, stride, *history(args))
     val_stride = stride if args.val_stride_hz <= 0 else \
         max(1, int(round(args.samples / args.window_s / args.val_stride_hz)))
     val_epoch_w = val_w if val_stride == stride else \
-        dataset.WindowSet(val_seqs, args.samples, val_stride)
-    test_w = dataset.WindowSet(test_seqs, args.samples, stride)
+        dataset.WindowSet(val_seqs, args.samples, val_stride, *history(args))
+    test_w = dataset.WindowSet(test_seqs, args.samples, stride, *history(args))
     log(f"data: {len(train_seqs)} train / {len(val_seqs)} val / {len(test_seqs)} test sequences,"
         f" {len(train_w)} / {len(val_w)} / {len(test_w)} windows "
         f"(load {time.time() - t_start:.1f} s)")

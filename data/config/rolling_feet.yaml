@@ -15,7 +15,13 @@
 #   instead of at each 400 Hz leg update, as in the smoother's per-node leg factor. Validation,
 #   EKF-IK APE / 5 m RPE against the file without it: 0.39 / 0.38 of the default EKF-IK instead
 #   of 0.71 / 0.75 (0.02 s: the same; 0.2 s: 0.45 / 0.45).
+# - filter_displacement_inflation 1024 (EKF-IKD, EKF-ID): with legs this good the filter's default
+#   64 lets the network pull too hard (the smoother's own rule gives about 1,600 on x). Validation,
+#   EKF-IKD / EKF-IK: the smallest of 64, 256, 1024 at which EKF-IKD loses APE on no terrain, for
+#   the model of docs/learning.md section 17 (C24); for model A (section 14) the best of them
+#   (docs/estimation.md "The filter", Inflation).
 estimate_leg_scale: true
 leg_scale_random_walk: 0.001
 leg_velocity_sigma_floor: 0.1
 filter_leg_floor_correlation_s: 0.05
+filter_displacement_inflation: 1024

@@ -407,6 +407,39 @@ class TinyMixtureTrainingTest(TinyTrainingTest):
         self.check_cpp_reproduces(data, out, meta, modes=2)
 
 
+class ContextTest(TempDirTest):
+    load = DatasetTest.load
+
+    def test_context_widens_the_input_and_keeps_the_target(self):
+        """With context c the input is [t_i - c, t_j] in H_i; the target stays H_i^T (p_j - p_i)."""
+        sim = noise_free(2)
+        seq = self.load(sim)
+        plain = dataset.WindowSet([seq], 400, 20, min_history=200)
+        wide = dataset.WindowSet([seq], 400, 20, context=200)
+        np.testing.assert_array_equal(plain.ends, wide.ends)
+        self.assertEqual(plain.ends[0], 600)
+        x0, d0 = plain.batch([2])
+        x1, d1 = wide.batch([2])
+        self.assertEqual(x0.shape, (1, 6, 400))
+        self.assertEqual(x1.shape, (1, 6, 600))
+        np.testing.assert_array_equal(d0, d1)
+        np.testing.assert_allclose(x1[:, :, 200:], x0, rtol=0, atol=0)
+        end = wide.ends[2]
+        Ht = dataset.rot_z(-dataset.yaw_of(sim["R_W_I"][end - 400]))
+        k = np.arange(end - 599, end + 1)
+        ref_w = np.einsum("ij,njk,nk->in", Ht, sim["R_W_I"][k], sim["omega_I"][k])
+        np.testing.assert_allclose(x1[0, :3], ref_w, atol=1e-5)
+        np.testing.assert_allclose(d1[0], Ht @ (sim["p_I"][end] - sim["p_I"][end - 400]),
+                                   atol=1e-6)
+
+    def test_context_needs_no_export(self):
+        with self.assertRaises(SystemExit):
+            train.parse_args(["--data", "d", "--out", "o", "--context_s", "1"])
+        args = train.parse_args(["--data", "d", "--out", "o", "--context_s", "1",
+                                 "--no_export", "--min_history_s", "0.5"])
+        self.assertEqual(train.history(args), (400, 200))
+
+
 class LearningRateTest(unittest.TestCase):
     def test_constant_is_the_flag_and_cosine_spans_the_epochs(self):
         args = train.parse_args(["--data", "d", "--out", "o", "--lr", "1e-3", "--epochs", "11"])
