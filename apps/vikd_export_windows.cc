@@ -50,6 +50,9 @@ DEFINE_string(out, "", "Output directory (required).");
 DEFINE_bool(write_windows, false, "Also write the C++-built network inputs (large).");
 DEFINE_double(window_s, 1.0, "Window length [s] (with --write_windows).");
 DEFINE_int32(samples, 400, "Samples per window (with --write_windows).");
+DEFINE_double(context_s, 0.0,
+              "IMU history before each window in the input [s] (with "
+              "--write_windows; docs/learning.md §17).");
 DEFINE_double(stride_hz, 20.0, "Window rate [Hz] (with --write_windows).");
 DEFINE_double(max_gt_gap_s, 0.1, "Largest ground-truth gap to interpolate across [s].");
 DEFINE_double(max_imu_gap_s, 0.5, "Largest accepted IMU gap when reading [s].");
@@ -167,6 +170,7 @@ void WriteWindows(const Exported& ex, const std::string& out_dir) {
   vikd::ImuWindowOptions o;
   o.window_s = FLAGS_window_s;
   o.samples = FLAGS_samples;
+  o.context_s = FLAGS_context_s;
   o.buffer_s = 1e7;
   vikd::ImuWindowBuffer buffer(o);
   for (size_t k = 0; k < ex.imu.size(); ++k) buffer.AddSample(ex.imu[k], ex.q_W_I[k]);
@@ -177,7 +181,7 @@ void WriteWindows(const Exported& ex, const std::string& out_dir) {
   std::vector<float> windows;
   std::vector<double> targets;
   std::vector<int64_t> ends;
-  for (int64_t m = o.samples;; m += stride) {
+  for (int64_t m = o.samples + o.context_samples();; m += stride) {
     const Timestamp t_j = t0 + std::llround(static_cast<double>(m) * dt_ns);
     if (t_j > ex.t_ns.back()) break;
     // Ground-truth biases and positions at t_j and t_i (linear between IMU rows).
@@ -198,7 +202,7 @@ void WriteWindows(const Exported& ex, const std::string& out_dir) {
     ends.push_back(t_j - t0);
   }
   const auto n = static_cast<int64_t>(ends.size());
-  WriteNpy(out_dir + "/windows.npy", "<f4", {n, 6, o.samples}, windows.data(),
+  WriteNpy(out_dir + "/windows.npy", "<f4", {n, 6, o.samples + o.context_samples()}, windows.data(),
            windows.size() * sizeof(float));
   WriteNpy(out_dir + "/window_targets.npy", "<f8", {n, 3}, targets.data(),
            targets.size() * sizeof(double));

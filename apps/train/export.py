@@ -29,9 +29,12 @@ CHANNELS = ["wx", "wy", "wz", "ax", "ay", "az"]
 LOG_SIGMA_CLAMP = [-6.0, 1.0]
 
 
-def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", extra=None):
-    """The model.yaml dict; `extra` (training record, metrics) is appended."""
+def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", extra=None,
+               context_s=0.0):
+    """The model.yaml dict; `extra` (training record, metrics) is appended. `context_s`: IMU
+    history before the window in the input (written only when > 0)."""
     rate_hz = samples / window_s
+    columns = samples + int(round(context_s * rate_hz))
     k = getattr(model, "modes", 1)
     outputs = {"displacement": ["N", 3 * k], "log_sigma": ["N", 3 * k]}
     if k > 1:
@@ -40,7 +43,7 @@ def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", 
         "format": "vikd-displacement-model",
         "version": 1,
         "onnx": onnx_name,
-        "input": {"name": "imu", "shape": ["N", 6, samples], "dtype": "float32"},
+        "input": {"name": "imu", "shape": ["N", 6, columns], "dtype": "float32"},
         "outputs": outputs,
         "window_s": float(window_s),
         "rate_hz": float(rate_hz),
@@ -51,7 +54,11 @@ def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", 
                   "accel": "m/s^2, specific force, gravity NOT subtracted (bias compensated)",
                   "displacement": "m, in H_i = Rz(yaw(R_W_I(t_i)))",
                   "log_sigma": "log(m); covariance diag(exp(2 log_sigma))"},
-        "window": "samples at t_j - (samples-1-k)*window_s/samples, k = 0..samples-1",
+        **({"context_s": float(context_s)} if context_s > 0 else {}),
+        "window": ("samples at t_j - (samples-1-k)*window_s/samples, k = 0..samples-1"
+                   if context_s <= 0 else
+                   "samples at t_j - (columns-1-k)*window_s/samples, k = 0..columns-1, "
+                   "columns = samples + context_s*rate_hz, aligned with H_i of t_i = t_j - window_s"),
         "log_sigma_clamp": list(LOG_SIGMA_CLAMP),
         "architecture": {"name": "resnet18_1d", "width": int(model.width),
                          "blocks": list(model.blocks),
@@ -71,10 +78,11 @@ def model_yaml(model, samples=400, window_s=1.0, onnx_name="displacement.onnx", 
     return doc
 
 
-def export_onnx(model, onnx_path, samples=400, window_s=1.0, extra=None, yaml_path=None):
+def export_onnx(model, onnx_path, samples=400, window_s=1.0, extra=None, yaml_path=None,
+                context_s=0.0):
     """Writes `onnx_path` and model.yaml beside it (or `yaml_path`). Returns the yaml path."""
     model = model.cpu().eval()
-    dummy = torch.zeros(1, 6, samples)
+    dummy = torch.zeros(1, 6, samples + int(round(context_s * samples / window_s)))
     os.makedirs(os.path.dirname(os.path.abspath(onnx_path)), exist_ok=True)
     names = ["displacement", "log_sigma"] + (["mode_logit"] if getattr(model, "modes", 1) > 1
                                              else [])
@@ -84,7 +92,7 @@ def export_onnx(model, onnx_path, samples=400, window_s=1.0, extra=None, yaml_pa
                           opset_version=OPSET, do_constant_folding=True)
     if yaml_path is None:
         yaml_path = os.path.join(os.path.dirname(os.path.abspath(onnx_path)), "model.yaml")
-    doc = model_yaml(model, samples, window_s, os.path.basename(onnx_path), extra)
+    doc = model_yaml(model, samples, window_s, os.path.basename(onnx_path), extra, context_s)
     with open(yaml_path, "w") as f:
         f.write("# Learned displacement model for vikd (docs/learning.md). Written by "
                 "apps/train/export.py.\n")
@@ -101,7 +109,8 @@ def main(argv=None):
     ckpt = torch.load(args.checkpoint, map_location="cpu")
     model = ResNet1D(width=ckpt["width"], blocks=ckpt["blocks"], modes=ckpt.get("modes", 1))
     model.load_state_dict(ckpt["state_dict"])
-    path = export_onnx(model, args.out, ckpt["samples"], ckpt["window_s"], ckpt.get("record"))
+    path = export_onnx(model, args.out, ckpt["samples"], ckpt["window_s"], ckpt.get("record"),
+                       context_s=ckpt.get("context_s", 0.0))
     print(f"wrote {args.out} and {path}")
 
 

@@ -82,8 +82,7 @@ def parse_args(argv):
     ap.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate")
     ap.add_argument("--context_s", type=float, default=0.0,
                     help="IMU history before the window the network also sees (the target "
-                         "stays the window's displacement); experiments only: the C++ "
-                         "inference reads no such model, so it needs --no_export")
+                         "stays the window's displacement); written to model.yaml as context_s")
     ap.add_argument("--min_history_s", type=float, default=0.0,
                     help="drop windows that end before window_s + this after a sequence's "
                          "start, so that runs with different --context_s hold the same windows")
@@ -133,8 +132,6 @@ def parse_args(argv):
     args = ap.parse_args(argv)
     if args.context_s < 0 or args.min_history_s < 0:
         ap.error("--context_s and --min_history_s must be >= 0")
-    if args.context_s > 0 and not args.no_export:
-        ap.error("--context_s needs --no_export: the C++ inference reads windows of window_s only")
     return args
 
 
@@ -599,7 +596,8 @@ def main(argv=None):
         record["training"]["backward_threshold_m"] = args.backward_threshold_m
     torch.save({"state_dict": model.state_dict(), "width": args.width, "blocks": model.blocks,
                 "modes": args.modes,
-                "samples": args.samples, "window_s": args.window_s, "record": record},
+                "samples": args.samples, "window_s": args.window_s, "record": record,
+                "context_s": args.context_s},
                os.path.join(args.out, "best.pt"))
     with open(os.path.join(args.out, "history.json"), "w") as f:
         json.dump(history, f, indent=1)
@@ -616,7 +614,8 @@ def main(argv=None):
                 f"{m['within_1sigma']['z']:.2f}")
     if not args.no_export:
         onnx_path = os.path.join(args.out, "displacement.onnx")
-        yaml_path = export.export_onnx(model, onnx_path, args.samples, args.window_s, record)
+        yaml_path = export.export_onnx(model, onnx_path, args.samples, args.window_s, record,
+                                       context_s=args.context_s)
         log(f"exported {onnx_path} and {yaml_path}")
     log(f"best epoch {best['epoch']} ({best['phase']}), total {duration:.1f} s")
     log.close()

@@ -82,6 +82,65 @@ bool DisplacementNetworkOptions::IsValid(std::string* why) const {
   return true;
 }
 
+namespace {
+
+// The optional fields of model.yaml: calibrations, context, modes, architecture.
+void ReadOptionalModelFields(const YAML::Node& root, const std::string& path,
+                             DisplacementModelInfo* info) {
+  if (const YAML::Node context = root["context_s"]; context) {
+    info->context_s = As<double>(context, path, "context_s", "a number");
+    const double columns = info->context_s * info->rate_hz;
+    if (!(std::isfinite(info->context_s) && info->context_s >= 0.0) ||
+        std::abs(columns - std::round(columns)) > 1e-6 * (1.0 + columns)) {
+      throw InputError(path, LineOf(context), "context_s",
+                       "expected a number >= 0 that is a whole number of samples at rate_hz");
+    }
+  }
+  if (const YAML::Node scale = root["sigma_scale"]; scale) {
+    const auto v = As<std::vector<double>>(scale, path, "sigma_scale", "[sx, sy, sz]");
+    if (v.size() != 3 ||
+        !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x) && x > 0.0; })) {
+      throw InputError(path, LineOf(scale), "sigma_scale",
+                       "expected [sx, sy, sz], three finite values > 0");
+    }
+    info->sigma_scale = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  if (const YAML::Node offset = root["displacement_offset_m"]; offset) {
+    const auto v = As<std::vector<double>>(offset, path, "displacement_offset_m", "[x, y, z]");
+    if (v.size() != 3 || !std::all_of(v.begin(), v.end(), [](double x) {
+          return std::isfinite(x) && std::abs(x) < 1.0;
+        })) {
+      throw InputError(path, LineOf(offset), "displacement_offset_m",
+                       "expected [x, y, z], three finite values below 1 m in magnitude");
+    }
+    info->displacement_offset_m = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  if (const YAML::Node tau = root["error_correlation_s"]; tau) {
+    const auto v = As<std::vector<double>>(tau, path, "error_correlation_s", "[x, y, z]");
+    if (v.size() != 3 ||
+        !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x) && x >= 0.0; })) {
+      throw InputError(path, LineOf(tau), "error_correlation_s",
+                       "expected [x, y, z], three finite values >= 0 (seconds)");
+    }
+    info->error_correlation_s = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  if (const YAML::Node modes = root["modes"]; modes) {
+    info->modes = As<int>(modes, path, "modes", "an integer");
+    if (info->modes < 1 || info->modes > 16) {
+      throw InputError(path, LineOf(modes), "modes", "expected an integer in [1, 16]");
+    }
+  }
+  if (const YAML::Node arch = root["architecture"]; arch && arch.IsMap()) {
+    if (arch["width"]) info->width = As<int>(arch["width"], path, "architecture.width", "an int");
+    if (arch["parameters"]) {
+      info->parameters =
+          As<int64_t>(arch["parameters"], path, "architecture.parameters", "an integer");
+    }
+  }
+}
+
+}  // namespace
+
 DisplacementModelInfo ReadDisplacementModelYaml(const std::string& path) {
   std::error_code ec;  // a path the OS refuses (too long) is a missing file, not an exception
   if (!std::filesystem::exists(path, ec)) {
@@ -140,47 +199,7 @@ DisplacementModelInfo ReadDisplacementModelYaml(const std::string& path) {
   }
   info.log_sigma_min = range[0];
   info.log_sigma_max = range[1];
-  if (const YAML::Node scale = root["sigma_scale"]; scale) {
-    const auto v = As<std::vector<double>>(scale, path, "sigma_scale", "[sx, sy, sz]");
-    if (v.size() != 3 ||
-        !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x) && x > 0.0; })) {
-      throw InputError(path, LineOf(scale), "sigma_scale",
-                       "expected [sx, sy, sz], three finite values > 0");
-    }
-    info.sigma_scale = Eigen::Vector3d(v[0], v[1], v[2]);
-  }
-  if (const YAML::Node offset = root["displacement_offset_m"]; offset) {
-    const auto v = As<std::vector<double>>(offset, path, "displacement_offset_m", "[x, y, z]");
-    if (v.size() != 3 || !std::all_of(v.begin(), v.end(), [](double x) {
-          return std::isfinite(x) && std::abs(x) < 1.0;
-        })) {
-      throw InputError(path, LineOf(offset), "displacement_offset_m",
-                       "expected [x, y, z], three finite values below 1 m in magnitude");
-    }
-    info.displacement_offset_m = Eigen::Vector3d(v[0], v[1], v[2]);
-  }
-  if (const YAML::Node tau = root["error_correlation_s"]; tau) {
-    const auto v = As<std::vector<double>>(tau, path, "error_correlation_s", "[x, y, z]");
-    if (v.size() != 3 ||
-        !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x) && x >= 0.0; })) {
-      throw InputError(path, LineOf(tau), "error_correlation_s",
-                       "expected [x, y, z], three finite values >= 0 (seconds)");
-    }
-    info.error_correlation_s = Eigen::Vector3d(v[0], v[1], v[2]);
-  }
-  if (const YAML::Node modes = root["modes"]; modes) {
-    info.modes = As<int>(modes, path, "modes", "an integer");
-    if (info.modes < 1 || info.modes > 16) {
-      throw InputError(path, LineOf(modes), "modes", "expected an integer in [1, 16]");
-    }
-  }
-  if (const YAML::Node arch = root["architecture"]; arch && arch.IsMap()) {
-    if (arch["width"]) info.width = As<int>(arch["width"], path, "architecture.width", "an int");
-    if (arch["parameters"]) {
-      info.parameters =
-          As<int64_t>(arch["parameters"], path, "architecture.parameters", "an integer");
-    }
-  }
+  ReadOptionalModelFields(root, path, &info);
   return info;
 }
 
@@ -203,7 +222,7 @@ struct DisplacementNetwork::Impl {
 
   // Runs the net; returns an empty string on success, else what is wrong with the outputs.
   std::string Run(const float* input, int batch) {
-    const int dims[3] = {batch, 6, info.samples};
+    const int dims[3] = {batch, 6, info.input_samples()};
     const cv::Mat blob(3, dims, CV_32F, const_cast<float*>(input));
     net.setInput(blob, kInputName);
     net.forward(outputs, output_names);
@@ -248,13 +267,17 @@ DisplacementNetwork::DisplacementNetwork(const DisplacementNetworkOptions& optio
   const OnnxSignature signature = ReadOnnxSignature(model);
   const OnnxTensorInfo* input = signature.FindInput(kInputName);
   if (input != nullptr && input->shape.size() == 3 && input->shape[2] > 0 &&
-      input->shape[2] != m.info.samples) {
-    throw InputError(model, 0, "",
-                     "input 'imu' has " + std::to_string(input->shape[2]) + " samples but " +
-                         config + " says samples: " + std::to_string(m.info.samples) +
-                         " (model.yaml does not match the model)");
+      input->shape[2] != m.info.input_samples()) {
+    throw InputError(
+        model, 0, "",
+        "input 'imu' has " + std::to_string(input->shape[2]) + " samples but " + config +
+            " says samples: " + std::to_string(m.info.samples) +
+            (m.info.context_s > 0 ? " plus context_s " + std::to_string(m.info.context_s) + " s, " +
+                                        std::to_string(m.info.input_samples()) + " columns"
+                                  : "") +
+            " (model.yaml does not match the model)");
   }
-  CheckTensor(model, input, "input", kInputName, {-1, 6, m.info.samples});
+  CheckTensor(model, input, "input", kInputName, {-1, 6, m.info.input_samples()});
   if (signature.inputs.size() != 1) {
     throw InputError(model, 0, "",
                      "expected exactly one input ('imu'), the model has " +
@@ -281,7 +304,7 @@ DisplacementNetwork::DisplacementNetwork(const DisplacementNetworkOptions& optio
   m.net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
 
   // Dummy forward pass with a batch of two windows.
-  const std::vector<float> zeros(static_cast<size_t>(2) * 6 * m.info.samples, 0.0f);
+  const std::vector<float> zeros(static_cast<size_t>(2) * 6 * m.info.input_samples(), 0.0f);
   std::string problem;
   try {
     problem = m.Run(zeros.data(), 2);
@@ -303,7 +326,8 @@ ImuWindowOptions DisplacementNetwork::WindowOptions() const {
   ImuWindowOptions o;
   o.window_s = impl_->info.window_s;
   o.samples = impl_->info.samples;
-  o.buffer_s = std::max(o.buffer_s, 2.0 * o.window_s);
+  o.context_s = impl_->info.context_s;
+  o.buffer_s = std::max(o.buffer_s, 2.0 * (o.window_s + o.context_s));
   return o;
 }
 
@@ -334,7 +358,7 @@ bool DisplacementNetwork::Forward(const float* input, int batch, std::vector<flo
 
 bool DisplacementNetwork::Infer(const ImuWindow& window, DisplacementMeasurement* out,
                                 std::string* why) {
-  const int n = impl_->info.samples;
+  const int n = impl_->info.input_samples();
   if (window.samples != n || window.data.size() != static_cast<size_t>(6) * n) {
     if (why != nullptr) {
       *why = "window has " + std::to_string(window.samples) + " samples, the model expects " +

@@ -64,13 +64,13 @@ void ExpectLoadError(const DisplacementNetworkOptions& o, const std::vector<std:
   }
 }
 
-// Compares the network on a [batch, 6, 400] input with reference outputs.
+// Compares the network on a [batch, 6, samples + context] input with reference outputs.
 // A mixture model's mode logits are compared too when `l_ref` is given.
 void ExpectMatchesReference(DisplacementNetwork* net, const std::vector<float>& input,
                             const std::vector<float>& d_ref, const std::vector<float>& u_ref,
                             double tolerance, const std::vector<float>& l_ref = {}) {
   const int batch = static_cast<int>(d_ref.size() / (3 * net->info().modes));
-  ASSERT_EQ(input.size(), static_cast<size_t>(batch) * 6 * net->info().samples);
+  ASSERT_EQ(input.size(), static_cast<size_t>(batch) * 6 * net->info().input_samples());
   std::vector<float> d, u, l;
   ASSERT_TRUE(net->Forward(input.data(), batch, &d, &u, &l));
   ASSERT_EQ(d.size(), d_ref.size());
@@ -370,6 +370,10 @@ TEST(DisplacementNetwork, ModelYamlMismatch) {
       {"samples: 400",
        "samples: 400\nerror_correlation_s: [1.0, -1.0, 2.0]",
        {"error_correlation_s"}},
+      {"samples: 400", "samples: 400\ncontext_s: -1.0", {"context_s"}},
+      {"samples: 400", "samples: 400\ncontext_s: 0.001", {"context_s"}},
+      // A context the ONNX input does not have: 400 columns against 400 + 400.
+      {"samples: 400", "samples: 400\ncontext_s: 1.0", {"context_s", "800 columns"}},
   };
   for (const Case& c : cases) {
     const size_t at = good.find(c.from);

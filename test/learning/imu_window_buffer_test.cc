@@ -134,6 +134,54 @@ TEST(ImuWindowBuffer, OrientationSlerpAndHeadingOfWindowStart) {
   }
 }
 
+// With context_s the input starts context_s before t_i, still aligned with H_i: the heading
+// and the displacement interval are those of the window, the last N columns are the window
+// without context, and the first ones continue the same rotation backwards in time.
+TEST(ImuWindowBuffer, ContextExtendsTheInputBeforeTheWindowStart) {
+  const double r = 0.8, yaw0 = -2.5;
+  ImuWindowOptions o;
+  o.context_s = 0.5;
+  EXPECT_EQ(o.context_samples(), 200);
+  ImuWindowBuffer with_context(o);
+  ImuWindowBuffer plain;
+  for (ImuWindowBuffer* b : {&with_context, &plain}) {
+    Fill(
+        b, 100.0, 2.0, [](double) { return Eigen::Vector3d(1.0, 0.0, 0.0); },
+        [](double) { return Eigen::Vector3d(0.0, 0.0, kG); },
+        [&](double t) { return QuatOf(so3::Rz(yaw0 + r * t)); });
+  }
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  ImuWindow w, w0;
+  std::string why;
+  // [t_i − 0.5 s, t_j] = [0.3, 1.803] s is covered; t_j = 1.4 s would need samples before 0.
+  EXPECT_FALSE(with_context.BuildWindow(kT0 + 1'400'000'000, zero, zero, &w, &why));
+  EXPECT_NE(why.find("does not cover"), std::string::npos) << why;
+  const Timestamp t_end = kT0 + 1'803'000'000;
+  ASSERT_TRUE(with_context.BuildWindow(t_end, zero, zero, &w, &why)) << why;
+  ASSERT_TRUE(plain.BuildWindow(t_end, zero, zero, &w0, &why)) << why;
+  EXPECT_EQ(w.samples, 600);
+  EXPECT_EQ(w.context_samples, 200);
+  EXPECT_EQ(w.data.size(), 6u * 600);
+  EXPECT_EQ(w.t_start_ns, w0.t_start_ns);
+  EXPECT_DOUBLE_EQ(w.yaw, w0.yaw);
+  for (int c = 0; c < 6; ++c) {
+    for (int k = 0; k < 400; k += 19) EXPECT_EQ(w.at(c, 200 + k), w0.at(c, k)) << c << " " << k;
+  }
+  for (int k = 0; k < 600; k += 41) {
+    const double dt = 1.0 - (599 - k) * 0.0025;  // t_k − t_i, negative in the context
+    EXPECT_NEAR(w.at(0, k), std::cos(r * dt), 1e-6) << k;
+    EXPECT_NEAR(w.at(1, k), std::sin(r * dt), 1e-6) << k;
+  }
+  ImuWindowOptions bad;
+  bad.context_s = 0.001;  // not a multiple of 2.5 ms
+  EXPECT_FALSE(bad.IsValid(&why));
+  bad.context_s = -0.5;
+  EXPECT_FALSE(bad.IsValid(&why));
+  bad.context_s = 1.5;  // buffer_s 2 < window_s + context_s
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("buffer_s"), std::string::npos);
+}
+
 TEST(ImuWindowBuffer, RejectsBadSamplesAndTrimsHistory) {
   ImuWindowOptions o;
   o.buffer_s = 1.5;

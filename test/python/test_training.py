@@ -21,6 +21,7 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(ROOT, "apps", "train"))
 
 import dataset  # noqa: E402
+import export  # noqa: E402
 import losses  # noqa: E402
 import synthetic  # noqa: E402
 import train  # noqa: E402
@@ -290,6 +291,26 @@ class ExporterCrossCheckTest(TempDirTest):
         self.assertLess(np.abs(x - w_cpp).max(), 1e-4)
         np.testing.assert_allclose(py.targets(), d_cpp, atol=1e-9)
 
+    def test_cpp_and_python_windows_agree_with_context(self):
+        sim = synthetic.simulate(13, duration_s=4.0)
+        seq_dir = os.path.join(self.tmp, "seq")
+        synthetic.write_sequence_dir(sim, seq_dir, "ctx", tags=("synthetic",))
+        out = os.path.join(self.tmp, "export")
+        r = subprocess.run([EXPORTER, f"--sequence={seq_dir}", f"--out={out}",
+                            "--write_windows", "--context_s=0.5"], capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr + r.stdout)
+        exp = os.path.join(out, "ctx")
+        w_cpp = np.load(os.path.join(exp, "windows.npy"))
+        d_cpp = np.load(os.path.join(exp, "window_targets.npy"))
+        ends = np.load(os.path.join(exp, "window_end_rel_ns.npy"))
+        self.assertEqual(w_cpp.shape[1:], (6, 600))
+        py = dataset.WindowSet([dataset.load_sequence(exp)], 400, 20, context=200)
+        self.assertEqual(len(py), len(ends))
+        np.testing.assert_allclose(py.ends * 2.5e6, ends, atol=1)
+        x, _ = py.batch(np.arange(len(py)))
+        self.assertLess(np.abs(x - w_cpp).max(), 1e-4)
+        np.testing.assert_allclose(py.targets(), d_cpp, atol=1e-9)
+
     def test_missing_ground_truth_is_an_error(self):
         sim = synthetic.simulate(12, duration_s=2.0)
         seq_dir = os.path.join(self.tmp, "seq")
@@ -356,7 +377,7 @@ class TinyTrainingTest(TempDirTest):
 
         self.check_cpp_reproduces(data, out, meta, modes=1)
 
-    def check_cpp_reproduces(self, data, out, meta, modes):
+    def check_cpp_reproduces(self, data, out, meta, modes, context=0):
         """Reference outputs of the exported (best) model on real validation windows, and the
         C++ test that OpenCV reproduces them."""
         ckpt = torch.load(os.path.join(out, "best.pt"))
@@ -365,7 +386,7 @@ class TinyTrainingTest(TempDirTest):
         model.eval()
         val = [dataset.load_sequence(p) for p in dataset.find_sequence_dirs([data])
                if os.path.basename(p) in meta["training"]["sequences"]["val"]]
-        x, _ = dataset.WindowSet(val, 400, 20).batch(np.arange(4))
+        x, _ = dataset.WindowSet(val, 400, 20, context=context).batch(np.arange(4))
         with torch.no_grad():
             outputs = model(torch.from_numpy(x))
         x.astype("<f4").tofile(os.path.join(out, "inputs.bin"))
@@ -407,6 +428,26 @@ class TinyMixtureTrainingTest(TinyTrainingTest):
         self.check_cpp_reproduces(data, out, meta, modes=2)
 
 
+class TinyContextTrainingTest(TinyTrainingTest):
+    """The same tiny run with --context_s 0.5: model.yaml carries context_s, the ONNX input has
+    600 columns, and C++ loads it and reproduces its outputs."""
+
+    def run_training(self, data, out):
+        return train.main(["--data", data, "--out", out, "--epochs", "2", "--mse_epochs", "1",
+                           "--width", "8", "--context_s", "0.5", "--batch", "32", "--seed", "5",
+                           "--val_fraction", "0.25", "--test_fraction", "0.25", "--quiet"])
+
+    def test_tiny_training_run(self):
+        data = self.make_data()
+        out = os.path.join(self.tmp, "run1")
+        self.assertEqual(len(self.run_training(data, out)["history"]), 2)
+        with open(os.path.join(out, "model.yaml")) as f:
+            meta = yaml.safe_load(f)
+        self.assertEqual(meta["context_s"], 0.5)
+        self.assertEqual(meta["input"]["shape"], ["N", 6, 600])
+        self.check_cpp_reproduces(data, out, meta, modes=1, context=200)
+
+
 class ContextTest(TempDirTest):
     load = DatasetTest.load
 
@@ -432,12 +473,16 @@ class ContextTest(TempDirTest):
         np.testing.assert_allclose(d1[0], Ht @ (sim["p_I"][end] - sim["p_I"][end - 400]),
                                    atol=1e-6)
 
-    def test_context_needs_no_export(self):
-        with self.assertRaises(SystemExit):
-            train.parse_args(["--data", "d", "--out", "o", "--context_s", "1"])
+    def test_context_is_written_to_model_yaml(self):
         args = train.parse_args(["--data", "d", "--out", "o", "--context_s", "1",
-                                 "--no_export", "--min_history_s", "0.5"])
+                                 "--min_history_s", "0.5"])
         self.assertEqual(train.history(args), (400, 200))
+        with self.assertRaises(SystemExit):
+            train.parse_args(["--data", "d", "--out", "o", "--context_s", "-1"])
+        doc = export.model_yaml(ResNet1D(width=8), 400, 1.0, context_s=1.0)
+        self.assertEqual(doc["input"]["shape"], ["N", 6, 800])
+        self.assertEqual(doc["context_s"], 1.0)
+        self.assertNotIn("context_s", export.model_yaml(ResNet1D(width=8), 400, 1.0))
 
 
 class LearningRateTest(unittest.TestCase):

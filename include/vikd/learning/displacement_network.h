@@ -1,7 +1,8 @@
 // DisplacementNetwork: the learned displacement model (ONNX + model.yaml) run with OpenCV dnn.
 //
 // Exchange format (docs/learning.md §8 "Exchange format"):
-//   <name>.onnx   input `imu` [N, 6, S] float32 (S = samples, 400), outputs `displacement`
+//   <name>.onnx   input `imu` [N, 6, S] float32 (S = samples + context, 400 + 0), outputs
+//   `displacement`
 //                 [N, 3] and `log_sigma` [N, 3], dynamic batch N; a mixture model
 //                 (model.yaml `modes: K`, K ≥ 2) has [N, 3K] for both and a third output
 //                 `mode_logit` [N, K] (docs/learning.md §3 "Modes")
@@ -18,6 +19,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,6 +36,10 @@ struct DisplacementModelInfo {
   double window_s = 1.0;
   double rate_hz = 400.0;
   int samples = 400;
+  /// IMU history before the window in the input (optional `context_s` [s], default 0): the
+  /// ONNX input has samples + context_s·rate_hz columns (docs/learning.md §17).
+  double context_s = 0.0;
+  int input_samples() const { return samples + static_cast<int>(std::lround(context_s * rate_hz)); }
   std::string frame;                  // must start with "heading"
   std::vector<std::string> channels;  // must be wx, wy, wz, ax, ay, az
   double log_sigma_min = -6.0;        // log_sigma_clamp[0]

@@ -13,6 +13,12 @@
 //   channel 0..2   H_iᵀ R_W_I(t_k) (ω(t_k) − b_g)
 //   channel 3..5   H_iᵀ R_W_I(t_k) (a(t_k) − b_a)      (specific force: gravity NOT subtracted)
 //
+// With context_s = c > 0 the input also holds the C = c·N/window_s sample times before t_i:
+// t_k = t_j − (N + C − 1 − k)·Δ, k = 0..N+C−1, still aligned with H_i of the window start t_i
+// (the displacement stays that of [t_i, t_j]); the last N columns are the window without
+// context. A second of gait before the window tells the network the speed at t_i
+// (docs/learning.md §17).
+//
 // b_g, b_a are the estimator's current bias estimates, constant over the window. The output is
 // channel-major float32, data[c·N + k], which is the memory layout of one [6, N] slice of the
 // ONNX input `imu` [batch, 6, N]. The Python dataset (apps/train/dataset.py) builds the same
@@ -34,26 +40,31 @@ struct ImuWindowOptions {
   double window_s = 1.0;
   /// Samples per window N (model.yaml samples); Δ = window_s / N.
   int samples = 400;
+  /// IMU history before t_i in the input [s] (model.yaml context_s, default 0); a multiple of Δ.
+  double context_s = 0.0;
   /// Largest accepted gap between two consecutive buffered samples inside a window [s]. A window
   /// over a longer gap is not built (BuildWindow returns false), since interpolating across a
   /// dropout invents data. Default: 10 samples at 400 Hz.
   double max_gap_s = 0.025;
   /// History kept by AddSample [s]; samples older than newest − buffer_s are dropped. Must be
-  /// ≥ window_s; larger values let windows end in the past (e.g. at a delayed node).
+  /// ≥ window_s + context_s; larger values let windows end in the past (e.g. at a delayed node).
   double buffer_s = 2.0;
   bool IsValid(std::string* why) const;
+  /// Context samples C = context_s · samples / window_s, rounded.
+  int context_samples() const;
 };
 
 /// One network input with the alignment that produced it.
 struct ImuWindow {
   Timestamp t_start_ns = 0;  // t_i
   Timestamp t_end_ns = 0;    // t_j
-  int samples = 0;           // N
+  int samples = 0;           // input columns N + C
+  int context_samples = 0;   // C, the columns before t_i
   /// R_W_I(t_i) used for alignment, and its heading H_i = Rz(yaw).
   Eigen::Quaterniond q_W_I_start = Eigen::Quaterniond::Identity();
   double yaw = 0.0;
   Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
-  /// 6 × N, channel-major: data[c * samples + k]; channels wx, wy, wz, ax, ay, az in H_i.
+  /// 6 × (N + C), channel-major: data[c * samples + k]; channels wx, wy, wz, ax, ay, az in H_i.
   std::vector<float> data;
 
   float at(int channel, int k) const { return data[static_cast<size_t>(channel) * samples + k]; }
@@ -87,7 +98,7 @@ class ImuWindowBuffer {
   /// (normalised; q.size() must be their number, as SampleTimesFrom returns them).
   void SetOrientationsFrom(Timestamp t_from_ns, const std::vector<Eigen::Quaterniond>& q);
 
-  /// Whether the buffer covers [t_end_ns − window_s, t_end_ns].
+  /// Whether the buffer covers [t_end_ns − window_s − context_s, t_end_ns].
   bool Covers(Timestamp t_end_ns) const;
 
   /// Builds the window ending at `t_end_ns` (see the file comment). Returns false, with the
@@ -117,6 +128,7 @@ class ImuWindowBuffer {
 
   ImuWindowOptions options_;
   Timestamp window_ns_ = 0;
+  Timestamp context_ns_ = 0;
   std::deque<Entry> entries_;
 };
 
