@@ -342,10 +342,12 @@ class TinyTrainingTest(TempDirTest):
             self.assertEqual(r.returncode, 0, r.stderr)
         return data
 
+    extra_args = []  # what a subclass trains differently
+
     def run_training(self, data, out):
         return train.main(["--data", data, "--out", out, "--epochs", "2", "--width", "8",
                            "--batch", "32", "--seed", "5", "--val_fraction", "0.25",
-                           "--test_fraction", "0.25", "--quiet"])
+                           "--test_fraction", "0.25", "--quiet"] + self.extra_args)
 
     def test_tiny_training_run(self):
         data = self.make_data()
@@ -408,10 +410,7 @@ class TinyMixtureTrainingTest(TinyTrainingTest):
     """The same tiny run with --modes 2: export with three outputs and `modes: 2`, and C++
     reproduces all of them."""
 
-    def run_training(self, data, out):
-        return train.main(["--data", data, "--out", out, "--epochs", "2", "--mse_epochs", "1",
-                           "--width", "8", "--modes", "2", "--batch", "32", "--seed", "5",
-                           "--val_fraction", "0.25", "--test_fraction", "0.25", "--quiet"])
+    extra_args = ["--mse_epochs", "1", "--modes", "2"]
 
     def test_tiny_training_run(self):
         data = self.make_data()
@@ -432,10 +431,7 @@ class TinyContextTrainingTest(TinyTrainingTest):
     """The same tiny run with --context_s 0.5: model.yaml carries context_s, the ONNX input has
     600 columns, and C++ loads it and reproduces its outputs."""
 
-    def run_training(self, data, out):
-        return train.main(["--data", data, "--out", out, "--epochs", "2", "--mse_epochs", "1",
-                           "--width", "8", "--context_s", "0.5", "--batch", "32", "--seed", "5",
-                           "--val_fraction", "0.25", "--test_fraction", "0.25", "--quiet"])
+    extra_args = ["--mse_epochs", "1", "--context_s", "0.5"]
 
     def test_tiny_training_run(self):
         data = self.make_data()
