@@ -351,13 +351,14 @@ def load_splits(args, log):
     if not train_seqs or not val_seqs:
         raise SystemExit("need at least one training and one validation sequence")
     stride = max(1, int(round(args.samples / args.window_s / args.stride_hz)))
-    train_w = dataset.WindowSet(train_seqs, args.samples, stride, *history(args))
-    val_w = dataset.WindowSet(val_seqs, args.samples, stride, *history(args))
+    context = history(args)
+    train_w = dataset.WindowSet(train_seqs, args.samples, stride, *context)
+    val_w = dataset.WindowSet(val_seqs, args.samples, stride, *context)
     val_stride = stride if args.val_stride_hz <= 0 else \
         max(1, int(round(args.samples / args.window_s / args.val_stride_hz)))
     val_epoch_w = val_w if val_stride == stride else \
-        dataset.WindowSet(val_seqs, args.samples, val_stride, *history(args))
-    test_w = dataset.WindowSet(test_seqs, args.samples, stride, *history(args))
+        dataset.WindowSet(val_seqs, args.samples, val_stride, *context)
+    test_w = dataset.WindowSet(test_seqs, args.samples, stride, *context)
     log(f"data: {len(train_seqs)} train / {len(val_seqs)} val / {len(test_seqs)} test sequences,"
         f" {len(train_w)} / {len(val_w)} / {len(test_w)} windows "
         f"(load {time.time() - t_start:.1f} s)")

@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -207,6 +208,34 @@ TEST(ErrorStateEkf, LegBiasStateHasItsPriorAndRandomWalk) {
 // smoother's LegVelocityFactor model) and a position sensor holds the filter in place: the bias
 // state takes up b, with the sign of the model, and the velocity stays zero. Without the bias
 // state the legs' b becomes velocity instead.
+// Feeds `samples` level, motionless IMU samples at 400 Hz after `t0_ns`, a leg velocity `v_I`
+// (covariance leg_var·I) at every `leg_every`-th sample and, when `p_true` is given, a position
+// fix on p_true(t − t0) at 10 Hz with σ 1 cm.
+void RunLevelWithLegs(ErrorStateEkf* ekf, Timestamp t0_ns, int samples, int leg_every,
+                      const Eigen::Vector3d& v_I, double leg_var,
+                      const std::function<Eigen::Vector3d(double)>& p_true = nullptr) {
+  const Timestamp dt = FromSeconds(1.0 / 400.0);
+  for (int k = 1; k <= samples; ++k) {
+    ImuSample s;
+    s.t_ns = t0_ns + k * dt;
+    s.accel = Eigen::Vector3d(0, 0, ImuNoiseParams().gravity_magnitude);
+    if (k % leg_every == 0) {
+      LegVelocityMeasurement m;
+      m.t_ns = s.t_ns;
+      m.v_I = v_I;
+      m.cov = leg_var * Eigen::Matrix3d::Identity();
+      ekf->AddLegVelocity(m);
+    }
+    ekf->AddImu(s);
+    if (p_true && k % 40 == 0) {
+      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, ekf->dim());
+      H.block<3, 3>(0, kEkfP).setIdentity();
+      ekf->Update(p_true(DeltaSeconds(t0_ns, s.t_ns)) - ekf->state().p_W_I, H,
+                  1e-4 * Eigen::Matrix3d::Identity());
+    }
+  }
+}
+
 TEST(ErrorStateEkf, LegBiasStateAbsorbsAConstantLegVelocityError) {
   const Eigen::Vector3d b(0.04, -0.03, 0.02);
   auto run = [&](bool estimate) {
@@ -218,25 +247,8 @@ TEST(ErrorStateEkf, LegBiasStateAbsorbsAConstantLegVelocityError) {
     NavState start;
     start.t_ns = 1000000000;
     ekf.InitializeFromState(start);
-    const Timestamp dt = FromSeconds(1.0 / 400.0);
-    for (int k = 1; k <= 4000; ++k) {  // 10 s
-      ImuSample s;
-      s.t_ns = start.t_ns + k * dt;
-      s.accel = Eigen::Vector3d(0, 0, ImuNoiseParams().gravity_magnitude);
-      if (k % 4 == 0) {
-        LegVelocityMeasurement m;
-        m.t_ns = s.t_ns;
-        m.v_I = b;
-        m.cov = 1e-4 * Eigen::Matrix3d::Identity();
-        ekf.AddLegVelocity(m);
-      }
-      ekf.AddImu(s);
-      if (k % 40 == 0) {  // position at 10 Hz, σ 1 cm
-        Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, ekf.dim());
-        H.block<3, 3>(0, kEkfP).setIdentity();
-        ekf.Update(-ekf.state().p_W_I, H, 1e-4 * Eigen::Matrix3d::Identity());
-      }
-    }
+    RunLevelWithLegs(&ekf, start.t_ns, 4000, 4, b, 1e-4,  // 10 s, standing at the origin
+                     [](double) { return Eigen::Vector3d::Zero(); });
     return ekf.state();
   };
   const NavState with = run(true);
@@ -260,19 +272,7 @@ TEST(ErrorStateEkf, CorrelatedLegFloorCountsOncePerCorrelationTime) {
     NavState start;
     start.t_ns = 1000000000;
     ekf.InitializeFromState(start);
-    const Timestamp dt = FromSeconds(1.0 / 400.0);
-    for (int k = 1; k <= 20; ++k) {  // 0.05 s
-      ImuSample s;
-      s.t_ns = start.t_ns + k * dt;
-      s.accel = Eigen::Vector3d(0, 0, ImuNoiseParams().gravity_magnitude);
-      if (k % leg_every == 0) {
-        LegVelocityMeasurement m;
-        m.t_ns = s.t_ns;
-        m.cov = 1e-10 * Eigen::Matrix3d::Identity();
-        ekf.AddLegVelocity(m);
-      }
-      ekf.AddImu(s);
-    }
+    RunLevelWithLegs(&ekf, start.t_ns, 20, leg_every, Eigen::Vector3d::Zero(), 1e-10);  // 0.05 s
     return ekf.covariance()(kEkfV, kEkfV);
   };
   const double once = velocity_variance(0.05, 20);  // one leg update in the 0.05 s
@@ -309,26 +309,9 @@ TEST(ErrorStateEkf, LegScaleStateRecoversLegsThatReadShort) {
     } else {
       EXPECT_EQ(ekf->scale_index(), -1);
     }
-    const Timestamp dt = FromSeconds(1.0 / 400.0);
-    for (int k = 1; k <= 4000; ++k) {  // 10 s
-      ImuSample s;
-      s.t_ns = start.t_ns + k * dt;
-      s.accel = Eigen::Vector3d(0, 0, ImuNoiseParams().gravity_magnitude);
-      if (k % 4 == 0) {
-        LegVelocityMeasurement m;
-        m.t_ns = s.t_ns;
-        m.v_I = Eigen::Vector3d(0.95, 0.0, 0.0);
-        m.cov = 1e-4 * Eigen::Matrix3d::Identity();
-        ekf->AddLegVelocity(m);
-      }
-      ekf->AddImu(s);
-      if (k % 40 == 0) {  // the true position at 10 Hz, σ 1 cm
-        Eigen::MatrixXd H = Eigen::MatrixXd::Zero(3, ekf->dim());
-        H.block<3, 3>(0, kEkfP).setIdentity();
-        const Eigen::Vector3d p_true(DeltaSeconds(start.t_ns, s.t_ns), 0.0, 0.0);
-        ekf->Update(p_true - ekf->state().p_W_I, H, 1e-4 * Eigen::Matrix3d::Identity());
-      }
-    }
+    // 10 s at 1 m/s along x (the IMU is level and unaccelerated), the legs reading 0.95 m/s.
+    RunLevelWithLegs(ekf.get(), start.t_ns, 4000, 4, Eigen::Vector3d(0.95, 0.0, 0.0), 1e-4,
+                     [](double t) { return Eigen::Vector3d(t, 0.0, 0.0); });
     *out = ekf->state();
   };
   NavState with, with_bias, without;

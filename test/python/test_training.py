@@ -266,50 +266,43 @@ class DatasetTest(TempDirTest):
 class ExporterCrossCheckTest(TempDirTest):
     """vikd_export_windows (C++ ImuWindowBuffer) and dataset.py build the same windows."""
 
-    def test_cpp_and_python_windows_agree(self):
-        sim = synthetic.simulate(11, duration_s=4.0)
+    def export(self, seed, name, *flags):
+        """Simulates a 4 s sequence, exports it with --write_windows; (sim, export dir)."""
+        sim = synthetic.simulate(seed, duration_s=4.0)
         seq_dir = os.path.join(self.tmp, "seq")
-        synthetic.write_sequence_dir(sim, seq_dir, "cross", tags=("synthetic",))
+        synthetic.write_sequence_dir(sim, seq_dir, name, tags=("synthetic",))
         out = os.path.join(self.tmp, "export")
         r = subprocess.run([EXPORTER, f"--sequence={seq_dir}", f"--out={out}",
-                            "--write_windows"], capture_output=True, text=True)
+                            "--write_windows", *flags], capture_output=True, text=True)
         self.assertEqual(r.returncode, 0, r.stderr + r.stdout)
-        exp = os.path.join(out, "cross")
+        return sim, os.path.join(out, name)
+
+    def check_windows_agree(self, exp, context=0):
+        """The C++ windows, targets and window ends equal dataset.py's."""
+        w_cpp = np.load(os.path.join(exp, "windows.npy"))
+        d_cpp = np.load(os.path.join(exp, "window_targets.npy"))
+        ends = np.load(os.path.join(exp, "window_end_rel_ns.npy"))
+        self.assertEqual(w_cpp.shape[1:], (6, 400 + context))
+        py = dataset.WindowSet([dataset.load_sequence(exp)], 400, 20, context=context)
+        self.assertEqual(len(py), len(ends))
+        np.testing.assert_allclose(py.ends * 2.5e6, ends, atol=1)
+        x, _ = py.batch(np.arange(len(py)))
+        self.assertLess(np.abs(x - w_cpp).max(), 1e-4)
+        np.testing.assert_allclose(py.targets(), d_cpp, atol=1e-9)
+
+    def test_cpp_and_python_windows_agree(self):
+        sim, exp = self.export(11, "cross")
         samples = np.load(os.path.join(exp, "samples.npy"))
         # The ground truth of B was carried to the IMU frame through T_B_I (lever arm).
         np.testing.assert_allclose(samples[:, 7:10], sim["p_I"], atol=1e-9)
         q = samples[:, 10:14] * np.sign(np.sum(samples[:, 10:14] * sim["q_W_I"], 1))[:, None]
         np.testing.assert_allclose(q, sim["q_W_I"], atol=1e-9)
         np.testing.assert_allclose(samples[:, 1:4], sim["gyro"], atol=1e-12)
-        w_cpp = np.load(os.path.join(exp, "windows.npy"))
-        d_cpp = np.load(os.path.join(exp, "window_targets.npy"))
-        ends = np.load(os.path.join(exp, "window_end_rel_ns.npy"))
-        py = dataset.WindowSet([dataset.load_sequence(exp)], 400, 20)
-        self.assertEqual(len(py), len(ends))
-        np.testing.assert_allclose(py.ends * 2.5e6, ends, atol=1)
-        x, d = py.batch(np.arange(len(py)))
-        self.assertLess(np.abs(x - w_cpp).max(), 1e-4)
-        np.testing.assert_allclose(py.targets(), d_cpp, atol=1e-9)
+        self.check_windows_agree(exp)
 
     def test_cpp_and_python_windows_agree_with_context(self):
-        sim = synthetic.simulate(13, duration_s=4.0)
-        seq_dir = os.path.join(self.tmp, "seq")
-        synthetic.write_sequence_dir(sim, seq_dir, "ctx", tags=("synthetic",))
-        out = os.path.join(self.tmp, "export")
-        r = subprocess.run([EXPORTER, f"--sequence={seq_dir}", f"--out={out}",
-                            "--write_windows", "--context_s=0.5"], capture_output=True, text=True)
-        self.assertEqual(r.returncode, 0, r.stderr + r.stdout)
-        exp = os.path.join(out, "ctx")
-        w_cpp = np.load(os.path.join(exp, "windows.npy"))
-        d_cpp = np.load(os.path.join(exp, "window_targets.npy"))
-        ends = np.load(os.path.join(exp, "window_end_rel_ns.npy"))
-        self.assertEqual(w_cpp.shape[1:], (6, 600))
-        py = dataset.WindowSet([dataset.load_sequence(exp)], 400, 20, context=200)
-        self.assertEqual(len(py), len(ends))
-        np.testing.assert_allclose(py.ends * 2.5e6, ends, atol=1)
-        x, _ = py.batch(np.arange(len(py)))
-        self.assertLess(np.abs(x - w_cpp).max(), 1e-4)
-        np.testing.assert_allclose(py.targets(), d_cpp, atol=1e-9)
+        _, exp = self.export(13, "ctx", "--context_s=0.5")
+        self.check_windows_agree(exp, context=200)
 
     def test_missing_ground_truth_is_an_error(self):
         sim = synthetic.simulate(12, duration_s=2.0)
