@@ -24,27 +24,6 @@ Eigen::Vector3d InHeadingFrame(double yaw, const Eigen::Vector3d& v) {
 
 }  // namespace
 
-bool DisplacementOracleOptions::IsValid(std::string* why) const {
-  if (!white_sigma_m.allFinite() || !correlated_sigma_m.allFinite() ||
-      (white_sigma_m.array() < 0).any() || (correlated_sigma_m.array() < 0).any()) {
-    if (why) *why = "oracle noise sigmas must be finite and >= 0";
-    return false;
-  }
-  if (!(correlation_s > 0 && std::isfinite(correlation_s))) {
-    if (why) *why = "oracle correlation_s must be finite and > 0";
-    return false;
-  }
-  if (!(sigma_m >= 0 && std::isfinite(sigma_m))) {
-    if (why) *why = "oracle sigma_m must be finite and >= 0";
-    return false;
-  }
-  if (!bias_m.allFinite()) {
-    if (why) *why = "oracle bias must be finite";
-    return false;
-  }
-  return true;
-}
-
 bool DisplacementPluginOptions::IsValid(std::string* why) const {
   if (!(rate_hz > 0)) {
     if (why) *why = "displacement rate_hz must be > 0";
@@ -87,7 +66,7 @@ DisplacementPlugin::DisplacementPlugin(std::unique_ptr<DisplacementNetwork> netw
     : network_(std::move(network)),
       options_(options),
       buffer_(network_->WindowOptions()),
-      rng_(options.oracle.seed) {
+      oracle_(options.oracle, options.rate_hz) {
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
   inflation_ = OverlapInflation(options_, network_->info(), buffer_.options().window_s);
@@ -169,21 +148,6 @@ void FillDisplacementTruth(const GroundTruthPoseFn& ground_truth, DisplacementRe
   r->yaw_rate_true = std::remainder(YawOf(q_j) - r->yaw_true, 2 * M_PI) / std::max(dt, 1e-9);
 }
 
-// d̂ := truth + white + Gauss-Markov + constant error, per axis of the heading frame.
-void DisplacementPlugin::ApplyOracle(DisplacementRecord* r, DisplacementMeasurement* m) {
-  const DisplacementOracleOptions& o = options_.oracle;
-  std::normal_distribution<double> n01(0.0, 1.0);
-  const double a = std::exp(-1.0 / (options_.rate_hz * o.correlation_s));
-  Eigen::Vector3d white;
-  for (int k = 0; k < 3; ++k) {
-    correlated_error_[k] =
-        a * correlated_error_[k] + std::sqrt(1 - a * a) * o.correlated_sigma_m[k] * n01(rng_);
-    white[k] = o.white_sigma_m[k] * n01(rng_);
-  }
-  m->d = r->d_true + white + correlated_error_ + o.bias_m;
-  if (o.sigma_m > 0) m->log_sigma.setConstant(std::log(o.sigma_m));
-}
-
 // The window's own prediction of the displacement (node is then the IMU prediction).
 Eigen::Vector3d DisplacementPlugin::Predicted(const Node& start, const Node& node,
                                               double measured_yaw) const {
@@ -232,7 +196,7 @@ void DisplacementPlugin::OnNodeAdded(Node& node, SmootherContext& context) {
       ++skipped_no_truth_;
       return;
     }
-    ApplyOracle(&r, &m);
+    oracle_.Apply(r.d_true, &m);
   }
   r.d = m.d;
   r.sigma = m.Sigma();

@@ -33,12 +33,15 @@ bool EkfDisplacementOptions::IsValid(std::string* why) const {
     if (why) *why = "filter displacement mode_prediction_sigma_m must be finite and >= 0";
     return false;
   }
-  return true;
+  return oracle.IsValid(why);
 }
 
 EkfDisplacementUpdater::EkfDisplacementUpdater(std::unique_ptr<DisplacementNetwork> network,
                                                const EkfDisplacementOptions& options)
-    : network_(std::move(network)), options_(options), buffer_(network_->WindowOptions()) {
+    : network_(std::move(network)),
+      options_(options),
+      buffer_(network_->WindowOptions()),
+      oracle_(options.oracle, options.rate_hz) {
   std::string why;
   CHECK(options_.IsValid(&why)) << why;
   period_ns_ = FromSeconds(1.0 / options_.rate_hz);
@@ -97,7 +100,16 @@ void EkfDisplacementUpdater::UpdateFromClone(int k, DisplacementMeasurement m,
   DisplacementRecord r;
   r.t_start_ns = c.t_ns;
   r.t_end_ns = filter.state().t_ns;
-  r.d = r.d_network = m.d;
+  r.d_network = m.d;
+  FillDisplacementTruth(ground_truth_, &r);
+  if (oracle_.enabled()) {
+    if (!r.has_truth) {
+      ++skipped_no_truth_;
+      return;
+    }
+    oracle_.Apply(r.d_true, &m);
+  }
+  r.d = m.d;
   r.sigma = m.Sigma();
   r.predicted = h;
   r.yaw = m.yaw;
@@ -107,7 +119,6 @@ void EkfDisplacementUpdater::UpdateFromClone(int k, DisplacementMeasurement m,
   const Eigen::Matrix3d R_n = r.sigma.cwiseAbs2().cwiseProduct(options_.inflation).asDiagonal();
   r.accepted = filter.Update(m.d - h, H, R_n, &r.chi2);
   ++(r.accepted ? accepted_ : rejected_);
-  FillDisplacementTruth(ground_truth_, &r);
   records_.push_back(r);
   update_s_ += SecondsSince(t0);
 }
@@ -121,6 +132,7 @@ std::vector<std::pair<std::string, double>> EkfDisplacementUpdater::Counters() c
           {"skipped_imu_window", static_cast<double>(skipped_window_)},
           {"skipped_inference", static_cast<double>(skipped_inference_)},
           {"heading_undefined", static_cast<double>(heading_undefined_)},
+          {"skipped_no_truth", static_cast<double>(skipped_no_truth_)},
           {"modes_overridden", static_cast<double>(modes_overridden_)},
           {"inference_ms_mean", inferred > 0 ? 1e3 * inference_s_ / inferred : 0.0},
           {"update_ms_mean", updates > 0 ? 1e3 * update_s_ / updates : 0.0},

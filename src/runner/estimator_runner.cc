@@ -467,6 +467,7 @@ EkfDisplacementOptions FilterDisplacementOptionsOf(const EstimatorConfig& config
   EkfDisplacementOptions o;
   o.rate_hz = config.displacement.rate_hz;
   o.inflation.setConstant(config.filter_displacement_inflation);
+  o.oracle = config.displacement.oracle;
   return o;
 }
 

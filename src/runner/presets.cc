@@ -65,6 +65,7 @@ void ApplyDisplacementKeys(const YamlMap& m, const std::string& path, EstimatorC
   vec3("displacement_oracle_correlated_sigma_m", &o.correlated_sigma_m);
   o.correlation_s = m.Optional<double>("displacement_oracle_correlation_s", o.correlation_s);
   o.sigma_m = m.Optional<double>("displacement_oracle_sigma_m", o.sigma_m);
+  vec3("displacement_oracle_sigma_xyz_m", &o.sigma_xyz_m);
   vec3("displacement_oracle_bias_m", &o.bias_m);
   o.seed = static_cast<uint64_t>(
       m.Optional<int64_t>("displacement_oracle_seed", static_cast<int64_t>(o.seed)));

@@ -353,5 +353,64 @@ TEST(EkfDisplacement, MixtureModelUsesTheModeTheFilterPredictionSelects) {
   EXPECT_GE(overridden, 1.0);
 }
 
+// The oracle in the filter: at constant velocity with the true displacement (no injected
+// error, a claimed σ of 1 cm) every update measures exactly the truth, in the truth's heading
+// frame, and is accepted; without ground truth no update is made and each is counted.
+TEST(EkfDisplacement, OracleMeasuresTheTruthAndNeedsGroundTruth) {
+  const Eigen::Vector3d v_H(0.4, -0.1, 0.0);
+  const double yaw = 0.3;
+  for (bool with_truth : {true, false}) {
+    EkfOptions o;
+    o.use_leg_odometry = false;
+    ErrorStateEkf ekf{o, ImuNoiseParams()};
+    EkfDisplacementOptions d;
+    d.oracle.enabled = true;
+    d.oracle.sigma_xyz_m = Eigen::Vector3d(0.01, 0.01, 0.01);
+    DisplacementNetworkOptions no;
+    no.model_path = testing::SourcePath("test/learning/fixtures/tiny.onnx");
+    auto updater =
+        std::make_unique<EkfDisplacementUpdater>(std::make_unique<DisplacementNetwork>(no), d);
+    if (with_truth) {
+      updater->SetGroundTruth([&](Timestamp t, Eigen::Vector3d* p, Eigen::Quaterniond* q) {
+        *p = so3::Rz(yaw) * (ToSeconds(t) * v_H);
+        *q = Eigen::Quaterniond(so3::Rz(yaw));
+        return true;
+      });
+    }
+    const EkfDisplacementUpdater* view = updater.get();
+    ekf.AddUpdater(std::move(updater));
+    NavState s;
+    s.t_ns = 0;
+    s.q_W_I = Eigen::Quaterniond(so3::Rz(yaw));
+    s.v_W_I = so3::Rz(yaw) * v_H;
+    const Eigen::Vector3d gravity_up(0, 0, 9.81);
+    ekf.AddImu(Sample(0, Eigen::Vector3d::Zero(), gravity_up));
+    ekf.InitializeFromState(s);
+    const Timestamp dt = FromSeconds(1.0 / 400.0);
+    for (int k = 1; k <= 800; ++k) ekf.AddImu(Sample(k * dt, Eigen::Vector3d::Zero(), gravity_up));
+    double updates = -1.0, no_truth = -1.0;
+    for (const auto& [key, value] : view->Counters()) {
+      if (key == "updates") updates = value;
+      if (key == "skipped_no_truth") no_truth = value;
+    }
+    if (!with_truth) {
+      EXPECT_TRUE(view->records().empty());
+      EXPECT_EQ(updates, 0.0);
+      EXPECT_GE(no_truth, 20.0);  // 20 Hz over the second after the first window
+      continue;
+    }
+    ASSERT_GE(view->records().size(), 20u);
+    EXPECT_EQ(no_truth, 0.0);
+    EXPECT_EQ(updates, static_cast<double>(view->records().size()));
+    for (const DisplacementRecord& r : view->records()) {
+      ASSERT_TRUE(r.has_truth);
+      EXPECT_TRUE(r.accepted);
+      EXPECT_LT((r.d - r.d_true).norm(), 1e-12);
+      EXPECT_LT((r.d_true - v_H * ToSeconds(r.t_end_ns - r.t_start_ns)).norm(), 1e-9);
+      EXPECT_LT((r.sigma - Eigen::Vector3d::Constant(0.01)).norm(), 1e-12);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace vikd

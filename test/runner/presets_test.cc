@@ -188,6 +188,7 @@ displacement_oracle_correlated_sigma_m: [0.01, 0.02, 0.03]
 displacement_oracle_correlation_s: 2.5
 displacement_oracle_bias_m: [0.05, 0.01, 0.001]
 displacement_oracle_sigma_m: 0.01
+displacement_oracle_sigma_xyz_m: [0.02, 0.03, 0.004]
 displacement_oracle_seed: 7
 init_gyro_bias_sigma: 0.02
 init_accel_bias_sigma: 0.3
@@ -214,6 +215,7 @@ init_stationary_gyro_bias_sigma_factor: 3
   EXPECT_EQ(d.oracle.correlation_s, 2.5);
   EXPECT_EQ(d.oracle.bias_m, Eigen::Vector3d(0.05, 0.01, 0.001));
   EXPECT_EQ(d.oracle.sigma_m, 0.01);
+  EXPECT_EQ(d.oracle.sigma_xyz_m, Eigen::Vector3d(0.02, 0.03, 0.004));
   EXPECT_EQ(d.oracle.seed, 7u);
   EXPECT_EQ(c.smoother.init.gyro_bias_sigma, 0.02);
   EXPECT_EQ(c.smoother.init.accel_bias_sigma, 0.3);
@@ -236,6 +238,7 @@ TEST(Presets, ConfigKeysAreTheReadersKeysAndAreDocumented) {
                                        "displacement_oracle_correlation_s",
                                        "displacement_oracle_seed",
                                        "displacement_oracle_sigma_m",
+                                       "displacement_oracle_sigma_xyz_m",
                                        "displacement_oracle_white_sigma_m",
                                        "displacement_overlap_inflation",
                                        "displacement_overlap_inflation_xyz",

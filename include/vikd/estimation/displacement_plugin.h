@@ -17,31 +17,16 @@
 #include <functional>
 #include <limits>
 #include <memory>
-#include <random>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "vikd/estimation/displacement_oracle.h"
 #include "vikd/estimation/factor_plugin.h"
 #include "vikd/learning/displacement_network.h"
 #include "vikd/learning/imu_window_buffer.h"
 
 namespace vikd {
-
-/// Synthetic displacement error of the oracle (docs/learning.md §13).
-struct DisplacementOracleOptions {
-  bool enabled = false;
-  /// Per axis of the heading frame [m]: independent per factor, and first-order Gauss-Markov
-  /// over factor times (stationary σ) with correlation time correlation_s.
-  Eigen::Vector3d white_sigma_m = Eigen::Vector3d::Zero();
-  Eigen::Vector3d correlated_sigma_m = Eigen::Vector3d::Zero();
-  double correlation_s = 1.0;
-  Eigen::Vector3d bias_m = Eigen::Vector3d::Zero();  // constant, heading frame
-  /// σ of the oracle's measurement [m] (before the overlap inflation); 0: the network's σ.
-  double sigma_m = 0.0;
-  uint64_t seed = 1;
-  bool IsValid(std::string* why) const;
-};
 
 struct DisplacementPluginOptions {
   /// Factors per second (each over the model's window).
@@ -133,7 +118,6 @@ class DisplacementPlugin : public FactorPlugin {
   Node* FindStartNode(const Node& node, SmootherContext& context) const;
   bool Measure(const Node& start, Timestamp t_j, SmootherContext& context,
                DisplacementMeasurement* m);
-  void ApplyOracle(DisplacementRecord* record, DisplacementMeasurement* m);
   Eigen::Vector3d Predicted(const Node& start, const Node& node, double measured_yaw) const;
   void Gate(const Eigen::Vector3d& predicted, DisplacementRecord* record) const;
 
@@ -143,8 +127,7 @@ class DisplacementPlugin : public FactorPlugin {
   GroundTruthPoseFn ground_truth_;
   Eigen::Vector3d inflation_ = Eigen::Vector3d::Ones();
   double gate_threshold_ = std::numeric_limits<double>::infinity();  // χ² quantile; ∞: no gate
-  std::mt19937_64 rng_;
-  Eigen::Vector3d correlated_error_ = Eigen::Vector3d::Zero();
+  DisplacementOracle oracle_;
   std::vector<DisplacementRecord> records_;
   Timestamp last_factor_t_ = 0;
   bool have_last_ = false;

@@ -15,6 +15,10 @@
 // `inflation` scales σ² because consecutive windows overlap (19 of 20 share most of their IMU
 // data at 20 Hz) and the network's errors are correlated beyond that, which a filter treating
 // the updates as independent would count many times over (docs/estimation.md "The filter").
+//
+// With the oracle on (`oracle.enabled`, estimation/displacement_oracle.h), d̂ is the true
+// displacement plus the oracle's injected error, as in the smoother's plugin: the ground truth
+// then enters the update, for diagnosis only.
 #pragma once
 
 #include <Eigen/Core>
@@ -23,6 +27,7 @@
 #include <utility>
 #include <vector>
 
+#include "vikd/estimation/displacement_oracle.h"
 #include "vikd/estimation/displacement_plugin.h"
 #include "vikd/filter/error_state_ekf.h"
 #include "vikd/learning/displacement_network.h"
@@ -38,6 +43,8 @@ struct EkfDisplacementOptions {
   /// Mixture models: the σ of the filter's own prediction in the mode choice
   /// (SelectDisplacementMode) [m]; the smoother uses its gate's prediction σ, the same value.
   double mode_prediction_sigma_m = 0.05;
+  /// The truth plus injected error instead of the network (diagnosis; needs SetGroundTruth).
+  DisplacementOracleOptions oracle;
   bool IsValid(std::string* why) const;
 };
 
@@ -49,7 +56,7 @@ class EkfDisplacementUpdater : public EkfUpdater {
   void OnImu(const ImuSample& sample, ErrorStateEkf& filter) override;
   std::vector<std::pair<std::string, double>> Counters() const override;
 
-  /// Ground truth for the records (never used by the update).
+  /// Ground truth for the records (used by the update only when the oracle is on).
   void SetGroundTruth(GroundTruthPoseFn ground_truth) { ground_truth_ = std::move(ground_truth); }
   /// One record per measurement (accepted or gated), as the smoother's plugin writes them.
   const std::vector<DisplacementRecord>& records() const { return records_; }
@@ -62,13 +69,14 @@ class EkfDisplacementUpdater : public EkfUpdater {
   EkfDisplacementOptions options_;
   ImuWindowBuffer buffer_;
   GroundTruthPoseFn ground_truth_;
+  DisplacementOracle oracle_;
   Timestamp period_ns_ = 0;
   Timestamp next_tick_ns_ = 0;
   bool started_ = false;
   std::vector<DisplacementRecord> records_;
   int64_t accepted_ = 0, rejected_ = 0, no_clone_ = 0, skipped_window_ = 0;
   int64_t modes_overridden_ = 0;  // mixture model: the filter chose another than the top mode
-  int64_t skipped_inference_ = 0, heading_undefined_ = 0;
+  int64_t skipped_inference_ = 0, heading_undefined_ = 0, skipped_no_truth_ = 0;
   double inference_s_ = 0.0, update_s_ = 0.0;
 };
 
