@@ -67,6 +67,11 @@ if(vikd_script_python)
     COMMAND ${vikd_script_python} ${CMAKE_CURRENT_SOURCE_DIR}/python/merge_summaries_test.py)
   set_tests_properties(merge_summaries PROPERTIES LABELS python TIMEOUT 600
     ENVIRONMENT "VIKD_BUILD_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+  # scripts/ratio_table.py (scripts/oracle_sweep.sh's summary), on a made-up output tree.
+  add_test(NAME ratio_table
+    COMMAND ${vikd_script_python} ${CMAKE_CURRENT_SOURCE_DIR}/python/ratio_table_test.py)
+  set_tests_properties(ratio_table PROPERTIES LABELS python TIMEOUT 120
+    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 endif()
 
 # Training pipeline (apps/train): a tiny training run, ONNX export, C++ load (needs torch).
