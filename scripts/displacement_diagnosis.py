@@ -9,7 +9,9 @@ of the window start) and MULTISEED_OUT/seq/<name>/contacts.csv for the gait phas
 the heading frame (x forward, y left, z up):
   - bias (mean error d̂ − d) and RMSE per axis, overall, per terrain and per sequence;
   - error correlation time per axis (first lag where the autocorrelation falls below 1/e, and
-    the integrated time 2·Σ ACF·Δt over lags up to the first zero crossing);
+    the integrated time τ_int = (2·Σ ACF − 1)·Δt over lags up to the first zero crossing), and
+    the low-frequency error σ_eff = std · √τ_int [m/√s]: the error that averaging the
+    overlapping windows cannot remove (docs/learning.md §18; the smoother needs ≲ 0.01 m/√s);
   - σ calibration: fraction of errors within 1σ per axis, and NEES (mean Σ (e/σ)², ideal 3);
   - the same split by gait phase at the window start (stance pair), speed and turning rate.
 Uses only the network output (net_*), not what the factor used, so oracle runs are excluded.
@@ -49,13 +51,13 @@ def stance_pattern(contacts, t_ns):
 
 
 def correlation_times(e, dt):
-    """(1/e time, integrated time) of one error series per axis [s]."""
+    """(1/e time [s], integrated time [s], σ_eff [m/√s]) of one error series per axis."""
     res = []
     for a in range(3):
         x = e[:, a] - e[:, a].mean()
         n = len(x)
         if n < 10 or not np.any(x):
-            res.append((float("nan"), float("nan")))
+            res.append((float("nan"), float("nan"), float("nan")))
             continue
         f = np.fft.rfft(x, 2 * n)
         acf = np.fft.irfft(f * np.conj(f))[:n]
@@ -64,7 +66,8 @@ def correlation_times(e, dt):
         t_e = below[0] * dt if len(below) else n * dt
         zero = np.nonzero(acf <= 0)[0]
         m = zero[0] if len(zero) else n
-        res.append((t_e, (2 * acf[:m].sum() - 1) * dt))
+        t_int = (2 * acf[:m].sum() - 1) * dt
+        res.append((t_e, t_int, x.std() * math.sqrt(t_int)))
     return res
 
 
@@ -159,11 +162,20 @@ def main():
     print("| sequence | x | y | z |")
     print("|---|---|---|---|")
     for name, _, c in corr:
-        print(f"| {name} | " + " | ".join(f"{te:.2f}; {ti:.2f}" for te, ti in c) + " |")
+        print(f"| {name} | " + " | ".join(f"{te:.2f}; {ti:.2f}" for te, ti, _ in c) + " |")
     med = np.nanmedian(np.array([[c[k][0] for k in range(3)] for _, _, c in corr]), axis=0)
     medi = np.nanmedian(np.array([[c[k][1] for k in range(3)] for _, _, c in corr]), axis=0)
     print(f"| median | {med[0]:.2f}; {medi[0]:.2f} | {med[1]:.2f}; {medi[1]:.2f} | "
           f"{med[2]:.2f}; {medi[2]:.2f} |")
+    eff = np.array([[c[k][2] for k in range(3)] for _, _, c in corr])
+    print("\n### Low-frequency error σ_eff = std · √τ_int per sequence [cm/√s] "
+          "(docs/learning.md §18)\n")
+    print("| sequence | x | y | z |")
+    print("|---|---|---|---|")
+    for (name, _, _), row in zip(corr, eff):
+        print(f"| {name} | " + " | ".join(f"{100 * v:.2f}" for v in row) + " |")
+    med_eff = np.nanmedian(eff, axis=0)
+    print("| median | " + " | ".join(f"{100 * v:.2f}" for v in med_eff) + " |")
     if a.write_model_yaml:
         import yaml
         doc = yaml.safe_load(open(a.write_model_yaml))
@@ -187,7 +199,8 @@ def main():
         out = {"windows": len(rows), "overall": {k: (v.tolist() if hasattr(v, "tolist") else v)
                                                 for k, v in stats(E, S, T).items()},
                "correlation_time_median_s": med.tolist(),
-               "integrated_correlation_time_median_s": medi.tolist()}
+               "integrated_correlation_time_median_s": medi.tolist(),
+               "sigma_eff_median_m_per_sqrt_s": med_eff.tolist()}
         json.dump(out, open(a.json, "w"), indent=1)
     return 0
 

@@ -80,6 +80,11 @@ if(VIKD_PYTHON)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/run_python_tests.sh
             ${VIKD_PYTHON} ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   set_tests_properties(python_training_pipeline PROPERTIES LABELS python TIMEOUT 900)
+  # scripts/displacement_diagnosis.py (numpy): σ_eff and τ_int of known error processes.
+  add_test(NAME displacement_diagnosis
+    COMMAND ${VIKD_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/displacement_diagnosis_test.py)
+  set_tests_properties(displacement_diagnosis PROPERTIES LABELS python TIMEOUT 120
+    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 endif()
 
 # The fuzz targets' entries (fuzz/, built here with the normal compiler and without libFuzzer)
