@@ -163,11 +163,13 @@ def main():
     print("|---|---|---|---|")
     for name, _, c in corr:
         print(f"| {name} | " + " | ".join(f"{te:.2f}; {ti:.2f}" for te, ti, _ in c) + " |")
-    med = np.nanmedian(np.array([[c[k][0] for k in range(3)] for _, _, c in corr]), axis=0)
-    medi = np.nanmedian(np.array([[c[k][1] for k in range(3)] for _, _, c in corr]), axis=0)
+    # [sequence, axis, (1/e time, integrated time, σ_eff)]
+    per_seq = np.array([c for _, _, c in corr], dtype=float)
+    med = np.nanmedian(per_seq[:, :, 0], axis=0)
+    medi = np.nanmedian(per_seq[:, :, 1], axis=0)
     print(f"| median | {med[0]:.2f}; {medi[0]:.2f} | {med[1]:.2f}; {medi[1]:.2f} | "
           f"{med[2]:.2f}; {medi[2]:.2f} |")
-    eff = np.array([[c[k][2] for k in range(3)] for _, _, c in corr])
+    eff = per_seq[:, :, 2]
     print("\n### Low-frequency error σ_eff = std · √τ_int per sequence [cm/√s] "
           "(docs/learning.md §18)\n")
     print("| sequence | x | y | z |")
